@@ -1,0 +1,54 @@
+# hpo-rs: every target does its own set-up (`make install` is idempotent).
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+# The CPU wheel on this kind of machine; with a GPU: make install TORCH_SPEC='torch==2.13.0'
+# from your CUDA index, or JAX_EXTRA=cuda (see README).
+TORCH_SPEC ?= torch==2.13.0
+PYTEST_ARGS ?=
+RESULTS ?= outputs/campaign
+
+.DEFAULT_GOAL := help
+.PHONY: help install demo test test-fast lint type format bench clean
+
+help:  ## List targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
+
+$(VENV)/.installed: pyproject.toml requirements.lock
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade 'pip>=24'
+	$(PY) -m pip install --quiet '$(TORCH_SPEC)'
+	$(PY) -m pip install --quiet -c requirements.lock -e '.[brax,robosuite,dev]' \
+		--config-settings editable_mode=compat
+	# compat mode puts only the repo root on sys.path; the hydra_plugins namespace package
+	# lives under launchers/, so add that root too (keeps plugin discovery in subprocesses).
+	echo "$(CURDIR)/launchers" > "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/hpo_rs_launchers.pth"
+	touch $@
+
+install: $(VENV)/.installed  ## Create .venv with the pinned dependency set (idempotent)
+
+demo: install  ## The main job: train and evaluate the LunarLander SAC baseline (smoke budget)
+	$(PY) -m hpo_rs env=lunarlander algo=sac budget=smoke
+
+test: install lint type  ## Lint, type-check and run every CPU test
+	$(PY) -m pytest -m "not gpu" -rs $(PYTEST_ARGS)
+
+test-fast: install  ## Tests without the slow tier (real trainings, subprocesses)
+	$(PY) -m pytest -m "not slow and not gpu" -rs $(PYTEST_ARGS)
+
+lint: install  ## ruff check and format check
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: install  ## Auto-format and auto-fix
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+type: install  ## mypy (strict) on hpo_rs, analysis, launchers
+	$(VENV)/bin/mypy
+
+bench: install  ## Benchmarks: ratios measured side by side in one run
+	$(PY) -m benchmarks
+
+clean:  ## Remove caches and run outputs (keeps .venv)
+	rm -rf .pytest_cache .mypy_cache .ruff_cache outputs multirun

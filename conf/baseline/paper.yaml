@@ -1,0 +1,2 @@
+# Baseline hyperparameters as the paper's tables print them (the default).
+name: paper

@@ -1,0 +1,9 @@
+# Minutes on a laptop. Every step count of the baseline (training steps, learning starts,
+# evaluation interval) scales by the most specific of `<env>_<algo>`, `<algo>`, `default`.
+# Measured on a 2-core CPU: SBX PPO ~2,200 env steps/s, SBX SAC 80-120 (update-bound).
+name: smoke
+step_scale:
+  ppo: 0.09  # LunarLander: 1e6 -> 90k steps, eval every 7.2k
+  sac: 0.018  # LunarLander: 5e5 -> 9k steps, learning starts 180, eval every 450
+eval_episodes: 8
+final_eval_episodes: 16

@@ -1,0 +1,1 @@
+"""Trainer adapters behind one protocol."""

@@ -1,0 +1,116 @@
+"""One SBX adapter for PPO and SAC: they differ only in their constructor's keyword arguments."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from functools import partial
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import sbx
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from hpo_rs.algos.base import EvalPoint, TrainResult, select_checkpoint
+from hpo_rs.envs import make_env
+from hpo_rs.evaluation import evaluate_episodes
+from hpo_rs.objectives import Objective
+from hpo_rs.spec import AlgoSpec, RunSpec
+
+log = logging.getLogger(__name__)
+
+SBX_ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"ppo": sbx.PPO, "sac": sbx.SAC}
+
+# Our fields that are no SBX constructor argument (mapped or used by the harness instead).
+_HARNESS_FIELDS = frozenset({"one_minus_gamma", "n_envs", "net_arch", "training_steps", "eval_every_steps"})
+
+
+def to_sbx_kwargs(algo: AlgoSpec) -> dict[str, Any]:
+    """SBX constructor keyword arguments of `algo`: the only place names are mapped.
+
+    gamma is derived from the searched 1-gamma; the network sizes go to `policy_kwargs`.
+    """
+    hp = dataclasses.asdict(algo.hyperparameters)
+    kwargs = {k: v for k, v in hp.items() if k not in _HARNESS_FIELDS}
+    kwargs["gamma"] = algo.gamma
+    kwargs["policy_kwargs"] = {"net_arch": list(algo.hyperparameters.net_arch)}
+    return kwargs
+
+
+class _PeriodicEvaluation(BaseCallback):
+    """Evaluates every `every_steps` env steps (not callback calls) and once at the end."""
+
+    def __init__(self, every_steps: int, evaluate: Any) -> None:
+        super().__init__()
+        self._every = every_steps
+        self._next = every_steps
+        self._evaluate = evaluate
+        self.points: list[EvalPoint] = []
+        self.params: list[Any] = []  # actor parameters at each point (immutable jax pytrees)
+
+    def _record(self) -> None:
+        assert self.model is not None
+        point = self._evaluate(self.num_timesteps)
+        self.points.append(point)
+        self.params.append(self.model.policy.actor_state.params)  # type: ignore[union-attr]
+        log.info("eval @ %d steps: objective %.4g (o_goal mean %.4g)", point.env_steps, point.value,
+                 float(point.episodes.o_goal.mean()))
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._record()
+            while self._next <= self.num_timesteps:
+                self._next += self._every
+        return True
+
+    def _on_training_end(self) -> None:
+        if not self.points or self.points[-1].env_steps != self.num_timesteps:
+            self._record()
+
+
+class SbxTrainer:
+    """Trains SBX PPO or SAC on the shaped env; evaluates on the canonical env."""
+
+    def train(self, spec: RunSpec, objective: Objective) -> TrainResult:
+        """Train `spec.budget_steps` steps, evaluating periodically; select and re-evaluate.
+
+        Raises:
+            KeyError: for an algorithm SBX does not provide here.
+        """
+        if spec.algo.name not in SBX_ALGORITHMS:
+            raise KeyError(f"SBX has no `algo.name={spec.algo.name}` here; known: {', '.join(SBX_ALGORITHMS)}")
+        start = time.perf_counter()
+        hp = spec.algo.hyperparameters
+        train_env = DummyVecEnv([partial(make_env, spec.env, reward="shaped")] * hp.n_envs)
+        pool_size = min(spec.evaluation.n_envs, max(spec.evaluation.n_episodes, spec.evaluation.final_n_episodes))
+        eval_envs = [make_env(spec.env, reward="canonical") for _ in range(pool_size)]
+        model = SBX_ALGORITHMS[spec.algo.name]("MlpPolicy", train_env, seed=spec.seed, verbose=0,
+                                              **to_sbx_kwargs(spec.algo))
+
+        def policy(obs: npt.NDArray[Any]) -> npt.NDArray[Any]:
+            return np.asarray(model.policy.predict(obs, deterministic=True)[0])  # type: ignore[union-attr]
+
+        def evaluate(env_steps: int, seeds: tuple[int, ...] = spec.evaluation.eval_seeds) -> EvalPoint:
+            episodes = evaluate_episodes(policy, eval_envs, seeds)
+            return EvalPoint(env_steps=env_steps, episodes=episodes, value=objective(episodes.o_goal))
+
+        callback = _PeriodicEvaluation(spec.evaluation.every_steps, evaluate)
+        try:
+            model.learn(total_timesteps=spec.budget_steps, callback=callback)
+            points = tuple(callback.points)
+            index = select_checkpoint(points, objective, spec.evaluation.select)
+            actor = model.policy.actor_state  # type: ignore[union-attr]
+            model.policy.actor_state = actor.replace(params=callback.params[index])  # type: ignore[union-attr]
+            final = evaluate(points[index].env_steps, spec.evaluation.final_seeds)
+        finally:
+            train_env.close()
+            for env in eval_envs:
+                env.close()
+        return TrainResult(evaluations=points, selected_index=index, final=final,
+                           env_steps=int(model.num_timesteps), wall_s=time.perf_counter() - start)
+
+

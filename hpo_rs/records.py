@@ -1,0 +1,144 @@
+"""The run record: one JSON file per training job, written atomically.
+
+Field names are the tidy results schema's (design.md), so `analysis` can read records directly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import json
+import os
+import subprocess
+import tempfile
+from collections.abc import Mapping
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hpo_rs.algos.base import EvalPoint, TrainResult
+from hpo_rs.objectives import Objective
+from hpo_rs.spec import RunSpec
+
+RECORD_NAME = "run_record.json"
+SCHEMA_VERSION = 1
+VERSIONED_PACKAGES = (
+    "hpo-rs", "sbx-rl", "stable-baselines3", "jax", "jaxlib", "flax", "gymnasium", "box2d",
+    "numpy", "hydra-core", "omegaconf", "brax", "mujoco", "robosuite",
+)
+
+
+def package_versions() -> dict[str, str | None]:
+    """Installed versions of the packages a result depends on (None: not installed)."""
+    versions: dict[str, str | None] = {}
+    for name in VERSIONED_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def git_revision() -> str | None:
+    """The code's git commit (with `-dirty` for uncommitted changes), or None outside git."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                             check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return f"{sha}-dirty" if dirty else sha
+
+
+def to_jsonable(value: Any) -> Any:
+    """Plain JSON types from dataclasses, enums, mappings, tuples and numpy values."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        out = {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        return out
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, Mapping):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _point(point: EvalPoint, objective: Objective) -> dict[str, Any]:
+    episodes = point.episodes
+    return {
+        "env_steps": point.env_steps,
+        "objective_value": point.value,
+        "o_goal_mean": float(episodes.o_goal.mean()),
+        "o_goal_std": float(episodes.o_goal.std()),
+        "default_return_mean": float(episodes.default_return.mean()),
+        "default_return_std": float(episodes.default_return.std()),
+        "n_episodes": episodes.n_episodes,
+        "o_goal": episodes.o_goal.tolist(),
+        "default_return": episodes.default_return.tolist(),
+        "length": episodes.length.tolist(),
+        "direction": objective.direction.value,
+    }
+
+
+def build_record(config: Mapping[str, Any], spec: RunSpec, objective: Objective, result: TrainResult,
+                 overrides: list[str], wall_s: float) -> dict[str, Any]:
+    """The run record of a finished training (o_goal and returns from the fresh re-evaluation)."""
+    final = _point(result.final, objective)
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "status": "ok",
+        "environment": spec.env.name,
+        "algorithm": spec.algo.name,
+        "objective": spec.objective.name,
+        "baseline": spec.baseline,
+        "seed": spec.seed,
+        "evaluation_seeds": list(spec.evaluation.eval_seeds),
+        "final_evaluation_seeds": list(spec.evaluation.final_seeds),
+        "budget": spec.budget_name,
+        "budget_steps": spec.budget_steps,
+        "max_budget_steps": spec.max_budget_steps,
+        "objective_value": final["objective_value"],
+        "direction": objective.direction.value,
+        "o_goal_mean": final["o_goal_mean"],
+        "o_goal_std": final["o_goal_std"],
+        "default_return_mean": final["default_return_mean"],
+        "default_return_std": final["default_return_std"],
+        "n_episodes": final["n_episodes"],
+        "env_steps": result.env_steps,
+        "wall_s": wall_s,
+        "train_wall_s": result.wall_s,
+        "selected_checkpoint": {"index": result.selected_index, "rule": spec.evaluation.select,
+                                **_point(result.selected, objective)},
+        "final_evaluation": final,
+        "evaluations": [_point(p, objective) for p in result.evaluations],
+        "overrides": overrides,
+        "config": to_jsonable(config),
+        "spec": to_jsonable(spec),
+        "gamma": spec.algo.gamma,
+        "versions": package_versions(),
+        "git_revision": git_revision(),
+    }
+
+
+def write_record(path: Path, record: Mapping[str, Any]) -> None:
+    """Write `record` as JSON atomically: a reader sees the old file or the whole new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            json.dump(record, handle, indent=2, allow_nan=True)
+            handle.flush()
+            os.fsync(handle.fileno())
+        Path(tmp).replace(path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

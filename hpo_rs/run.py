@@ -1,0 +1,69 @@
+"""The Hydra task: one configuration in, one trained and evaluated policy and its record out."""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+from typing import Any, cast
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from hpo_rs.algos.registry import make_trainer
+from hpo_rs.objectives import Objective
+from hpo_rs.records import RECORD_NAME, build_record, write_record
+from hpo_rs.spec import RunSpec, build_run_spec
+
+log = logging.getLogger(__name__)
+
+
+def make_objective(spec: RunSpec) -> Objective:
+    """The objective of `spec`: the env's task objective direction with the chosen weights."""
+    return Objective(direction=spec.env.task_objective.direction,
+                     mean_weight=spec.objective.mean_weight, std_weight=spec.objective.std_weight)
+
+
+def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[str, Any]:
+    """Validate, train, evaluate and write the run record; returns the record.
+
+    Raises:
+        ConfigError: before anything is trained or written, for invalid configuration.
+    """
+    start = time.perf_counter()
+    spec = build_run_spec(config)
+    objective = make_objective(spec)
+    trainer = make_trainer(spec.env.trainer)
+    result = trainer.train(spec, objective)
+    record = build_record(config, spec, objective, result, overrides, time.perf_counter() - start)
+    write_record(output_dir / RECORD_NAME, record)
+    return record
+
+
+def summary(record: dict[str, Any], path: Path) -> str:
+    """A short human summary of a run record."""
+    sel = record["selected_checkpoint"]
+    return (
+        f"{record['environment']} {record['algorithm']} ({record['objective']} objective, "
+        f"{record['budget']} budget, seed {record['seed']}): trained {record['env_steps']} steps "
+        f"in {record['wall_s']:.1f} s; selected checkpoint @ {sel['env_steps']} steps; "
+        f"o_goal {record['o_goal_mean']:.2f} +- {record['o_goal_std']:.2f}, "
+        f"default-shaped return {record['default_return_mean']:.2f} +- "
+        f"{record['default_return_std']:.2f} over {record['n_episodes']} fresh episodes; "
+        f"objective ({record['direction']}) = {record['objective_value']:.4g}; record: {path}"
+    )
+
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+
+@hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="config")
+def main(cfg: DictConfig) -> float:
+    """Hydra entry point; returns the objective value (the sweeper's raw value)."""
+    config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
+    hydra_cfg = HydraConfig.get()
+    output_dir = Path(hydra_cfg.runtime.output_dir)
+    record = run(config, output_dir, list(hydra_cfg.overrides.task))
+    log.info(summary(record, output_dir / RECORD_NAME))
+    return float(record["objective_value"])

@@ -1,0 +1,490 @@
+"""Typed, frozen run specification built once from the composed Hydra config.
+
+The config is never mutated: every derived value (gamma from 1-gamma, step counts scaled by the
+budget, evaluation reset seeds) is computed here into a separate `RunSpec`, and both are logged.
+All user-input validation happens here, before any environment or trainer is built, and every
+error names the offending key and the allowed values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
+
+from hpo_rs.objectives import Direction
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid; the message names the key and what is allowed."""
+
+
+# --------------------------------------------------------------------------------------------
+# Generic mapping -> frozen dataclass conversion (one place for unknown-key and type errors).
+# --------------------------------------------------------------------------------------------
+
+
+def _coerce(value: Any, annotation: Any, key: str) -> Any:
+    """Convert a plain config value to `annotation`, or raise ConfigError naming `key`."""
+    origin = get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
+        options = get_args(annotation)
+        if value is None and type(None) in options:
+            return None
+        errors = []
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return _coerce(value, option, key)
+            except ConfigError as err:
+                errors.append(str(err))
+        raise ConfigError(errors[0] if errors else f"`{key}`: invalid value {value!r}")
+    if origin is Literal:
+        allowed = get_args(annotation)
+        if value not in allowed:
+            raise ConfigError(f"`{key}` is {value!r}; allowed values: {', '.join(map(str, allowed))}")
+        return value
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"`{key}` must be a list, got {value!r}")
+        (item_type, _ellipsis) = get_args(annotation)
+        return tuple(_coerce(v, item_type, f"{key}[{i}]") for i, v in enumerate(value))
+    if origin is Mapping or origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"`{key}` must be a mapping, got {value!r}")
+        key_type, value_type = get_args(annotation)
+        return types.MappingProxyType(
+            {_coerce(k, key_type, key): _coerce(v, value_type, f"{key}.{k}") for k, v in value.items()}
+        )
+    if isinstance(annotation, type) and issubclass(annotation, enum.Enum):
+        allowed = [m.value for m in annotation]
+        if value not in allowed:
+            raise ConfigError(f"`{key}` is {value!r}; allowed values: {', '.join(map(str, allowed))}")
+        return annotation(value)
+    if dataclasses.is_dataclass(annotation):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"`{key}` must be a mapping, got {value!r}")
+        return from_mapping(typing.cast(type[Any], annotation), value, key)
+    if annotation is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"`{key}` must be true or false, got {value!r}")
+        return value
+    if annotation is int:
+        if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
+            raise ConfigError(f"`{key}` must be an integer, got {value!r}")
+        return int(value)
+    if annotation is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"`{key}` must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"`{key}` must be finite, got {value!r}")
+        return float(value)
+    if annotation is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"`{key}` must be a string, got {value!r}")
+        return value
+    return value
+
+
+def from_mapping(cls: type[T], mapping: Mapping[str, Any], prefix: str) -> T:
+    """Build the frozen dataclass `cls` from a plain mapping, rejecting unknown keys.
+
+    Args:
+        cls: a dataclass type whose fields name the allowed keys.
+        mapping: plain values (as from `OmegaConf.to_container(resolve=True)`).
+        prefix: the dotted config path of `mapping`, used in error messages.
+
+    Raises:
+        ConfigError: on an unknown or missing key, or a value of the wrong type.
+    """
+    assert dataclasses.is_dataclass(cls)
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(mapping) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {', '.join(f'`{prefix}.{k}`' for k in unknown)}; "
+            f"allowed keys: {', '.join(sorted(fields))}"
+        )
+    kwargs: dict[str, Any] = {}
+    for name, f in fields.items():
+        if name not in mapping:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ConfigError(f"missing required key `{prefix}.{name}`")
+            continue
+        kwargs[name] = _coerce(mapping[name], hints[name], f"{prefix}.{name}")
+    return cls(**kwargs)
+
+
+def _check(condition: bool, message: str) -> None:
+    if not condition:
+        raise ConfigError(message)
+
+
+# --------------------------------------------------------------------------------------------
+# The discount convention: searched and stored as 1 - gamma.
+# --------------------------------------------------------------------------------------------
+
+
+def gamma_from_one_minus(one_minus_gamma: float) -> float:
+    """Discount factor from its complement; the search space holds 1-gamma on a log scale.
+
+    Raises:
+        ConfigError: unless 0 < 1-gamma < 1.
+    """
+    _check(
+        0.0 < one_minus_gamma < 1.0,
+        f"`algo.one_minus_gamma` ({one_minus_gamma}) must lie in (0, 1); gamma = 1 - it",
+    )
+    return 1.0 - one_minus_gamma
+
+
+def one_minus_from_gamma(gamma: float) -> float:
+    """Inverse of `gamma_from_one_minus`, for presets written with gamma itself."""
+    return 1.0 - gamma
+
+
+# --------------------------------------------------------------------------------------------
+# Spec dataclasses
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RewardSpec:
+    """Reward shaping: weights per term, their allowed ranges and the reward scale alpha."""
+
+    weights: Mapping[str, float]
+    ranges: Mapping[str, tuple[float, ...]]
+    scale: float = 1.0  # alpha; multiplies the whole shaped reward
+
+
+@dataclass(frozen=True)
+class TaskObjectiveSpec:
+    """The environment's sparse task objective o_goal and its direction."""
+
+    name: str
+    direction: Direction
+    time_limit: int = 1000  # LunarLander: landing time of an episode that never came to rest
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """One environment, with its reward shape and task objective."""
+
+    name: str
+    trainer: str  # trainer adapter family: sbx | brax
+    id: str  # upstream id (Gymnasium id, Brax env name, robosuite env name)
+    max_episode_steps: int
+    reward: RewardSpec
+    task_objective: TaskObjectiveSpec
+
+
+@dataclass(frozen=True)
+class PpoHyperparameters:
+    """PPO as searched by the study (protocol.md section 3); names are SB3's."""
+
+    learning_rate: float
+    one_minus_gamma: float
+    gae_lambda: float
+    clip_range: float
+    ent_coef: float
+    vf_coef: float
+    batch_size: int
+    n_steps: int
+    n_epochs: int
+    n_envs: int = 1
+    max_grad_norm: float = 0.5
+    normalize_advantage: bool = True
+    net_arch: tuple[int, ...] = (64, 64)
+    training_steps: int = 1_000_000  # the baseline's (= paper budget's maximum) steps
+    eval_every_steps: int = 80_000
+
+    @property
+    def rollout_steps(self) -> int:
+        """Env steps per PPO rollout: the granularity at which PPO can stop."""
+        return self.n_steps * self.n_envs
+
+
+@dataclass(frozen=True)
+class SacHyperparameters:
+    """SAC as searched by the study (protocol.md section 3); names are SB3's."""
+
+    learning_rate: float
+    one_minus_gamma: float
+    tau: float
+    batch_size: int
+    n_envs: int = 1
+    train_freq: int = 1
+    gradient_steps: int = 1
+    learning_starts: int = 10_000
+    buffer_size: int = 1_000_000
+    ent_coef: str = "auto"
+    net_arch: tuple[int, ...] = (256, 256)
+    training_steps: int = 500_000
+    eval_every_steps: int = 25_000
+
+    @property
+    def rollout_steps(self) -> int:
+        """Env steps per collection step (one step of every env)."""
+        return self.n_envs
+
+
+Hyperparameters = PpoHyperparameters | SacHyperparameters
+HYPERPARAMETER_TYPES: dict[str, type[PpoHyperparameters] | type[SacHyperparameters]] = {
+    "ppo": PpoHyperparameters,
+    "sac": SacHyperparameters,
+}
+
+
+@dataclass(frozen=True)
+class AlgoSpec:
+    """Algorithm name plus its typed hyperparameters (with derived values as properties)."""
+
+    name: str
+    hyperparameters: Hyperparameters
+
+    @property
+    def gamma(self) -> float:
+        """Discount derived from the searched 1-gamma."""
+        return gamma_from_one_minus(self.hyperparameters.one_minus_gamma)
+
+
+@dataclass(frozen=True)
+class ObjectiveSpec:
+    """Scalarisation of o_goal over evaluation episodes: single (mean) or multi (mean and std)."""
+
+    name: str
+    mean_weight: float = 1.0
+    std_weight: float = 0.0
+
+
+@dataclass(frozen=True)
+class EvaluationSpec:
+    """Periodic and final evaluation of the policy on the canonical environment."""
+
+    every_steps: int
+    n_episodes: int
+    final_n_episodes: int
+    select: Literal["best", "last"] = "best"
+    n_envs: int = 16  # parallel evaluation envs; inference is batched over them
+    eval_seeds: tuple[int, ...] = ()  # reset seeds of the periodic evaluations
+    final_seeds: tuple[int, ...] = ()  # fresh reset seeds for re-evaluating the selection
+
+
+@dataclass(frozen=True)
+class BudgetConfig:
+    """The `budget` config group as written (scales are resolved into the RunSpec)."""
+
+    name: str
+    step_scale: Mapping[str, float] = field(default_factory=lambda: {"default": 1.0})
+    eval_episodes: int = 128
+    final_eval_episodes: int = 128
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """The `evaluation` config section as written."""
+
+    select: Literal["best", "last"] = "best"
+    n_envs: int = 16
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one training job needs, typed, validated and frozen."""
+
+    env: EnvSpec
+    algo: AlgoSpec
+    objective: ObjectiveSpec
+    evaluation: EvaluationSpec
+    budget_name: str
+    budget_steps: int  # the fidelity: training env steps of this run
+    max_budget_steps: int  # the budget's maximum (full-budget) steps
+    step_scale: float  # budget scale applied to the baseline's step counts
+    seed: int
+    baseline: str
+
+
+# --------------------------------------------------------------------------------------------
+# Validation and derivation
+# --------------------------------------------------------------------------------------------
+
+_KNOWN_TRAINERS = ("sbx",)
+
+
+def _validate_reward(reward: RewardSpec, env: str) -> None:
+    allowed = sorted(reward.ranges)
+    unknown = sorted(set(reward.weights) - set(reward.ranges))
+    _check(
+        not unknown,
+        f"unknown reward term(s) {unknown} for env `{env}`; allowed terms: {', '.join(allowed)}",
+    )
+    for term, bounds in reward.ranges.items():
+        _check(term in reward.weights, f"missing reward weight `env.reward.weights.{term}`")
+        _check(len(bounds) == 2 and bounds[0] <= bounds[1], f"`env.reward.ranges.{term}` must be [low, high]")
+        low, high = bounds
+        value = reward.weights[term]
+        _check(
+            low <= value <= high,
+            f"`env.reward.weights.{term}` ({value}) lies outside its range [{low}, {high}]",
+        )
+    _check(reward.scale > 0, f"`env.reward.scale` ({reward.scale}) must be > 0")
+
+
+def _validate_hyperparameters(hp: Hyperparameters) -> None:
+    _check(hp.learning_rate > 0, f"`algo.learning_rate` ({hp.learning_rate}) must be > 0")
+    gamma_from_one_minus(hp.one_minus_gamma)
+    _check(hp.batch_size >= 1, f"`algo.batch_size` ({hp.batch_size}) must be >= 1")
+    _check(hp.n_envs >= 1, f"`algo.n_envs` ({hp.n_envs}) must be >= 1")
+    _check(hp.training_steps >= 1, f"`algo.training_steps` ({hp.training_steps}) must be >= 1")
+    _check(hp.eval_every_steps >= 1, f"`algo.eval_every_steps` ({hp.eval_every_steps}) must be >= 1")
+    if isinstance(hp, PpoHyperparameters):
+        _check(0.0 <= hp.gae_lambda <= 1.0, f"`algo.gae_lambda` ({hp.gae_lambda}) must be in [0, 1]")
+        _check(hp.clip_range > 0, f"`algo.clip_range` ({hp.clip_range}) must be > 0")
+        _check(hp.ent_coef >= 0, f"`algo.ent_coef` ({hp.ent_coef}) must be >= 0")
+        _check(hp.vf_coef >= 0, f"`algo.vf_coef` ({hp.vf_coef}) must be >= 0")
+        _check(hp.n_epochs >= 1, f"`algo.n_epochs` ({hp.n_epochs}) must be >= 1")
+        # SB3 only warns and then trains on a truncated last mini-batch; we refuse instead.
+        _check(
+            hp.rollout_steps % hp.batch_size == 0,
+            f"`algo.batch_size` ({hp.batch_size}) must divide the rollout "
+            f"`algo.n_steps * algo.n_envs` ({hp.rollout_steps})",
+        )
+    else:
+        _check(0.0 < hp.tau <= 1.0, f"`algo.tau` ({hp.tau}) must be in (0, 1]")
+        _check(hp.train_freq >= 1, f"`algo.train_freq` ({hp.train_freq}) must be >= 1")
+        _check(hp.gradient_steps >= 1, f"`algo.gradient_steps` ({hp.gradient_steps}) must be >= 1")
+        _check(hp.buffer_size >= hp.batch_size, "`algo.buffer_size` must be >= `algo.batch_size`")
+
+
+def resolve_step_scale(step_scale: Mapping[str, float], env: str, algo: str, budget: str) -> float:
+    """The budget's scale for (env, algo): the most specific of `<env>_<algo>`, `<algo>`, `default`.
+
+    Raises:
+        ConfigError: if no key applies or the scale is not in (0, 1].
+    """
+    for key in (f"{env}_{algo}", algo, "default"):
+        if key in step_scale:
+            scale = step_scale[key]
+            _check(0 < scale <= 1, f"`budget.step_scale.{key}` ({scale}) must be in (0, 1]")
+            return scale
+    raise ConfigError(
+        f"budget `{budget}` has no `budget.step_scale` for {env}_{algo}; "
+        f"give one of `{env}_{algo}`, `{algo}` or `default` (has: {', '.join(step_scale)})"
+    )
+
+
+def _scaled(steps: int, scale: float) -> int:
+    return max(1, round(steps * scale))
+
+
+def scale_hyperparameters(hp: Hyperparameters, scale: float) -> Hyperparameters:
+    """Scale every step count of the baseline by the budget (learning starts, eval interval)."""
+    if scale == 1.0:
+        return hp
+    changes: dict[str, int] = {
+        "training_steps": _scaled(hp.training_steps, scale),
+        "eval_every_steps": _scaled(hp.eval_every_steps, scale),
+    }
+    if isinstance(hp, SacHyperparameters):
+        changes["learning_starts"] = _scaled(hp.learning_starts, scale)
+    return dataclasses.replace(hp, **changes)
+
+
+def derive_seeds(seed: int, purpose: int, n: int) -> tuple[int, ...]:
+    """`n` reset seeds derived from the training seed; `purpose` separates independent streams."""
+    import numpy as np
+
+    state = np.random.SeedSequence([seed, purpose]).generate_state(n, dtype=np.uint32)
+    return tuple(int(s) for s in state)
+
+
+EVAL_SEED_STREAM = 1  # periodic evaluations: the same episodes for every checkpoint
+FINAL_SEED_STREAM = 2  # re-evaluation of the selected checkpoint: fresh episodes
+
+
+def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
+    """Validate the resolved config (a plain mapping) and derive the frozen run spec.
+
+    Args:
+        cfg: `OmegaConf.to_container(cfg, resolve=True)` of the composed config.
+
+    Raises:
+        ConfigError: for any invalid value, naming the key and the allowed values.
+    """
+    known = {"env", "algo", "baseline", "objective", "budget", "search", "evaluation", "seed", "budget_steps"}
+    unknown = sorted(set(cfg) - known)
+    _check(not unknown, f"unknown top-level key(s) {unknown}; allowed: {', '.join(sorted(known))}")
+
+    env_cfg = dict(cfg["env"])
+    env = from_mapping(EnvSpec, env_cfg, "env")
+    _check(env.trainer in _KNOWN_TRAINERS, f"`env.trainer` is {env.trainer!r}; allowed: {_KNOWN_TRAINERS}")
+    _check(env.max_episode_steps >= 1, "`env.max_episode_steps` must be >= 1")
+    _validate_reward(env.reward, env.name)
+
+    algo_cfg = dict(cfg["algo"])
+    algo_name = algo_cfg.pop("name", None)
+    _check(
+        algo_name in HYPERPARAMETER_TYPES,
+        f"`algo.name` is {algo_name!r}; allowed: {', '.join(HYPERPARAMETER_TYPES)}",
+    )
+    hp = from_mapping(HYPERPARAMETER_TYPES[algo_name], algo_cfg, "algo")
+    _validate_hyperparameters(hp)
+
+    budget = from_mapping(BudgetConfig, cfg["budget"], "budget")
+    scale = resolve_step_scale(budget.step_scale, env.name, algo_name, budget.name)
+    hp = scale_hyperparameters(hp, scale)
+    max_steps = hp.training_steps
+
+    raw_steps = cfg.get("budget_steps")
+    budget_steps = max_steps if raw_steps is None else _coerce(raw_steps, int, "budget_steps")
+    _check(
+        1 <= budget_steps <= max_steps,
+        f"`budget_steps` ({budget_steps}) must be in [1, {max_steps}] (the `{budget.name}` budget's maximum)",
+    )
+    _check(
+        budget_steps >= hp.eval_every_steps,
+        f"`budget_steps` ({budget_steps}) is below one evaluation interval "
+        f"`algo.eval_every_steps` ({hp.eval_every_steps} at the `{budget.name}` budget)",
+    )
+    for key, n in (("eval_episodes", budget.eval_episodes), ("final_eval_episodes", budget.final_eval_episodes)):
+        _check(n >= 1, f"`budget.{key}` ({n}) must be >= 1 (episodes per evaluation)")
+
+    objective = from_mapping(ObjectiveSpec, cfg["objective"], "objective")
+    _check(objective.mean_weight > 0, "`objective.mean_weight` must be > 0")
+    _check(objective.std_weight >= 0, "`objective.std_weight` must be >= 0")
+
+    eval_cfg = from_mapping(EvaluationConfig, cfg.get("evaluation", {}), "evaluation")
+    _check(eval_cfg.n_envs >= 1, f"`evaluation.n_envs` ({eval_cfg.n_envs}) must be >= 1")
+    seed = _coerce(cfg["seed"], int, "seed")
+    _check(seed >= 0, f"`seed` ({seed}) must be >= 0")
+    evaluation = EvaluationSpec(
+        every_steps=hp.eval_every_steps,
+        n_episodes=budget.eval_episodes,
+        final_n_episodes=budget.final_eval_episodes,
+        select=eval_cfg.select,
+        n_envs=eval_cfg.n_envs,
+        eval_seeds=derive_seeds(seed, EVAL_SEED_STREAM, budget.eval_episodes),
+        final_seeds=derive_seeds(seed, FINAL_SEED_STREAM, budget.final_eval_episodes),
+    )
+    baseline = cfg["baseline"]["name"] if isinstance(cfg.get("baseline"), Mapping) else "paper"
+    return RunSpec(
+        env=env,
+        algo=AlgoSpec(name=algo_name, hyperparameters=hp),
+        objective=objective,
+        evaluation=evaluation,
+        budget_name=budget.name,
+        budget_steps=budget_steps,
+        max_budget_steps=max_steps,
+        step_scale=scale,
+        seed=seed,
+        baseline=str(baseline),
+    )
