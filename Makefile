@@ -48,7 +48,7 @@ type: install  ## mypy (strict) on hpo_rs, analysis, launchers
 	$(VENV)/bin/mypy
 
 bench: install  ## Benchmarks: ratios measured side by side in one run
-	$(PY) -m benchmarks
+	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/run.py $(BENCH_ARGS)
 
 clean:  ## Remove caches and run outputs (keeps .venv)
 	rm -rf .pytest_cache .mypy_cache .ruff_cache outputs multirun

@@ -1,0 +1,1 @@
+"""Analysis of tidy result tables: statistics, tables and figures."""

@@ -1,0 +1,1 @@
+"""hpo-rs: combined optimisation of RL hyperparameters and reward shape."""

@@ -1,7 +1,7 @@
 """Batched evaluation of a policy over many seeded episodes on a pool of environments.
 
-Episode i runs on env i % P with reset seed `seeds[i]`, so results do not depend on timing and
-every checkpoint of a training sees the same episodes. Inference is one batched call per step
+Episode i runs with reset seed `seeds[i]` on whichever of the P envs frees up first, so results
+do not depend on the pool size and every checkpoint of a training sees the same episodes. Inference is one batched call per step
 over all P envs; finished envs keep their last observation as padding so the batch shape (and
 with it the jitted policy) never changes.
 """
@@ -37,7 +37,9 @@ class EpisodeBatch:
         return int(self.o_goal.shape[0])
 
 
-def evaluate_episodes(policy: PolicyFn, envs: Sequence[gym.Env[Any, Any]], seeds: Sequence[int]) -> EpisodeBatch:
+def evaluate_episodes(
+    policy: PolicyFn, envs: Sequence[gym.Env[Any, Any]], seeds: Sequence[int]
+) -> EpisodeBatch:
     """Run `len(seeds)` episodes with deterministic `policy` on the env pool `envs`.
 
     Args:
@@ -50,16 +52,19 @@ def evaluate_episodes(policy: PolicyFn, envs: Sequence[gym.Env[Any, Any]], seeds
     """
     n = len(seeds)
     if n < 1 or not envs:
-        raise ValueError(f"need at least one episode and one env, got {n} episodes, {len(envs)} envs")
+        raise ValueError(
+            f"need at least one episode and one env, got {n} episodes, {len(envs)} envs"
+        )
     pool = envs[: min(len(envs), n)]
     o_goal = np.full(n, np.nan)
     returns = np.zeros(n)
     lengths = np.zeros(n, dtype=np.int64)
-    queue = [list(range(j, n, len(pool))) for j in range(len(pool))]
-    current = [q.pop(0) for q in queue]
+    # Episodes go to whichever env frees up first; an episode's outcome depends only on its
+    # reset seed (and the deterministic policy), not on the env object that runs it.
+    current = list(range(len(pool)))
+    next_episode = len(pool)
     active = [True] * len(pool)
-    first_obs = [env.reset(seed=int(seeds[i]))[0] for env, i in zip(pool, current, strict=True)]
-    obs = np.stack(first_obs)
+    obs = np.stack([env.reset(seed=int(seeds[i]))[0] for env, i in zip(pool, current, strict=True)])
     while any(active):
         actions = policy(obs)
         for j, env in enumerate(pool):
@@ -71,11 +76,12 @@ def evaluate_episodes(policy: PolicyFn, envs: Sequence[gym.Env[Any, Any]], seeds
             lengths[episode] += 1
             if terminated or truncated:
                 if O_GOAL_INFO_KEY not in info:
-                    raise KeyError(f"env {env} did not report info[{O_GOAL_INFO_KEY!r}] at episode end")
+                    raise KeyError(f"{env} did not report info[{O_GOAL_INFO_KEY!r}] at episode end")
                 o_goal[episode] = float(info[O_GOAL_INFO_KEY])
-                if queue[j]:
-                    current[j] = queue[j].pop(0)
-                    next_obs, _ = env.reset(seed=int(seeds[current[j]]))
+                if next_episode < n:
+                    current[j] = next_episode
+                    next_obs, _ = env.reset(seed=int(seeds[next_episode]))
+                    next_episode += 1
                 else:
                     active[j] = False
                     continue  # keep the last observation as padding

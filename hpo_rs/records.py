@@ -25,8 +25,20 @@ from hpo_rs.spec import RunSpec
 RECORD_NAME = "run_record.json"
 SCHEMA_VERSION = 1
 VERSIONED_PACKAGES = (
-    "hpo-rs", "sbx-rl", "stable-baselines3", "jax", "jaxlib", "flax", "gymnasium", "box2d",
-    "numpy", "hydra-core", "omegaconf", "brax", "mujoco", "robosuite",
+    "hpo-rs",
+    "sbx-rl",
+    "stable-baselines3",
+    "jax",
+    "jaxlib",
+    "flax",
+    "gymnasium",
+    "box2d",
+    "numpy",
+    "hydra-core",
+    "omegaconf",
+    "brax",
+    "mujoco",
+    "robosuite",
 )
 
 
@@ -45,10 +57,16 @@ def git_revision() -> str | None:
     """The code's git commit (with `-dirty` for uncommitted changes), or None outside git."""
     root = Path(__file__).resolve().parent.parent
     try:
-        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
-                             check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                               capture_output=True, text=True, check=True).stdout.strip()
+        sha = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return None
     return f"{sha}-dirty" if dirty else sha
@@ -89,8 +107,14 @@ def _point(point: EvalPoint, objective: Objective) -> dict[str, Any]:
     }
 
 
-def build_record(config: Mapping[str, Any], spec: RunSpec, objective: Objective, result: TrainResult,
-                 overrides: list[str], wall_s: float) -> dict[str, Any]:
+def build_record(
+    config: Mapping[str, Any],
+    spec: RunSpec,
+    objective: Objective,
+    result: TrainResult,
+    overrides: list[str],
+    wall_s: float,
+) -> dict[str, Any]:
     """The run record of a finished training (o_goal and returns from the fresh re-evaluation)."""
     final = _point(result.final, objective)
     return {
@@ -116,8 +140,12 @@ def build_record(config: Mapping[str, Any], spec: RunSpec, objective: Objective,
         "env_steps": result.env_steps,
         "wall_s": wall_s,
         "train_wall_s": result.wall_s,
-        "selected_checkpoint": {"index": result.selected_index, "rule": spec.evaluation.select,
-                                **_point(result.selected, objective)},
+        "eval_wall_s": result.eval_wall_s,
+        "selected_checkpoint": {
+            "index": result.selected_index,
+            "rule": spec.evaluation.select,
+            **_point(result.selected, objective),
+        },
         "final_evaluation": final,
         "evaluations": [_point(p, objective) for p in result.evaluations],
         "overrides": overrides,

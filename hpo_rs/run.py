@@ -21,8 +21,11 @@ log = logging.getLogger(__name__)
 
 def make_objective(spec: RunSpec) -> Objective:
     """The objective of `spec`: the env's task objective direction with the chosen weights."""
-    return Objective(direction=spec.env.task_objective.direction,
-                     mean_weight=spec.objective.mean_weight, std_weight=spec.objective.std_weight)
+    return Objective(
+        direction=spec.env.task_objective.direction,
+        mean_weight=spec.objective.mean_weight,
+        std_weight=spec.objective.std_weight,
+    )
 
 
 def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[str, Any]:

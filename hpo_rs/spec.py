@@ -31,67 +31,77 @@ class ConfigError(ValueError):
 # --------------------------------------------------------------------------------------------
 
 
+def _coerce_union(value: Any, annotation: Any, key: str) -> Any:
+    options = [o for o in get_args(annotation) if o is not type(None)]
+    if value is None and len(options) < len(get_args(annotation)):
+        return None
+    errors = []
+    for option in options:
+        try:
+            return _coerce(value, option, key)
+        except ConfigError as err:
+            errors.append(str(err))
+    raise ConfigError(errors[0] if errors else f"`{key}`: invalid value {value!r}")
+
+
+def _coerce_choice(value: Any, allowed: tuple[Any, ...], key: str) -> Any:
+    if value not in allowed:
+        raise ConfigError(f"`{key}` is {value!r}; allowed values: {', '.join(map(str, allowed))}")
+    return value
+
+
+def _coerce_tuple(value: Any, annotation: Any, key: str) -> Any:
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"`{key}` must be a list, got {value!r}")
+    item_type = get_args(annotation)[0]
+    return tuple(_coerce(v, item_type, f"{key}[{i}]") for i, v in enumerate(value))
+
+
+def _coerce_mapping(value: Any, annotation: Any, key: str) -> Any:
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"`{key}` must be a mapping, got {value!r}")
+    key_type, value_type = get_args(annotation)
+    return types.MappingProxyType(
+        {_coerce(k, key_type, key): _coerce(v, value_type, f"{key}.{k}") for k, v in value.items()}
+    )
+
+
+def _coerce_scalar(value: Any, annotation: Any, key: str) -> Any:
+    if annotation is bool:
+        ok = isinstance(value, bool)
+        expected = "true or false"
+    elif annotation is int:
+        ok = isinstance(value, int | float) and not isinstance(value, bool) and value == int(value)
+        expected = "an integer"
+    elif annotation is float:
+        ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+        expected = "a finite number"
+    else:
+        ok = isinstance(value, annotation)
+        expected = f"of type {annotation.__name__}"
+    if not ok:
+        raise ConfigError(f"`{key}` must be {expected}, got {value!r}")
+    return annotation(value)
+
+
 def _coerce(value: Any, annotation: Any, key: str) -> Any:
     """Convert a plain config value to `annotation`, or raise ConfigError naming `key`."""
     origin = get_origin(annotation)
     if origin in (typing.Union, types.UnionType):
-        options = get_args(annotation)
-        if value is None and type(None) in options:
-            return None
-        errors = []
-        for option in options:
-            if option is type(None):
-                continue
-            try:
-                return _coerce(value, option, key)
-            except ConfigError as err:
-                errors.append(str(err))
-        raise ConfigError(errors[0] if errors else f"`{key}`: invalid value {value!r}")
+        return _coerce_union(value, annotation, key)
     if origin is Literal:
-        allowed = get_args(annotation)
-        if value not in allowed:
-            raise ConfigError(f"`{key}` is {value!r}; allowed values: {', '.join(map(str, allowed))}")
-        return value
+        return _coerce_choice(value, get_args(annotation), key)
     if origin is tuple:
-        if not isinstance(value, list | tuple):
-            raise ConfigError(f"`{key}` must be a list, got {value!r}")
-        (item_type, _ellipsis) = get_args(annotation)
-        return tuple(_coerce(v, item_type, f"{key}[{i}]") for i, v in enumerate(value))
-    if origin is Mapping or origin is dict:
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"`{key}` must be a mapping, got {value!r}")
-        key_type, value_type = get_args(annotation)
-        return types.MappingProxyType(
-            {_coerce(k, key_type, key): _coerce(v, value_type, f"{key}.{k}") for k, v in value.items()}
-        )
+        return _coerce_tuple(value, annotation, key)
+    if origin in (Mapping, dict):
+        return _coerce_mapping(value, annotation, key)
     if isinstance(annotation, type) and issubclass(annotation, enum.Enum):
-        allowed = [m.value for m in annotation]
-        if value not in allowed:
-            raise ConfigError(f"`{key}` is {value!r}; allowed values: {', '.join(map(str, allowed))}")
-        return annotation(value)
+        return annotation(_coerce_choice(value, tuple(m.value for m in annotation), key))
     if dataclasses.is_dataclass(annotation):
         if not isinstance(value, Mapping):
             raise ConfigError(f"`{key}` must be a mapping, got {value!r}")
         return from_mapping(typing.cast(type[Any], annotation), value, key)
-    if annotation is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"`{key}` must be true or false, got {value!r}")
-        return value
-    if annotation is int:
-        if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
-            raise ConfigError(f"`{key}` must be an integer, got {value!r}")
-        return int(value)
-    if annotation is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"`{key}` must be a number, got {value!r}")
-        if not math.isfinite(value):
-            raise ConfigError(f"`{key}` must be finite, got {value!r}")
-        return float(value)
-    if annotation is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"`{key}` must be a string, got {value!r}")
-        return value
-    return value
+    return _coerce_scalar(value, annotation, key)
 
 
 def from_mapping(cls: type[T], mapping: Mapping[str, Any], prefix: str) -> T:
@@ -274,7 +284,7 @@ class EvaluationSpec:
     n_episodes: int
     final_n_episodes: int
     select: Literal["best", "last"] = "best"
-    n_envs: int = 16  # parallel evaluation envs; inference is batched over them
+    n_envs: int = 32  # parallel evaluation envs; inference is batched over them
     eval_seeds: tuple[int, ...] = ()  # reset seeds of the periodic evaluations
     final_seeds: tuple[int, ...] = ()  # fresh reset seeds for re-evaluating the selection
 
@@ -294,7 +304,7 @@ class EvaluationConfig:
     """The `evaluation` config section as written."""
 
     select: Literal["best", "last"] = "best"
-    n_envs: int = 16
+    n_envs: int = 32
 
 
 @dataclass(frozen=True)
@@ -329,7 +339,10 @@ def _validate_reward(reward: RewardSpec, env: str) -> None:
     )
     for term, bounds in reward.ranges.items():
         _check(term in reward.weights, f"missing reward weight `env.reward.weights.{term}`")
-        _check(len(bounds) == 2 and bounds[0] <= bounds[1], f"`env.reward.ranges.{term}` must be [low, high]")
+        _check(
+            len(bounds) == 2 and bounds[0] <= bounds[1],
+            f"`env.reward.ranges.{term}` must be [low, high]",
+        )
         low, high = bounds
         value = reward.weights[term]
         _check(
@@ -345,9 +358,13 @@ def _validate_hyperparameters(hp: Hyperparameters) -> None:
     _check(hp.batch_size >= 1, f"`algo.batch_size` ({hp.batch_size}) must be >= 1")
     _check(hp.n_envs >= 1, f"`algo.n_envs` ({hp.n_envs}) must be >= 1")
     _check(hp.training_steps >= 1, f"`algo.training_steps` ({hp.training_steps}) must be >= 1")
-    _check(hp.eval_every_steps >= 1, f"`algo.eval_every_steps` ({hp.eval_every_steps}) must be >= 1")
+    _check(
+        hp.eval_every_steps >= 1, f"`algo.eval_every_steps` ({hp.eval_every_steps}) must be >= 1"
+    )
     if isinstance(hp, PpoHyperparameters):
-        _check(0.0 <= hp.gae_lambda <= 1.0, f"`algo.gae_lambda` ({hp.gae_lambda}) must be in [0, 1]")
+        _check(
+            0.0 <= hp.gae_lambda <= 1.0, f"`algo.gae_lambda` ({hp.gae_lambda}) must be in [0, 1]"
+        )
         _check(hp.clip_range > 0, f"`algo.clip_range` ({hp.clip_range}) must be > 0")
         _check(hp.ent_coef >= 0, f"`algo.ent_coef` ({hp.ent_coef}) must be >= 0")
         _check(hp.vf_coef >= 0, f"`algo.vf_coef` ({hp.vf_coef}) must be >= 0")
@@ -390,13 +407,16 @@ def scale_hyperparameters(hp: Hyperparameters, scale: float) -> Hyperparameters:
     """Scale every step count of the baseline by the budget (learning starts, eval interval)."""
     if scale == 1.0:
         return hp
-    changes: dict[str, int] = {
-        "training_steps": _scaled(hp.training_steps, scale),
-        "eval_every_steps": _scaled(hp.eval_every_steps, scale),
-    }
+    training_steps = _scaled(hp.training_steps, scale)
+    eval_every_steps = _scaled(hp.eval_every_steps, scale)
     if isinstance(hp, SacHyperparameters):
-        changes["learning_starts"] = _scaled(hp.learning_starts, scale)
-    return dataclasses.replace(hp, **changes)
+        return dataclasses.replace(
+            hp,
+            training_steps=training_steps,
+            eval_every_steps=eval_every_steps,
+            learning_starts=_scaled(hp.learning_starts, scale),
+        )
+    return dataclasses.replace(hp, training_steps=training_steps, eval_every_steps=eval_every_steps)
 
 
 def derive_seeds(seed: int, purpose: int, n: int) -> tuple[int, ...]:
@@ -420,13 +440,26 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
     Raises:
         ConfigError: for any invalid value, naming the key and the allowed values.
     """
-    known = {"env", "algo", "baseline", "objective", "budget", "search", "evaluation", "seed", "budget_steps"}
+    known = {
+        "env",
+        "algo",
+        "baseline",
+        "objective",
+        "budget",
+        "search",
+        "evaluation",
+        "seed",
+        "budget_steps",
+    }
     unknown = sorted(set(cfg) - known)
     _check(not unknown, f"unknown top-level key(s) {unknown}; allowed: {', '.join(sorted(known))}")
 
     env_cfg = dict(cfg["env"])
     env = from_mapping(EnvSpec, env_cfg, "env")
-    _check(env.trainer in _KNOWN_TRAINERS, f"`env.trainer` is {env.trainer!r}; allowed: {_KNOWN_TRAINERS}")
+    _check(
+        env.trainer in _KNOWN_TRAINERS,
+        f"`env.trainer` is {env.trainer!r}; allowed: {_KNOWN_TRAINERS}",
+    )
     _check(env.max_episode_steps >= 1, "`env.max_episode_steps` must be >= 1")
     _validate_reward(env.reward, env.name)
 
@@ -448,14 +481,18 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
     budget_steps = max_steps if raw_steps is None else _coerce(raw_steps, int, "budget_steps")
     _check(
         1 <= budget_steps <= max_steps,
-        f"`budget_steps` ({budget_steps}) must be in [1, {max_steps}] (the `{budget.name}` budget's maximum)",
+        f"`budget_steps` ({budget_steps}) must be in [1, {max_steps}] "
+        f"(the `{budget.name}` budget's maximum)",
     )
     _check(
         budget_steps >= hp.eval_every_steps,
         f"`budget_steps` ({budget_steps}) is below one evaluation interval "
         f"`algo.eval_every_steps` ({hp.eval_every_steps} at the `{budget.name}` budget)",
     )
-    for key, n in (("eval_episodes", budget.eval_episodes), ("final_eval_episodes", budget.final_eval_episodes)):
+    for key, n in (
+        ("eval_episodes", budget.eval_episodes),
+        ("final_eval_episodes", budget.final_eval_episodes),
+    ):
         _check(n >= 1, f"`budget.{key}` ({n}) must be >= 1 (episodes per evaluation)")
 
     objective = from_mapping(ObjectiveSpec, cfg["objective"], "objective")

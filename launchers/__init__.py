@@ -1,0 +1,1 @@
+"""How work is launched: the Hydra sweeper plugin(s) and the campaign driver."""

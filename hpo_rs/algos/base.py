@@ -28,6 +28,7 @@ class TrainResult:
     final: EvalPoint  # the selected checkpoint re-evaluated on fresh reset seeds
     env_steps: int  # env steps actually trained (may round up to the rollout size)
     wall_s: float
+    eval_wall_s: float = 0.0  # part of `wall_s` spent evaluating (periodic and final)
 
     @property
     def selected(self) -> EvalPoint:

@@ -26,7 +26,9 @@ log = logging.getLogger(__name__)
 SBX_ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"ppo": sbx.PPO, "sac": sbx.SAC}
 
 # Our fields that are no SBX constructor argument (mapped or used by the harness instead).
-_HARNESS_FIELDS = frozenset({"one_minus_gamma", "n_envs", "net_arch", "training_steps", "eval_every_steps"})
+_HARNESS_FIELDS = frozenset(
+    {"one_minus_gamma", "n_envs", "net_arch", "training_steps", "eval_every_steps"}
+)
 
 
 def to_sbx_kwargs(algo: AlgoSpec) -> dict[str, Any]:
@@ -56,9 +58,14 @@ class _PeriodicEvaluation(BaseCallback):
         assert self.model is not None
         point = self._evaluate(self.num_timesteps)
         self.points.append(point)
-        self.params.append(self.model.policy.actor_state.params)  # type: ignore[union-attr]
-        log.info("eval @ %d steps: objective %.4g (o_goal mean %.4g)", point.env_steps, point.value,
-                 float(point.episodes.o_goal.mean()))
+        jax_policy: Any = self.model.policy  # SBX policy: flax train states, not torch modules
+        self.params.append(jax_policy.actor_state.params)
+        log.info(
+            "eval @ %d steps: objective %.4g (o_goal mean %.4g)",
+            point.env_steps,
+            point.value,
+            float(point.episodes.o_goal.mean()),
+        )
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
@@ -82,35 +89,55 @@ class SbxTrainer:
             KeyError: for an algorithm SBX does not provide here.
         """
         if spec.algo.name not in SBX_ALGORITHMS:
-            raise KeyError(f"SBX has no `algo.name={spec.algo.name}` here; known: {', '.join(SBX_ALGORITHMS)}")
+            raise KeyError(
+                f"SBX has no `algo.name={spec.algo.name}` here; known: {', '.join(SBX_ALGORITHMS)}"
+            )
         start = time.perf_counter()
         hp = spec.algo.hyperparameters
         train_env = DummyVecEnv([partial(make_env, spec.env, reward="shaped")] * hp.n_envs)
-        pool_size = min(spec.evaluation.n_envs, max(spec.evaluation.n_episodes, spec.evaluation.final_n_episodes))
+        pool_size = min(
+            spec.evaluation.n_envs,
+            max(spec.evaluation.n_episodes, spec.evaluation.final_n_episodes),
+        )
         eval_envs = [make_env(spec.env, reward="canonical") for _ in range(pool_size)]
-        model = SBX_ALGORITHMS[spec.algo.name]("MlpPolicy", train_env, seed=spec.seed, verbose=0,
-                                              **to_sbx_kwargs(spec.algo))
+        model = SBX_ALGORITHMS[spec.algo.name](
+            "MlpPolicy", train_env, seed=spec.seed, verbose=0, **to_sbx_kwargs(spec.algo)
+        )
+
+        jax_policy: Any = model.policy  # an SBX (flax) policy; SB3's annotation says torch
 
         def policy(obs: npt.NDArray[Any]) -> npt.NDArray[Any]:
-            return np.asarray(model.policy.predict(obs, deterministic=True)[0])  # type: ignore[union-attr]
+            return np.asarray(jax_policy.predict(obs, deterministic=True)[0])
 
-        def evaluate(env_steps: int, seeds: tuple[int, ...] = spec.evaluation.eval_seeds) -> EvalPoint:
+        eval_wall_s = 0.0
+
+        def evaluate(
+            env_steps: int, seeds: tuple[int, ...] = spec.evaluation.eval_seeds
+        ) -> EvalPoint:
+            nonlocal eval_wall_s
+            eval_start = time.perf_counter()
             episodes = evaluate_episodes(policy, eval_envs, seeds)
-            return EvalPoint(env_steps=env_steps, episodes=episodes, value=objective(episodes.o_goal))
+            eval_wall_s += time.perf_counter() - eval_start
+            return EvalPoint(
+                env_steps=env_steps, episodes=episodes, value=objective(episodes.o_goal)
+            )
 
         callback = _PeriodicEvaluation(spec.evaluation.every_steps, evaluate)
         try:
             model.learn(total_timesteps=spec.budget_steps, callback=callback)
             points = tuple(callback.points)
             index = select_checkpoint(points, objective, spec.evaluation.select)
-            actor = model.policy.actor_state  # type: ignore[union-attr]
-            model.policy.actor_state = actor.replace(params=callback.params[index])  # type: ignore[union-attr]
+            jax_policy.actor_state = jax_policy.actor_state.replace(params=callback.params[index])
             final = evaluate(points[index].env_steps, spec.evaluation.final_seeds)
         finally:
             train_env.close()
             for env in eval_envs:
                 env.close()
-        return TrainResult(evaluations=points, selected_index=index, final=final,
-                           env_steps=int(model.num_timesteps), wall_s=time.perf_counter() - start)
-
-
+        return TrainResult(
+            evaluations=points,
+            selected_index=index,
+            final=final,
+            env_steps=int(model.num_timesteps),
+            wall_s=time.perf_counter() - start,
+            eval_wall_s=eval_wall_s,
+        )

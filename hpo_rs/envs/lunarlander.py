@@ -17,7 +17,12 @@ import numpy.typing as npt
 
 from hpo_rs.evaluation import O_GOAL_INFO_KEY
 
-SHAPING_SCALE: Mapping[str, float] = {"distance": -100.0, "velocity": -100.0, "tilt": -100.0, "legs": 10.0}
+SHAPING_SCALE: Mapping[str, float] = {
+    "distance": -100.0,
+    "velocity": -100.0,
+    "tilt": -100.0,
+    "legs": 10.0,
+}
 """Upstream's factors on each shaping term; our weights are multipliers on them (1.0 = upstream)."""
 
 UPSTREAM_WEIGHTS: Mapping[str, float] = dict.fromkeys(SHAPING_SCALE, 1.0)
@@ -40,7 +45,7 @@ def lunar_potential(obs: npt.NDArray[Any], weights: Mapping[str, float]) -> floa
     return sum(SHAPING_SCALE[k] * weights[k] * v for k, v in terms.items())
 
 
-class ReweightedLunarShaping(gym.Wrapper[Any, Any, Any, Any]):
+class ReweightedLunarShaping(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """Replaces LunarLander's shaping term by a re-weighted one; other reward terms unchanged.
 
     The potential is recomputed from the float32 observation (upstream uses its float64 state),
@@ -49,10 +54,13 @@ class ReweightedLunarShaping(gym.Wrapper[Any, Any, Any, Any]):
     """
 
     def __init__(self, env: gym.Env[Any, Any], weights: Mapping[str, float]) -> None:
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(self, weights=dict(weights))
+        gym.Wrapper.__init__(self, env)
         unknown = sorted(set(weights) - set(SHAPING_SCALE))
         if unknown:
-            raise KeyError(f"unknown LunarLander reward terms {unknown}; allowed: {sorted(SHAPING_SCALE)}")
+            raise KeyError(
+                f"unknown LunarLander reward terms {unknown}; allowed: {sorted(SHAPING_SCALE)}"
+            )
         self._weights = {**UPSTREAM_WEIGHTS, **weights}
         self._prev_obs: npt.NDArray[Any] | None = None
 
@@ -70,7 +78,9 @@ class ReweightedLunarShaping(gym.Wrapper[Any, Any, Any, Any]):
         if not terminated:  # upstream overwrites the reward with +-100 on termination
             prev = self._prev_obs
             new_term = lunar_potential(obs, self._weights) - lunar_potential(prev, self._weights)
-            old_term = lunar_potential(obs, UPSTREAM_WEIGHTS) - lunar_potential(prev, UPSTREAM_WEIGHTS)
+            old_term = lunar_potential(obs, UPSTREAM_WEIGHTS) - lunar_potential(
+                prev, UPSTREAM_WEIGHTS
+            )
             reward = float(reward) + (new_term - old_term)
         self._prev_obs = obs
         return obs, reward, terminated, truncated, info
@@ -81,11 +91,12 @@ def landing_time(length: int, came_to_rest: bool, time_limit: int) -> int:
     return length if came_to_rest else time_limit
 
 
-class LandingTime(gym.Wrapper[Any, Any, Any, Any]):
+class LandingTime(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """Reports the landing time in `info["o_goal"]` (and `came_to_rest`) at every episode end."""
 
     def __init__(self, env: gym.Env[Any, Any], time_limit: int) -> None:
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(self, time_limit=time_limit)
+        gym.Wrapper.__init__(self, env)
         self._time_limit = time_limit
         self._length = 0
 
@@ -109,8 +120,9 @@ class LandingTime(gym.Wrapper[Any, Any, Any, Any]):
         return obs, reward, terminated, truncated, info
 
 
-def make_lunarlander(env_id: str, max_episode_steps: int, weights: Mapping[str, float] | None,
-                     time_limit: int) -> gym.Env[Any, Any]:
+def make_lunarlander(
+    env_id: str, max_episode_steps: int, weights: Mapping[str, float] | None, time_limit: int
+) -> gym.Env[Any, Any]:
     """LunarLander with shaping `weights` (None: upstream reward) and the landing-time report."""
     env: gym.Env[Any, Any] = gym.make(env_id, max_episode_steps=max_episode_steps)
     if weights is not None:

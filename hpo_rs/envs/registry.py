@@ -16,7 +16,9 @@ EnvFactory = Callable[[EnvSpec, Mapping[str, float] | None], gym.Env[Any, Any]]
 
 
 def _lunarlander(spec: EnvSpec, weights: Mapping[str, float] | None) -> gym.Env[Any, Any]:
-    return make_lunarlander(spec.id, spec.max_episode_steps, weights, spec.task_objective.time_limit)
+    return make_lunarlander(
+        spec.id, spec.max_episode_steps, weights, spec.task_objective.time_limit
+    )
 
 
 ENV_FACTORIES: dict[str, EnvFactory] = {"lunarlander": _lunarlander}
@@ -34,7 +36,9 @@ def make_env(spec: EnvSpec, *, reward: Literal["shaped", "canonical"]) -> gym.En
         KeyError: for an env name without a factory, listing the known ones.
     """
     if spec.name not in ENV_FACTORIES:
-        raise KeyError(f"no env factory for `env.name={spec.name}`; known: {', '.join(ENV_FACTORIES)}")
+        raise KeyError(
+            f"no env factory for `env.name={spec.name}`; known: {', '.join(ENV_FACTORIES)}"
+        )
     factory = ENV_FACTORIES[spec.name]
     if reward == "canonical":
         return factory(spec, None)

@@ -1,0 +1,1 @@
+"""hpo-rs sweepers for Hydra (DEHB, random search): registered from this namespace package."""

@@ -1,0 +1,122 @@
+"""Every config group option composes into a valid run spec; bad choices fail clearly."""
+
+from __future__ import annotations
+
+import itertools
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra.errors import ConfigCompositionException, MissingConfigException
+
+from hpo_rs.spec import build_run_spec
+
+ROOT = Path(__file__).resolve().parents[2]
+CONF = ROOT / "conf"
+
+
+def _options(group: str) -> list[str]:
+    return sorted(p.stem for p in (CONF / group).glob("*.yaml"))
+
+
+def test_groups_have_the_promised_options():
+    assert _options("env") == ["lunarlander"]
+    assert _options("algo") == ["ppo", "sac"]
+    assert _options("objective") == ["multi", "single"]
+    assert _options("budget") == ["paper", "small", "smoke"]
+    assert _options("baseline") == ["authors", "paper"]
+    assert (CONF / "hydra" / "launcher" / "local.yaml").is_file()
+
+
+COMBINATIONS = list(
+    itertools.product(
+        _options("env"),
+        _options("algo"),
+        _options("objective"),
+        _options("budget"),
+        _options("baseline"),
+    )
+)
+
+
+@pytest.mark.parametrize(("env", "algo", "objective", "budget", "baseline"), COMBINATIONS)
+def test_every_combination_composes_and_validates(
+    compose_config, env, algo, objective, budget, baseline
+):
+    cfg = compose_config(
+        f"env={env}",
+        f"algo={algo}",
+        f"objective={objective}",
+        f"budget={budget}",
+        f"baseline={baseline}",
+    )
+    spec = build_run_spec(cfg)
+    assert (
+        spec.env.name,
+        spec.algo.name,
+        spec.objective.name,
+        spec.budget_name,
+        spec.baseline,
+    ) == (env, algo, objective, budget, baseline)
+    assert spec.budget_steps == spec.max_budget_steps >= spec.evaluation.every_steps
+
+
+@pytest.mark.parametrize(
+    ("override", "group"),
+    [
+        ("env=mars", "env"),
+        ("algo=dqn", "algo"),
+        ("budget=huge", "budget"),
+        ("baseline=mine", "baseline"),
+    ],
+)
+def test_unknown_group_option_names_the_allowed_ones(compose_config, override, group):
+    with pytest.raises((ConfigCompositionException, MissingConfigException)) as err:
+        compose_config(override)
+    text = str(err.value)
+    assert group in text
+    for option in _options(group):
+        assert option in text
+
+
+def test_unknown_key_without_plus_is_rejected_by_hydra(compose_config):
+    with pytest.raises(ConfigCompositionException, match="fuel"):
+        compose_config("env.reward.weights.fuel=1.0")
+
+
+def test_no_machine_paths_in_config_or_code():
+    pattern = re.compile(r"/home/|/Users/|~/|/scratch/")
+    offenders = [
+        str(p)
+        for d in ("conf", "hpo_rs", "launchers", "analysis")
+        for p in (ROOT / d).rglob("*")
+        if p.suffix in {".py", ".yaml"} and pattern.search(p.read_text())
+    ]
+    assert offenders == []
+
+
+@pytest.mark.parametrize(
+    ("package", "forbidden"),
+    [
+        ("hpo_rs", ("launchers", "analysis", "hydra_plugins")),
+        ("analysis", ("hpo_rs", "launchers", "hydra_plugins")),
+        ("launchers", ("hpo_rs", "analysis")),
+    ],
+)
+def test_package_boundaries(package, forbidden):
+    pattern = re.compile(rf"^\s*(from|import)\s+({'|'.join(forbidden)})\b", re.MULTILINE)
+    offenders = [str(p) for p in (ROOT / package).rglob("*.py") if pattern.search(p.read_text())]
+    assert offenders == []
+
+
+def test_sweeper_plugin_namespace_is_discoverable_from_a_subprocess(tmp_path):
+    code = (
+        "from hydra.core.plugins import Plugins; import hydra_plugins, pkgutil; "
+        "print(sorted(m.name for m in pkgutil.iter_modules(hydra_plugins.__path__)))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True
+    )
+    assert "hpo_rs_sweeper" in out.stdout

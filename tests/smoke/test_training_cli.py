@@ -1,0 +1,126 @@
+"""Real SBX trainings of a few thousand steps through `python -m hpo_rs`, as a user runs them."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+RECORD_FIELDS = {
+    "config": dict,
+    "seed": int,
+    "budget_steps": int,
+    "evaluations": list,
+    "selected_checkpoint": dict,
+    "objective_value": float,
+    "direction": str,
+    "o_goal_mean": float,
+    "o_goal_std": float,
+    "default_return_mean": float,
+    "default_return_std": float,
+    "n_episodes": int,
+    "env_steps": int,
+    "wall_s": float,
+    "versions": dict,
+    "evaluation_seeds": list,
+    "final_evaluation_seeds": list,
+}
+
+
+def _run(tmp_path: Path, *overrides: str) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", "HYDRA_FULL_ERROR": "1"}
+    return subprocess.run(
+        [sys.executable, "-m", "hpo_rs", *overrides, f"hydra.run.dir={tmp_path / 'run'}"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
+
+
+def _check_record(path: Path, *, algo: str, n_evals_min: int) -> dict:
+    record = json.loads(path.read_text())
+    for name, kind in RECORD_FIELDS.items():
+        assert isinstance(record[name], kind), (name, record[name])
+    assert record["algorithm"] == algo and record["environment"] == "lunarlander"
+    assert record["direction"] == "minimize"
+    assert len(record["evaluations"]) >= n_evals_min
+    steps = [p["env_steps"] for p in record["evaluations"]]
+    assert steps == sorted(steps) and steps[-1] == record["env_steps"]
+    for point in record["evaluations"]:
+        assert all(0 < g <= 1000 for g in point["o_goal"])
+        assert (
+            len(point["o_goal"])
+            == point["n_episodes"]
+            == record["config"]["budget"]["eval_episodes"]
+        )
+    selected = record["selected_checkpoint"]
+    best = min(p["objective_value"] for p in record["evaluations"])
+    assert selected["objective_value"] == best  # paper protocol: best periodic evaluation
+    assert record["n_episodes"] == record["config"]["budget"]["final_eval_episodes"]
+    assert math.isclose(record["objective_value"], record["o_goal_mean"])  # single objective
+    assert record["versions"]["sbx-rl"] and record["versions"]["gymnasium"]
+    assert record["config"]["algo"]["name"] == algo
+    return record
+
+
+@pytest.mark.slow
+def test_ppo_training_writes_a_valid_run_record(tmp_path):
+    out = _run(
+        tmp_path,
+        "env=lunarlander",
+        "algo=ppo",
+        "budget=smoke",
+        "budget_steps=2048",
+        "algo.n_steps=256",
+        "algo.eval_every_steps=12000",
+        "seed=3",
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    record = _check_record(tmp_path / "run" / "run_record.json", algo="ppo", n_evals_min=2)
+    assert record["env_steps"] == 2048
+    assert "o_goal" in out.stdout + out.stderr  # the human summary
+
+
+@pytest.mark.slow
+def test_sac_training_writes_a_valid_run_record(tmp_path):
+    out = _run(
+        tmp_path,
+        "env=lunarlander",
+        "algo=sac",
+        "budget=smoke",
+        "budget_steps=400",
+        "algo.eval_every_steps=10000",
+        "objective=multi",
+        "budget.eval_episodes=3",
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    record = json.loads((tmp_path / "run" / "run_record.json").read_text())
+    assert record["objective"] == "multi"
+    # multi objective for a minimised o_goal: E + sigma over the fresh evaluation episodes
+    assert math.isclose(record["objective_value"], record["o_goal_mean"] + record["o_goal_std"])
+    assert len(record["evaluations"]) == 3  # 180, 360 and the end at 400
+    assert [p["env_steps"] for p in record["evaluations"]] == [180, 360, 400]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("algo.learning_rate=-1", "`algo.learning_rate` (-1.0) must be > 0"),
+        ("env=moon", "Could not find 'env/moon'"),
+    ],
+)
+def test_bad_input_fails_before_training_and_writes_no_record(tmp_path, override, message):
+    out = _run(tmp_path, "algo=sac", "budget=smoke", override)
+    assert out.returncode != 0
+    assert message in out.stderr
+    assert not (tmp_path / "run" / "run_record.json").exists()

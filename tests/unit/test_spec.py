@@ -1,0 +1,158 @@
+"""Run-spec derivation and every bad input, on composed real configs."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from hpo_rs.algos.sbx_trainer import to_sbx_kwargs
+from hpo_rs.spec import (
+    ConfigError,
+    PpoHyperparameters,
+    build_run_spec,
+    derive_seeds,
+    gamma_from_one_minus,
+    one_minus_from_gamma,
+    resolve_step_scale,
+)
+
+
+def test_gamma_conversion_round_trips():
+    assert gamma_from_one_minus(0.001) == pytest.approx(0.999)
+    assert one_minus_from_gamma(gamma_from_one_minus(0.17)) == pytest.approx(0.17)
+    for bad in (0.0, 1.0, -0.1):
+        with pytest.raises(ConfigError, match="one_minus_gamma"):
+            gamma_from_one_minus(bad)
+
+
+def test_paper_baselines(compose_config):
+    ppo = build_run_spec(compose_config("algo=ppo"))
+    assert ppo.algo.gamma == pytest.approx(0.999)
+    hp = ppo.algo.hyperparameters
+    assert isinstance(hp, PpoHyperparameters)
+    assert (hp.batch_size, hp.n_steps, hp.n_epochs, hp.n_envs, hp.gae_lambda) == (
+        64,
+        1024,
+        4,
+        1,
+        0.98,
+    )
+    assert ppo.budget_steps == 1_000_000 and ppo.evaluation.n_episodes == 128
+    sac = build_run_spec(compose_config("algo=sac"))
+    assert sac.algo.gamma == pytest.approx(0.99)
+    assert sac.budget_steps == 500_000 and sac.algo.hyperparameters.net_arch == (400, 300)
+
+
+def test_authors_baseline_is_one_override(compose_config):
+    spec = build_run_spec(compose_config("algo=ppo", "baseline=authors"))
+    assert spec.algo.hyperparameters.n_envs == 16 and spec.baseline == "authors"
+    # SAC has no authors' variant on LunarLander: same as the paper.
+    paper, authors = (
+        build_run_spec(compose_config("algo=sac", f"baseline={b}")) for b in ("paper", "authors")
+    )
+    assert paper.algo == authors.algo
+
+
+def test_smoke_budget_scales_every_step_count(compose_config):
+    sac = build_run_spec(compose_config("algo=sac", "budget=smoke"))
+    hp = sac.algo.hyperparameters
+    assert (sac.budget_steps, hp.learning_starts, sac.evaluation.every_steps) == (9000, 180, 450)
+    ppo = build_run_spec(compose_config("algo=ppo", "budget=smoke"))
+    assert (ppo.budget_steps, ppo.evaluation.every_steps) == (90_000, 7200)
+    assert sac.evaluation.n_episodes == 8 and sac.evaluation.final_n_episodes == 16
+
+
+def test_step_scale_lookup_order():
+    table = {"default": 0.5, "sac": 0.1, "ant_sac": 0.01}
+    assert resolve_step_scale(table, "ant", "sac", "b") == 0.01
+    assert resolve_step_scale(table, "lunarlander", "sac", "b") == 0.1
+    assert resolve_step_scale(table, "lunarlander", "ppo", "b") == 0.5
+    with pytest.raises(ConfigError, match=r"no `budget\.step_scale` for lunarlander_ppo"):
+        resolve_step_scale({"sac": 0.1}, "lunarlander", "ppo", "b")
+
+
+def test_config_is_not_mutated_and_seeds_are_derived(compose_config):
+    cfg = compose_config("algo=sac", "budget=smoke", "seed=7")
+    before = repr(cfg)
+    spec = build_run_spec(cfg)
+    assert repr(cfg) == before
+    assert cfg["algo"]["learning_starts"] == 10000  # the config keeps the baseline's value
+    assert spec.evaluation.eval_seeds == derive_seeds(7, 1, 8)
+    assert set(spec.evaluation.eval_seeds).isdisjoint(spec.evaluation.final_seeds)
+    assert (
+        build_run_spec(compose_config("algo=sac", "budget=smoke", "seed=8")).evaluation.eval_seeds
+        != spec.evaluation.eval_seeds
+    )
+
+
+def test_sbx_kwargs_map_names_once(compose_config):
+    spec = build_run_spec(compose_config("algo=ppo"))
+    kwargs = to_sbx_kwargs(spec.algo)
+    assert kwargs["gamma"] == pytest.approx(0.999)
+    assert kwargs["policy_kwargs"] == {"net_arch": [64, 64]}
+    assert "one_minus_gamma" not in kwargs and "training_steps" not in kwargs
+    assert {
+        "n_steps",
+        "batch_size",
+        "gae_lambda",
+        "clip_range",
+        "ent_coef",
+        "vf_coef",
+        "n_epochs",
+    } <= set(kwargs)
+    sac = to_sbx_kwargs(build_run_spec(compose_config("algo=sac")).algo)
+    assert (sac["tau"], sac["learning_starts"], sac["buffer_size"]) == (0.01, 10000, 1_000_000)
+    import sbx
+
+    for name in sac:
+        assert name in sbx.SAC.__init__.__code__.co_varnames, name
+    for name in kwargs:
+        assert name in sbx.PPO.__init__.__code__.co_varnames, name
+
+
+BAD_INPUTS = [
+    (
+        ["+env.reward.weights.fuel=1.0"],
+        r"unknown reward term\(s\) \['fuel'\].*allowed terms: distance, legs, tilt, velocity",
+    ),
+    (
+        ["env.reward.weights.distance=-1.0"],
+        r"`env.reward.weights.distance` \(-1.0\) lies outside its range \[0.0, 10.0\]",
+    ),
+    (["algo.learning_rate=-0.001"], r"`algo.learning_rate` \(-0.001\) must be > 0"),
+    (
+        ["algo=ppo", "algo.batch_size=100"],
+        r"`algo.batch_size` \(100\) must divide the rollout `algo.n_steps \* algo.n_envs` \(1024\)",
+    ),
+    (
+        ["budget=smoke", "budget_steps=100"],
+        r"`budget_steps` \(100\) is below one evaluation interval `algo.eval_every_steps` \(450",
+    ),
+    (["budget.eval_episodes=0"], r"`budget.eval_episodes` \(0\) must be >= 1"),
+    (["budget.final_eval_episodes=0"], r"`budget.final_eval_episodes` \(0\) must be >= 1"),
+    (["budget_steps=600000"], r"`budget_steps` \(600000\) must be in \[1, 500000\]"),
+    (
+        ["+algo.learning_rte=0.1"],
+        r"unknown key\(s\) `algo.learning_rte`; allowed keys: .*learning_rate",
+    ),
+    (["evaluation.select=worst"], r"`evaluation.select` is 'worst'; allowed values: best, last"),
+    (
+        ["env.task_objective.direction=up"],
+        r"`env.task_objective.direction` is 'up'; allowed values: maximize, minimize",
+    ),
+    (["algo.batch_size=1.5"], r"`algo.batch_size` must be an integer"),
+    (["algo.one_minus_gamma=0"], r"`algo.one_minus_gamma` \(0.0\) must lie in \(0, 1\)"),
+]
+
+
+@pytest.mark.parametrize(("overrides", "message"), BAD_INPUTS)
+def test_bad_input_is_a_clear_error(compose_config, overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        build_run_spec(compose_config(*overrides))
+
+
+def test_hyperparameter_dataclasses_are_frozen(compose_config):
+    spec = build_run_spec(compose_config())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.algo.hyperparameters.batch_size = 3  # type: ignore[misc]
