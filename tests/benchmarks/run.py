@@ -96,7 +96,7 @@ def bench_evaluation(n_episodes: int, n_envs: int) -> None:
         model, single, n_eval_episodes=min(n_envs, n_episodes), deterministic=True
     )  # warm jit
     start = time.perf_counter()
-    returns, lengths = evaluate_policy(
+    _returns, lengths = evaluate_policy(
         model, single, n_eval_episodes=n_episodes, deterministic=True, return_episode_rewards=True
     )
     theirs = time.perf_counter() - start
