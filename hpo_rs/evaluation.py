@@ -2,8 +2,8 @@
 
 Episode i runs with reset seed `seeds[i]` on whichever of the P envs frees up first, so results
 do not depend on the pool size and every checkpoint of a training sees the same episodes.
-Inference is one batched call per step over all P envs; finished envs keep their last observation as padding so the batch shape (and
-with it the jitted policy) never changes.
+Inference is one batched call per step over all P envs; finished envs keep their last
+observation as padding, so the batch shape (and with it the jitted policy) never changes.
 """
 
 from __future__ import annotations
