@@ -1,0 +1,168 @@
+"""The `python -m analysis tables|figures|report` commands.
+
+They are what `make tables`, `make figures` and `make report` run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.figures import boxplot_figures, incumbent_figures, landscape_figures
+from analysis.intervals import iqm_table
+from analysis.io import (
+    PUBLISHED_INCUMBENTS,
+    PUBLISHED_LANDSCAPES,
+    published_root,
+    read_evaluations,
+    read_incumbents,
+    read_landscape,
+)
+from analysis.stats import GROUPINGS
+from analysis.tables import (
+    best_configurations,
+    column_tests,
+    render_latex,
+    render_markdown,
+    render_plain,
+    scaling_table,
+)
+
+log = logging.getLogger("analysis")
+
+
+def _write(path: Path, text: str) -> None:
+    """Write atomically: a reader sees the old file or the whole new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "w") as handle:
+        handle.write(text)
+    Path(tmp).replace(path)
+
+
+def _write_table(
+    table: pd.DataFrame, out: Path, name: str, markdown: str | None = None, latex: str | None = None
+) -> list[Path]:
+    paths = [out / f"{name}.csv", out / f"{name}.md", out / f"{name}.tex"]
+    _write(paths[0], table.to_csv(index=False))
+    _write(paths[1], markdown if markdown is not None else render_plain(table, "md"))
+    _write(paths[2], latex if latex is not None else render_plain(table, "tex"))
+    return paths
+
+
+def write_tables(
+    evaluations: Path, out: Path, grouping: str, decimals: int, reps: int, seed: int
+) -> list[Path]:
+    """Every table of the paper (and the interval table beyond it) into `out`."""
+    df = read_evaluations(evaluations)
+    log.info("read %d evaluation trainings from %s", len(df), evaluations)
+    paths: list[Path] = []
+    lme_parts = []
+    for metric, name in (("o_goal", "task_performance"), ("default_return", "default_shaped")):
+        perf, lme = column_tests(df, metric, grouping, decimals)
+        lme_parts.append(lme)
+        paths += _write_table(
+            perf, out, name, render_markdown(perf, decimals), render_latex(perf, decimals)
+        )
+    paths += _write_table(pd.concat(lme_parts, ignore_index=True), out, "lme")
+    paths += _write_table(best_configurations(df), out, "best_configurations")
+    scaling = scaling_table(df)
+    if scaling is None:
+        log.info("no `scaling` column in the input: no explicit vs implicit scaling table")
+    else:
+        paths += _write_table(scaling, out, "scaling")
+    paths += _write_table(
+        iqm_table(df, reps=reps, seed=seed), out, "iqm_probability_of_improvement"
+    )
+    return paths
+
+
+def write_figures(evaluations: Path, out: Path) -> list[Path]:
+    """Boxplots from the evaluations; incumbent curves and landscapes where the data have them."""
+    out.mkdir(parents=True, exist_ok=True)
+    df = read_evaluations(evaluations)
+    paths = boxplot_figures(df, out)
+    root = published_root(evaluations)
+    incumbents = (root / PUBLISHED_INCUMBENTS) if root else (evaluations.parent / "incumbents.csv")
+    if incumbents.is_file():
+        paths += incumbent_figures(read_incumbents(incumbents), out)
+    landscape_dir = (root / PUBLISHED_LANDSCAPES) if root else (evaluations.parent / "landscapes")
+    if landscape_dir.is_dir():
+        grids = {p.stem: read_landscape(p) for p in sorted(landscape_dir.glob("*.csv"))}
+        paths += landscape_figures(grids, out)
+    return paths
+
+
+def write_report(tables: Path, figures: Path, out: Path) -> Path:
+    """A one-page Markdown report with the tables and figures embedded."""
+    parts = ["# hpo-rs results\n"]
+    for name, title in (
+        ("task_performance", "Task performance (median of run medians; std in parentheses)"),
+        ("default_shaped", "Default-shaped return"),
+        ("best_configurations", "Best configurations"),
+        (
+            "iqm_probability_of_improvement",
+            "IQM (95% CI) and probability of improvement of dehb/dehb",
+        ),
+    ):
+        path = tables / f"{name}.md"
+        if path.is_file():
+            parts.append(f"## {title}\n\n{path.read_text()}\n")
+    for png in sorted(figures.glob("*.png")):
+        parts.append(f"![{png.stem}]({os.path.relpath(png, out.parent)})\n")
+    _write(out, "\n".join(parts))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the command line and run one command."""
+    parser = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in ("tables", "figures", "report"):
+        p = sub.add_parser(name)
+        p.add_argument(
+            "--input",
+            type=Path,
+            required=True,
+            help="evaluation table (CSV) or a folder holding one",
+        )
+        p.add_argument(
+            "--out", type=Path, required=True, help="output folder (report: output file)"
+        )
+        if name == "tables":
+            p.add_argument(
+                "--grouping",
+                choices=GROUPINGS,
+                default="run",
+                help="random-intercept groups: one per optimisation run (default), "
+                "or the paper's labels shared across experiments",
+            )
+            p.add_argument(
+                "--decimals",
+                type=int,
+                default=0,
+                help="rounding of medians when choosing the best cell",
+            )
+            p.add_argument("--bootstrap-reps", type=int, default=1000)
+            p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
+        if name == "report":
+            p.add_argument("--figures", type=Path, required=True)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    start = time.perf_counter()
+    if args.command == "tables":
+        paths = write_tables(
+            args.input, args.out, args.grouping, args.decimals, args.bootstrap_reps, args.seed
+        )
+    elif args.command == "figures":
+        paths = write_figures(args.input, args.out)
+    else:
+        paths = [write_report(args.input, args.figures, args.out)]
+    log.info("wrote %d files to %s in %.1f s", len(paths), args.out, time.perf_counter() - start)
+    return 0

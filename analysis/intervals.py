@@ -1,0 +1,73 @@
+"""Beyond the paper: IQM with stratified-bootstrap 95% intervals and probability of improvement.
+
+rliable's estimators (Agarwal et al., 2021) implemented on our tidy table: rliable itself pins
+an old `arch` that does not install beside numpy 2. Strata are optimisation runs, so every
+bootstrap replicate keeps each run's trainings together in proportion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from analysis.aggregate import run_label, with_baselines_per_objective
+from analysis.schema import CELL_KEYS
+from analysis.stats import interquartile_mean, probability_of_improvement, stratified_resamples
+
+COMBINED = ("dehb", "dehb")
+
+
+def iqm_table(df: pd.DataFrame, reps: int = 1000, seed: int = 0) -> pd.DataFrame:
+    """Per cell: IQM of o_goal and the probability that dehb/dehb beats the cell.
+
+    Both with stratified-bootstrap 95% intervals; `seed` makes them reproducible.
+    """
+    rows = with_baselines_per_objective(df).assign(run=lambda d: run_label(d))
+    out = []
+    for (env, algo, objective), column in rows.groupby(
+        ["environment", "algorithm", "objective"], sort=True
+    ):
+        maximize = column["direction"].iloc[0] == "maximize"
+        combined = column[(column["hpo"] == COMBINED[0]) & (column["rpo"] == COMBINED[1])]
+        combined_strata = [g["o_goal_mean"].to_numpy() for _, g in combined.groupby("run")]
+        for (hpo, rpo), cell in column.groupby(["hpo", "rpo"], sort=False):
+            strata = [g["o_goal_mean"].to_numpy() for _, g in cell.groupby("run")]
+            rng = np.random.default_rng(seed)
+            boot = interquartile_mean(stratified_resamples(strata, reps, rng), axis=1)
+            record = {
+                "environment": env,
+                "algorithm": algo,
+                "objective": objective,
+                "hpo": hpo,
+                "rpo": rpo,
+                "iqm": interquartile_mean(cell["o_goal_mean"]),
+                "iqm_low": float(np.percentile(boot, 2.5)),
+                "iqm_high": float(np.percentile(boot, 97.5)),
+                "p_improvement": np.nan,
+                "p_improvement_low": np.nan,
+                "p_improvement_high": np.nan,
+            }
+            if combined_strata and (hpo, rpo) != COMBINED:
+                record["p_improvement"] = probability_of_improvement(
+                    combined["o_goal_mean"], cell["o_goal_mean"], maximize
+                )
+                draws = probability_of_improvement(
+                    stratified_resamples(combined_strata, reps, rng),
+                    stratified_resamples(strata, reps, rng),
+                    maximize,
+                )
+                record["p_improvement_low"] = float(np.percentile(draws, 2.5))
+                record["p_improvement_high"] = float(np.percentile(draws, 97.5))
+            out.append(record)
+    return pd.DataFrame(
+        out,
+        columns=[
+            *CELL_KEYS,
+            "iqm",
+            "iqm_low",
+            "iqm_high",
+            "p_improvement",
+            "p_improvement_low",
+            "p_improvement_high",
+        ],
+    )

@@ -1,0 +1,130 @@
+"""Significance as the paper did it, plus interval estimates beyond it.
+
+Pairwise test of the best cell against each other cell of a column: z-normalise the pooled
+per-training values, fit `value ~ experiment` with a random intercept per group by REML, drop
+points whose conditional residual lies more than 2 sd from the mean residual, refit, and take
+the Wald p-value of the experiment effect. White's test (LM p-value) and Shapiro-Wilk run on
+the refit's residuals.
+
+The fit uses Powell's method: with these data the group variance often sits at zero, where
+statsmodels' default L-BFGS stops on the boundary and cannot predict random effects; Powell
+reproduces the paper's numbers (PPO LunarLander base/dehb vs dehb/dehb: p = 8.1e-06,
+White p = 0.006, 4 outliers).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+import statsmodels.formula.api as smf
+from scipy import stats
+from statsmodels.stats.diagnostic import het_white
+from statsmodels.tools.sm_exceptions import ConvergenceWarning
+
+GROUPINGS = ("run", "paper")
+OUTLIER_SD = 2.0
+
+
+@dataclass(frozen=True)
+class PairTest:
+    """Result of one pairwise mixed-effects test."""
+
+    p_value: float
+    p_white: float
+    p_shapiro: float
+    n_outliers: int
+
+
+def _fit(frame: pd.DataFrame) -> tuple[float, npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    with warnings.catch_warnings():
+        # Boundary fits (zero group variance) are expected here and handled; see module doc.
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.filterwarnings("ignore", message=".*random effects covariance is singular.*")
+        result = smf.mixedlm("value ~ experiment", frame, groups=frame["group"]).fit(
+            reml=True, method="powell"
+        )
+        residuals = np.asarray(result.resid, dtype=float)
+    p_value = float(result.pvalues["experiment[T.b]"])
+    return p_value, residuals, np.asarray(result.model.exog, dtype=float)
+
+
+def mixed_effects_test(
+    a: npt.ArrayLike, b: npt.ArrayLike, groups_a: Sequence[str], groups_b: Sequence[str]
+) -> PairTest:
+    """Pairwise LME test of two cells' per-training values (see the module docstring).
+
+    Args:
+        a: per-training values of the first (best) cell.
+        b: per-training values of the other cell.
+        groups_a: the random-intercept group label of each value of `a`.
+        groups_b: the same for `b`.
+
+    Raises:
+        ValueError: if either cell is empty or the lengths differ.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.size == 0 or b.size == 0 or a.size != len(groups_a) or b.size != len(groups_b):
+        raise ValueError("both cells need values, one group label per value")
+    values = np.concatenate([a, b])
+    spread = values.std()
+    if spread == 0:  # identical constant cells: no difference to detect
+        return PairTest(1.0, float("nan"), float("nan"), 0)
+    frame = pd.DataFrame(
+        {
+            "value": (values - values.mean()) / spread,
+            "experiment": ["a"] * a.size + ["b"] * b.size,
+            "group": [*map(str, groups_a), *map(str, groups_b)],
+        }
+    )
+    _, residuals, _ = _fit(frame)
+    keep = np.abs(residuals - residuals.mean()) <= OUTLIER_SD * residuals.std()
+    cleaned = frame[keep]
+    p_value, residuals, exog = _fit(cleaned)
+    with warnings.catch_warnings():
+        # A binary regressor's square duplicates it: White's auxiliary design is rank-deficient
+        # by construction, as in the paper's computation (whose p-values this reproduces).
+        warnings.filterwarnings("ignore", message=".*rank-deficient.*")
+        p_white = float(het_white(residuals, exog)[1])
+    p_shapiro = float(stats.shapiro(residuals).pvalue) if residuals.size >= 3 else float("nan")
+    return PairTest(p_value, p_white, p_shapiro, int((~keep).sum()))
+
+
+def interquartile_mean(values: npt.ArrayLike, axis: int = -1) -> npt.NDArray[np.float64] | float:
+    """Mean of the middle 50% of the values along `axis` (rliable's IQM; a 25% trimmed mean)."""
+    result = stats.trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)
+    return float(result) if np.ndim(result) == 0 else np.asarray(result, dtype=float)
+
+
+def stratified_resamples(
+    strata: Sequence[npt.ArrayLike], reps: int, rng: np.random.Generator
+) -> npt.NDArray[np.float64]:
+    """`reps` bootstrap samples, shape (reps, total size), resampled within each stratum.
+
+    Every replicate keeps each optimisation run's share of trainings.
+    """
+    arrays = [np.asarray(s, dtype=float) for s in strata]
+    return np.concatenate([s[rng.integers(0, s.size, (reps, s.size))] for s in arrays], axis=1)
+
+
+def probability_of_improvement(
+    x: npt.ArrayLike, y: npt.ArrayLike, maximize: bool
+) -> npt.NDArray[np.float64] | float:
+    """P(X better than Y) for one draw of each, ties counting half (rliable's estimator).
+
+    `x` and `y` may carry leading batch dimensions (bootstrap replicates); the last axis holds
+    the values.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    diff = x[..., :, None] - y[..., None, :]
+    if not maximize:
+        diff = -diff
+    result = ((diff > 0).sum(axis=(-2, -1)) + 0.5 * (diff == 0).sum(axis=(-2, -1))) / (
+        x.shape[-1] * y.shape[-1]
+    )
+    return float(result) if np.ndim(result) == 0 else np.asarray(result, dtype=float)

@@ -1,0 +1,286 @@
+"""The paper's tables from the tidy evaluation table.
+
+Task performance, default-shaped return, LME statistics and best configurations, plus explicit
+vs implicit scaling when the data have it.
+
+Each table is a tidy DataFrame; `render_markdown` and `render_latex` pivot it for reading.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from analysis.aggregate import METRICS, run_label, summarise_cells, with_baselines_per_objective
+from analysis.schema import CELL_KEYS, EXPERIMENT_ORDER, OBJECTIVES
+from analysis.stats import GROUPINGS, mixed_effects_test
+
+SIGNIFICANCE = 0.05
+PERFORMANCE_COLUMNS = [
+    *CELL_KEYS,
+    "n_runs",
+    "n_evaluations",
+    "median",
+    "median_std",
+    "median_cv_percent",
+    "best",
+    "p_value",
+    "bold",
+]
+LME_COLUMNS = [
+    "environment",
+    "algorithm",
+    "objective",
+    "metric",
+    "hpo",
+    "rpo",
+    "best_hpo",
+    "best_rpo",
+    "grouping",
+    "p_value",
+    "p_white",
+    "p_shapiro",
+    "n_outliers",
+    "significant",
+]
+
+
+def metric_direction(metric: str, task_direction: str) -> str:
+    """o_goal follows the task's direction; a return is always maximised."""
+    return task_direction if metric == "o_goal" else "maximize"
+
+
+def best_cell(cells: pd.DataFrame, direction: str, decimals: int) -> int:
+    """Index into `cells` of the best cell by rounded median; ties go by the paper's row order."""
+    rounded = cells["median"].round(decimals)
+    target = rounded.min() if direction == "minimize" else rounded.max()
+    tied = cells[rounded == target]
+    return int(tied.sort_values("rank").index[0])
+
+
+def _groups(rows: pd.DataFrame, grouping: str, cell_label: str) -> list[str]:
+    runs = run_label(rows)
+    if grouping == "paper":  # the paper shares run labels 1..5 across the two experiments
+        return list(runs)
+    return [f"{cell_label}:{r}" for r in runs]
+
+
+def column_tests(
+    df: pd.DataFrame, metric: str, grouping: str, decimals: int = 0
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Performance rows and LME rows of `metric` for every (environment, algorithm, objective).
+
+    Raises:
+        ValueError: for an unknown grouping.
+    """
+    if grouping not in GROUPINGS:
+        raise ValueError(f"unknown grouping {grouping!r}; allowed: {', '.join(GROUPINGS)}")
+    mean_col = METRICS[metric][0]
+    cells = summarise_cells(df, metric)
+    rows = with_baselines_per_objective(df)
+    perf_parts, lme_rows = [], []
+    for (env, algo, objective), column in cells.groupby(
+        ["environment", "algorithm", "objective"], sort=False
+    ):
+        direction = metric_direction(metric, str(column["direction"].iloc[0]))
+        best = best_cell(column, direction, decimals)
+        best_hpo, best_rpo = column.loc[best, "hpo"], column.loc[best, "rpo"]
+        in_column = rows[
+            (rows["environment"] == env)
+            & (rows["algorithm"] == algo)
+            & (rows["objective"] == objective)
+        ]
+        best_rows = in_column[(in_column["hpo"] == best_hpo) & (in_column["rpo"] == best_rpo)]
+        column = column.assign(best=column.index == best, p_value=np.nan)
+        for index, cell in column.iterrows():
+            if index == best:
+                continue
+            other = in_column[(in_column["hpo"] == cell["hpo"]) & (in_column["rpo"] == cell["rpo"])]
+            test = mixed_effects_test(
+                best_rows[mean_col],
+                other[mean_col],
+                _groups(best_rows, grouping, "best"),
+                _groups(other, grouping, "other"),
+            )
+            column.loc[index, "p_value"] = test.p_value
+            lme_rows.append(
+                {
+                    "environment": env,
+                    "algorithm": algo,
+                    "objective": objective,
+                    "metric": metric,
+                    "hpo": cell["hpo"],
+                    "rpo": cell["rpo"],
+                    "best_hpo": best_hpo,
+                    "best_rpo": best_rpo,
+                    "grouping": grouping,
+                    "p_value": test.p_value,
+                    "p_white": test.p_white,
+                    "p_shapiro": test.p_shapiro,
+                    "n_outliers": test.n_outliers,
+                    "significant": test.p_value < SIGNIFICANCE,
+                }
+            )
+        column["bold"] = column["best"] | (column["p_value"] >= SIGNIFICANCE)
+        perf_parts.append(column)
+    perf = pd.concat(perf_parts, ignore_index=True)
+    perf["objective"] = pd.Categorical(perf["objective"], OBJECTIVES)
+    perf = perf.sort_values(["environment", "algorithm", "objective", "rank"])
+    perf["objective"] = perf["objective"].astype(str)
+    return perf[PERFORMANCE_COLUMNS].reset_index(drop=True), pd.DataFrame(
+        lme_rows, columns=LME_COLUMNS
+    )
+
+
+def _flatten(config: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(config, dict):
+        out: dict[str, Any] = {}
+        for key, value in config.items():
+            out.update(_flatten(value, f"{prefix}{key}."))
+        return out
+    return {prefix[:-1]: config}
+
+
+def best_configurations(df: pd.DataFrame) -> pd.DataFrame:
+    """The best evaluated configuration per (environment, algorithm).
+
+    That is the optimisation run with the best median o_goal over its trainings; its
+    configuration is flattened to dotted keys (seeds dropped).
+    """
+    optimised = df[df["optimisation_seed"].notna()]
+    out = []
+    for _, group in optimised.groupby(["environment", "algorithm"], sort=True):
+        per_run = (
+            group.groupby([*CELL_KEYS, "optimisation_seed"])
+            .agg(
+                median=("o_goal_mean", "median"),
+                median_std=("o_goal_std", "median"),
+                config_json=("config_json", "first"),
+                n_evaluations=("o_goal_mean", "size"),
+            )
+            .reset_index()
+        )
+        maximize = group["direction"].iloc[0] == "maximize"
+        row = per_run.sort_values("median", ascending=not maximize, kind="stable").iloc[0]
+        config = json.loads(row["config_json"]) if row["config_json"] else {}
+        flat = {k: v for k, v in _flatten(config).items() if "seed" not in k.split(".")[-1]}
+        out.append(
+            {
+                **{k: row[k] for k in CELL_KEYS},
+                "optimisation_seed": int(row["optimisation_seed"]),
+                "n_evaluations": int(row["n_evaluations"]),
+                "median": float(row["median"]),
+                "median_std": float(row["median_std"]),
+                "median_cv_percent": 100.0 * float(row["median_std"]) / abs(float(row["median"])),
+                "configuration": json.dumps(flat, sort_keys=True),
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def scaling_table(df: pd.DataFrame) -> pd.DataFrame | None:
+    """Explicit vs implicit reward scaling (Brax SAC), when the table has a `scaling` column."""
+    if "scaling" not in df.columns:
+        return None
+    per_run = df.groupby([*CELL_KEYS, "scaling", "optimisation_seed"], dropna=False)[
+        "o_goal_mean"
+    ].median()
+    return per_run.groupby(level=[*CELL_KEYS, "scaling"]).median().rename("median").reset_index()
+
+
+def render_markdown(perf: pd.DataFrame, decimals: int = 0) -> str:
+    """The paper's layout: a row per experiment cell, a column per objective, bold as the paper."""
+    lines = []
+    for (env, algo), block in perf.groupby(["environment", "algorithm"], sort=False):
+        lines += [
+            f"\n**{env} {algo}**\n",
+            "| hpo/rpo | " + " | ".join(OBJECTIVES) + " |",
+            "|---|" + "---|" * len(OBJECTIVES),
+        ]
+        for hpo, rpo in EXPERIMENT_ORDER:
+            cells = []
+            for objective in OBJECTIVES:
+                hit = block[
+                    (block["hpo"] == hpo)
+                    & (block["rpo"] == rpo)
+                    & (block["objective"] == objective)
+                ]
+                cells.append(_cell_text(hit, decimals, "**{}**"))
+            if any(c != "-" for c in cells):
+                lines.append(f"| {hpo}/{rpo} | " + " | ".join(cells) + " |")
+    return "\n".join(lines).lstrip() + "\n"
+
+
+def _cell_text(hit: pd.DataFrame, decimals: int, bold: str) -> str:
+    if hit.empty:
+        return "-"
+    row = hit.iloc[0]
+    text = f"{row['median']:.{decimals}f} ({row['median_std']:.{decimals}f})"
+    return bold.format(text) if row["bold"] else text
+
+
+def render_latex(perf: pd.DataFrame, decimals: int = 0) -> str:
+    """A booktabs table: rows (environment, algorithm, hpo/rpo), columns the objectives."""
+    lines = [
+        r"\begin{tabular}{lll" + "r" * len(OBJECTIVES) + "}",
+        r"\toprule",
+        "env & algo & hpo/rpo & " + " & ".join(OBJECTIVES) + r" \\",
+        r"\midrule",
+    ]
+    for (env, algo), block in perf.groupby(["environment", "algorithm"], sort=False):
+        for hpo, rpo in EXPERIMENT_ORDER:
+            cells = [
+                _cell_text(
+                    block[
+                        (block["hpo"] == hpo) & (block["rpo"] == rpo) & (block["objective"] == o)
+                    ],
+                    decimals,
+                    r"\textbf{{{}}}",
+                )
+                for o in OBJECTIVES
+            ]
+            if any(c != "-" for c in cells):
+                lines.append(f"{env} & {algo} & {hpo}/{rpo} & " + " & ".join(cells) + r" \\")
+        lines.append(r"\midrule")
+    lines[-1] = r"\bottomrule"
+    lines.append(r"\end{tabular}")
+    return "\n".join(lines) + "\n"
+
+
+def render_plain(table: pd.DataFrame, fmt: str) -> str:
+    """Any tidy table as Markdown (`md`) or booktabs LaTeX (`tex`)."""
+    cols = list(table.columns)
+    rows = [[_plain(v) for v in r] for r in table.itertuples(index=False)]
+    if fmt == "md":
+        return (
+            "\n".join(
+                ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+                + ["| " + " | ".join(r) + " |" for r in rows]
+            )
+            + "\n"
+        )
+    body = [" & ".join(c.replace("_", r"\_") for c in r) + r" \\" for r in rows]
+    header = " & ".join(c.replace("_", r"\_") for c in cols) + r" \\"
+    return (
+        "\n".join(
+            [
+                r"\begin{tabular}{" + "l" * len(cols) + "}",
+                r"\toprule",
+                header,
+                r"\midrule",
+                *body,
+                r"\bottomrule",
+                r"\end{tabular}",
+            ]
+        )
+        + "\n"
+    )
+
+
+def _plain(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.3g}" if np.isfinite(value) else ""
+    return str(value)
