@@ -6,10 +6,15 @@ PY := $(VENV)/bin/python
 # from your CUDA index, or JAX_EXTRA=cuda (see README).
 TORCH_SPEC ?= torch==2.13.0
 PYTEST_ARGS ?=
+# The campaign's output folder; when it is absent, the study's published data (if present).
 RESULTS ?= outputs/campaign
+REFERENCE ?= ../shared/reference
+GROUPING ?= run
+TABLES ?= tables
+FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-fast lint type format bench clean
+.PHONY: help install demo test test-fast lint type format bench tables figures report clean results
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
@@ -47,8 +52,23 @@ format: install  ## Auto-format and auto-fix
 type: install  ## mypy (strict) on hpo_rs, analysis, launchers
 	$(VENV)/bin/mypy
 
+results:
+	@if [ -e "$(RESULTS)" ]; then echo "$(RESULTS)" > .results; \
+	elif [ -d "$(REFERENCE)" ]; then echo "$(RESULTS) not found: using the study's published data in $(REFERENCE)" >&2; \
+	  echo "$(REFERENCE)" > .results; \
+	else echo "no results: run a campaign, or set RESULTS=path/to/evaluations.csv" >&2; exit 1; fi
+
+tables: install results  ## Paper tables from RESULTS into tables/ (GROUPING=run|paper)
+	$(PY) -m analysis tables --input "$$(cat .results)" --out $(TABLES) --grouping $(GROUPING)
+
+figures: install results  ## Paper figures from RESULTS into figures/
+	$(PY) -m analysis figures --input "$$(cat .results)" --out $(FIGURES)
+
+report: tables figures  ## One-page Markdown report (report.md) with tables and figures
+	$(PY) -m analysis report --input $(TABLES) --figures $(FIGURES) --out report.md
+
 bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/run.py $(BENCH_ARGS)
 
 clean:  ## Remove caches and run outputs (keeps .venv)
-	rm -rf .pytest_cache .mypy_cache .ruff_cache outputs multirun
+	rm -rf .pytest_cache .mypy_cache .ruff_cache outputs multirun .results

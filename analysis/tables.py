@@ -282,5 +282,7 @@ def render_plain(table: pd.DataFrame, fmt: str) -> str:
 
 def _plain(value: Any) -> str:
     if isinstance(value, float):
-        return f"{value:.3g}" if np.isfinite(value) else ""
+        if not np.isfinite(value):
+            return ""
+        return f"{value:.6g}" if 1e-3 <= abs(value) < 1e6 else f"{value:.3g}"
     return str(value)

@@ -1,0 +1,42 @@
+"""Small literal tidy tables for the analysis tests (imported by them, not a test module)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference"
+
+
+def tidy_rows(
+    cells: dict[tuple[str, str], list[list[float]]],
+    *,
+    environment="lunar",
+    algorithm="ppo",
+    objective="single",
+    direction="minimize",
+    std=5.0,
+) -> pd.DataFrame:
+    """A tidy table: for each (hpo, rpo), a list of runs, each a list of per-training o_goal means."""
+    rows = []
+    for (hpo, rpo), runs in cells.items():
+        for r, values in enumerate(runs, start=1):
+            for e, value in enumerate(values, start=11):
+                rows.append(
+                    {
+                        "environment": environment,
+                        "algorithm": algorithm,
+                        "objective": objective,
+                        "hpo": hpo,
+                        "rpo": rpo,
+                        "direction": direction,
+                        "optimisation_seed": pd.NA if (hpo, rpo) == ("base", "base") else r,
+                        "evaluation_seed": e,
+                        "o_goal_mean": value,
+                        "o_goal_std": std,
+                        "default_return_mean": -value,
+                        "default_return_std": 2 * std,
+                    }
+                )
+    return pd.DataFrame(rows)

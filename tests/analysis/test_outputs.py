@@ -1,0 +1,151 @@
+"""Tables and figures through the command line, and plot functions' artists."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from helpers_tidy import tidy_rows
+
+from analysis.cli import main
+from analysis.plots import cell_boxplot, incumbent_curves, landscape_heatmap
+
+PERF_COLUMNS = (
+    "environment,algorithm,objective,hpo,rpo,n_runs,n_evaluations,median,median_std,"
+    "median_cv_percent,best,p_value,bold"
+).split(",")
+LME_COLUMNS = (
+    "environment,algorithm,objective,metric,hpo,rpo,best_hpo,best_rpo,grouping,p_value,p_white,"
+    "p_shapiro,n_outliers,significant"
+).split(",")
+
+
+def _campaign_table(tmp_path):
+    rng = np.random.default_rng(0)
+    runs = lambda mu: [list(mu + rng.normal(0, 10, 4)) for _ in range(3)]  # noqa: E731
+    parts = [
+        tidy_rows(
+            {
+                ("base", "base"): [list(280 + rng.normal(0, 10, 6))],
+                ("base", "dehb"): runs(260.0),
+                ("dehb", "dehb"): runs(230.0),
+            },
+            objective=o,
+        )
+        for o in ("single", "multi")
+    ]
+    path = tmp_path / "evaluations.csv"
+    pd.concat(parts).to_csv(path, index=False)
+    return path
+
+
+def test_tables_command_writes_every_table(tmp_path):
+    evaluations = _campaign_table(tmp_path)
+    assert (
+        main(
+            [
+                "tables",
+                "--input",
+                str(evaluations),
+                "--out",
+                str(tmp_path / "t"),
+                "--bootstrap-reps",
+                "50",
+            ]
+        )
+        == 0
+    )
+    perf = pd.read_csv(tmp_path / "t" / "task_performance.csv")
+    assert list(perf.columns) == PERF_COLUMNS
+    assert list(pd.read_csv(tmp_path / "t" / "default_shaped.csv").columns) == PERF_COLUMNS
+    lme = pd.read_csv(tmp_path / "t" / "lme.csv")
+    assert list(lme.columns) == LME_COLUMNS and set(lme["grouping"]) == {"run"}
+    assert len(perf) == 6 and perf["p_value"].isna().sum() == 2  # the best cell of each column
+    for name in (
+        "task_performance",
+        "default_shaped",
+        "lme",
+        "best_configurations",
+        "iqm_probability_of_improvement",
+    ):
+        for suffix in ("csv", "md", "tex"):
+            assert (tmp_path / "t" / f"{name}.{suffix}").stat().st_size > 0
+    tex = (tmp_path / "t" / "task_performance.tex").read_text()
+    assert r"\toprule" in tex and r"\textbf{" in tex
+    md = (tmp_path / "t" / "task_performance.md").read_text()
+    assert "| dehb/dehb | **" in md
+
+
+def test_figures_and_report_commands(tmp_path):
+    evaluations = _campaign_table(tmp_path)
+    assert main(["figures", "--input", str(evaluations), "--out", str(tmp_path / "f")]) == 0
+    assert {p.name for p in (tmp_path / "f").iterdir()} == {
+        "ppo_boxplots_runs.png",
+        "ppo_boxplots_runs.pdf",
+        "ppo_boxplots_pooled.png",
+        "ppo_boxplots_pooled.pdf",
+    }
+    main(
+        [
+            "tables",
+            "--input",
+            str(evaluations),
+            "--out",
+            str(tmp_path / "t"),
+            "--bootstrap-reps",
+            "20",
+        ]
+    )
+    report = tmp_path / "report.md"
+    assert (
+        main(
+            [
+                "report",
+                "--input",
+                str(tmp_path / "t"),
+                "--figures",
+                str(tmp_path / "f"),
+                "--out",
+                str(report),
+            ]
+        )
+        == 0
+    )
+    text = report.read_text()
+    assert "## Task performance" in text and "![ppo_boxplots_runs](f/ppo_boxplots_runs.png)" in text
+
+
+def test_plot_functions_draw_the_expected_artists():
+    fig, ax = plt.subplots()
+    assert cell_boxplot({"a": [1, 2, 3], "b": [2, 3, 4]}, baseline=2.5, ax=ax) is ax
+    red = [line for line in ax.get_lines() if line.get_color() == "red"]
+    assert len(red) == 1 and red[0].get_ydata()[0] == 2.5
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["a", "b"]
+    fig, ax = plt.subplots()
+    incumbent_curves({"x": [[3, 2, 1], [4, 2, 2]]}, ax=ax)
+    np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), [3.5, 2.0, 1.5])
+    assert len(ax.collections) == 1  # the min/max band
+    grid = pd.DataFrame(
+        [
+            {
+                "hyperparameter": "gamma",
+                "weight": "w",
+                "hp_value": h,
+                "weight_value": w,
+                "seed": 0,
+                "o_goal": 100 * h + w,
+            }
+            for h in (0.01, 0.1)
+            for w in (0.0, 1.0, 2.0)
+        ]
+    )
+    fig, ax = plt.subplots()
+    landscape_heatmap(grid, log_hp=True, ax=ax)
+    assert ax.get_xscale() == "log"
+    np.testing.assert_array_equal(
+        ax.get_lines()[0].get_ydata(), [0.0, 0.0]
+    )  # best (minimal) weight per gamma
+    plt.close("all")

@@ -1,0 +1,136 @@
+"""The paper's numbers from the published raw data (../shared/reference); skips where absent."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+from helpers_tidy import REFERENCE
+
+from analysis.io import PUBLISHED_INCUMBENTS, read_evaluations, read_incumbents
+from analysis.tables import best_configurations, column_tests
+
+pytestmark = pytest.mark.skipif(
+    not (REFERENCE / "optimisation_experiments").is_dir(),
+    reason=f"published reference data not found at {REFERENCE}",
+)
+
+
+@pytest.fixture(scope="module")
+def published():
+    return read_evaluations(REFERENCE)
+
+
+@pytest.fixture(scope="module")
+def paper_tables(published):
+    return column_tests(published, "o_goal", "paper")
+
+
+def test_every_row_is_kept(published):
+    assert len(published) == 2670
+
+
+def _cell(perf, env, algo, objective, hpo, rpo):
+    hit = perf[
+        (perf["environment"] == env)
+        & (perf["algorithm"] == algo)
+        & (perf["objective"] == objective)
+        & (perf["hpo"] == hpo)
+        & (perf["rpo"] == rpo)
+    ]
+    assert len(hit) == 1
+    return hit.iloc[0]
+
+
+def test_calibration_cells(paper_tables):
+    perf, _ = paper_tables
+    base = _cell(perf, "lunar", "ppo", "single", "base", "base")
+    assert (round(base["median"]), round(base["median_std"])) == (273, 11)
+    combined = _cell(perf, "lunar", "ppo", "single", "dehb", "dehb")
+    assert (round(combined["median"]), round(combined["median_std"])) == (234, 25)
+    assert combined["best"] and combined["bold"]
+    # the baseline cell spans both objective columns, also where the multi rows are missing
+    for env, algo in (("ant", "ppo"), ("humanoid", "sac")):
+        single, multi = (_cell(perf, env, algo, o, "base", "base") for o in ("single", "multi"))
+        assert single["median"] == multi["median"] and multi["n_evaluations"] == 10
+
+
+def test_calibration_lme(paper_tables):
+    _, lme = paper_tables
+    row = lme[
+        (lme["environment"] == "lunar")
+        & (lme["algorithm"] == "ppo")
+        & (lme["objective"] == "single")
+        & (lme["hpo"] == "base")
+        & (lme["rpo"] == "dehb")
+    ].iloc[0]
+    assert (row["best_hpo"], row["best_rpo"]) == ("dehb", "dehb")
+    assert f"{row['p_value']:.1e}" == "8.1e-06"
+    assert f"{row['p_white']:.3f}" == "0.006"
+    assert row["n_outliers"] == 4 and row["significant"]
+
+
+def test_run_grouping_differs_from_the_paper_grouping(published, paper_tables):
+    _, by_run = column_tests(published, "o_goal", "run")
+    _, paper = paper_tables
+    merged = by_run.merge(
+        paper, on=["environment", "algorithm", "objective", "metric", "hpo", "rpo"]
+    )
+    assert len(merged) == len(paper)
+    assert (merged["p_value_x"] != merged["p_value_y"]).any()
+
+
+# protocol.md section 6: the best configurations, and where each came from
+PAPER_BEST = {
+    ("lunar", "ppo"): ("multi", "base", "dehb", 5, 207),
+    ("ant", "ppo"): ("single", "dehb", "base", 3, 8214),
+    ("humanoid", "ppo"): ("multi", "dehb", "dehb", 4, 6068),
+    ("lunar", "sac"): ("single", "dehb", "dehb", 1, 161),
+    ("ant", "sac"): ("single", "dehb", "rs", 1, 8470),
+    ("humanoid", "sac"): ("single", "dehb", "rs", 2, 6584),
+    ("wipe", "sac"): ("single", "dehb", "dehb", 5, 137),
+}
+
+
+def test_best_configurations_match_the_paper(published):
+    best = best_configurations(published).set_index(["environment", "algorithm"])
+    for key, (objective, hpo, rpo, seed, value) in PAPER_BEST.items():
+        row = best.loc[key]
+        assert (row["objective"], row["hpo"], row["rpo"], row["optimisation_seed"]) == (
+            objective,
+            hpo,
+            rpo,
+            seed,
+        ), key
+        assert round(row["median"]) == value, key
+    lunar_ppo = json.loads(best.loc[("lunar", "ppo"), "configuration"])
+    assert any(
+        abs(v - 3.0786) < 1e-3 for v in lunar_ppo.values() if isinstance(v, float)
+    )  # dist weight 3.0786
+
+
+def test_incumbent_trajectories(published):
+    inc = read_incumbents(REFERENCE / PUBLISHED_INCUMBENTS)
+    assert (
+        inc.groupby(
+            ["algorithm", "environment", "objective", "hpo", "rpo", "optimisation_seed"]
+        ).ngroups
+        == 254
+    )
+    flipped = (
+        inc[inc["sign_corrected"]]
+        .groupby(["algorithm", "environment", "objective", "optimisation_seed"])
+        .size()
+    )
+    assert list(flipped.index) == [("ppo", "ant", "multi", 2), ("ppo", "ant", "multi", 3)]
+    lunar = inc[inc["environment"] == "lunar"]
+    assert (lunar["incumbent_value"] > 0).all()  # landing times
+    final = (
+        inc.sort_values("step")
+        .groupby(["algorithm", "environment", "objective", "hpo", "rpo", "optimisation_seed"])[
+            "incumbent_value"
+        ]
+        .last()
+    )
+    assert isinstance(final, pd.Series) and (final.xs("ant", level="environment") > 0).all()

@@ -1,0 +1,167 @@
+"""Validation of input tables: every error names the file, the row and the column."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from analysis.io import (
+    read_evaluations,
+    read_incumbents,
+    read_landscape,
+    read_published_evaluations,
+)
+from analysis.schema import InputTableError
+
+from helpers_tidy import tidy_rows
+
+
+def _write(tmp_path, df, name="evaluations.csv"):
+    path = tmp_path / name
+    df.to_csv(path, index=False)
+    return path
+
+
+def _table():
+    return tidy_rows(
+        {("base", "base"): [[270.0, 280.0]], ("dehb", "dehb"): [[230.0, 240.0], [250.0, 260.0]]}
+    )
+
+
+def test_a_valid_table_round_trips(tmp_path):
+    df = read_evaluations(_write(tmp_path, _table()))
+    assert len(df) == 6
+    assert df["optimisation_seed"].isna().sum() == 2  # the baseline's
+    assert read_evaluations(tmp_path).equals(df)  # a folder holding evaluations.csv
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (
+            lambda d: d.drop(columns="o_goal_mean"),
+            r"evaluations.csv, column `o_goal_mean`: missing column",
+        ),
+        (
+            lambda d: d.assign(o_goal_std=["x", *d["o_goal_std"][1:]]),
+            r"evaluations.csv, line 2, column `o_goal_std`: not a number: 'x'",
+        ),
+        (
+            lambda d: d.assign(rpo=[*d["rpo"][:3], "grid", *d["rpo"][4:]]),
+            r"line 5, column `rpo`: unknown value 'grid'; allowed: base, dehb, rs",
+        ),
+        (
+            lambda d: (
+                d.assign(hpo=["dehb", *d["hpo"][1:]], rpo=["rs", *d["rpo"][1:]])
+                .assign(optimisation_seed=[1, *d["optimisation_seed"][1:]])
+                .assign(hpo=["base", *d["hpo"][1:]], rpo=["rs", *d["rpo"][1:]])
+            ),
+            r"line 2, column `rpo`: unknown experiment base/rs",
+        ),
+        (lambda d: d.iloc[0:0], r"column `environment`: the table has no rows"),
+        (
+            lambda d: d.assign(optimisation_seed=[3, *d["optimisation_seed"][1:]]),
+            r"line 2, column `optimisation_seed`: baseline",
+        ),
+        (
+            lambda d: d.assign(direction=["maximize", *d["direction"][1:]]),
+            r"column `direction`: environment 'lunar' has more than one",
+        ),
+        (
+            lambda d: d.assign(objective=[*d["objective"][:-1], "pareto"]),
+            r"line 7, column `objective`: unknown value 'pareto'",
+        ),
+    ],
+)
+def test_malformed_tables_are_clear_errors(tmp_path, mutate, message):
+    with pytest.raises(InputTableError, match=message):
+        read_evaluations(_write(tmp_path, mutate(_table())))
+
+
+PUBLISHED_HEADER = (
+    "algorithm,suite,environment,single_obj,hpo,rpo,optimisation_seed,evaluation_seed,"
+    "final_mean_return,final_std_return,def_rew_mean_return,def_rew_std_return,config\n"
+)
+
+
+def test_published_adapter_maps_and_keeps_every_row(tmp_path):
+    path = tmp_path / "published.csv"
+    path.write_text(
+        PUBLISHED_HEADER
+        + "ppo,gym,lunar,True,base,base,,11,270.5,10.0,150.0,-3.0,\"{'lr': 0.1, 'gamma': 0.99}\"\n"
+        + "ppo,gym,lunar,False,base,base,,11,270.5,10.0,150.0,-3.0,\"{'lr': 0.1}\"\n"
+        + "sac,brax,ant,True,dehb,rs,2,12,8000.0,20.0,7000.0,30.0,\"{'w': [1, 2]}\"\n"
+    )
+    df = read_published_evaluations(path)
+    assert list(df["objective"]) == ["single", "multi", "single"]
+    assert list(df["direction"]) == ["minimize", "minimize", "maximize"]
+    assert df["default_return_std"].iloc[0] == -3.0  # kept as given
+    assert df["config_json"].iloc[2] == '{"w": [1, 2]}'
+    assert read_evaluations(path).equals(df)  # detected by its columns
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        (
+            'ppo,gym,mars,True,base,base,,11,1,1,1,1,"{}"\n',
+            r"line 2, column `environment`: unknown label 'mars'",
+        ),
+        (
+            "ppo,gym,lunar,True,base,base,,11,1,1,1,1,\"{'a': __import__('os')}\"\n",
+            r"line 2, column `config`: not a Python literal",
+        ),
+        (
+            'ppo,gym,lunar,Maybe,base,base,,11,1,1,1,1,"{}"\n',
+            r"line 2, column `single_obj`: expected True or False",
+        ),
+    ],
+)
+def test_published_adapter_errors(tmp_path, line, message):
+    path = tmp_path / "published.csv"
+    path.write_text(PUBLISHED_HEADER + line)
+    with pytest.raises(InputTableError, match=message):
+        read_published_evaluations(path)
+
+
+def test_incumbents_are_read_by_position_and_signs_fixed(tmp_path):
+    path = tmp_path / "inc.csv"
+    header = "algorithm,suite,environment,single_obj,hpo_x,rpo,rpo,optimisation_seed,hpo_y,rpo,rpo,final_config,incumbent_performance\n"
+    path.write_text(
+        header
+        + 'ppo,gym,lunar,True,dehb,dehb,dehb,1,dehb,dehb,dehb,"{}","[-1000, -400, -250]"\n'
+        + 'ppo,brax,ant,False,dehb,dehb,dehb,2,dehb,dehb,dehb,"{}","[-100, -2000, -3000]"\n'
+        + 'ppo,brax,ant,False,dehb,dehb,dehb,3,dehb,dehb,dehb,"{}","[100, 2000, 2000]"\n'
+    )
+    inc = read_incumbents(path)
+    lunar = inc[inc["environment"] == "lunar"]["incumbent_value"].tolist()
+    assert lunar == [1000.0, 400.0, 250.0]  # landing times, minimised
+    ant2 = inc[(inc["environment"] == "ant") & (inc["optimisation_seed"] == 2)]
+    assert (
+        ant2["incumbent_value"].tolist() == [100.0, 2000.0, 3000.0] and ant2["sign_corrected"].all()
+    )
+    ant3 = inc[(inc["environment"] == "ant") & (inc["optimisation_seed"] == 3)]
+    assert not ant3["sign_corrected"].any()
+
+
+def test_landscape_reader(tmp_path):
+    path = tmp_path / "gamma_distance-weight.csv"
+    path.write_text(
+        'gamma,distance_rew_weight,final_mean_return\n0.01,1.0,"[200.0, 300.0]"\n0.1,2.0,"[1000, 900]"\n'
+    )
+    grid = read_landscape(path)
+    assert len(grid) == 4 and set(grid["hyperparameter"]) == {"gamma"}
+    assert grid.loc[grid["hp_value"] == 0.1, "o_goal"].tolist() == [1000.0, 900.0]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("gamma,w,values\n0.1,1,2\n")
+    with pytest.raises(InputTableError, match="bad.csv, column `final_mean_return`"):
+        read_landscape(bad)
+
+
+def test_missing_input_folder(tmp_path):
+    with pytest.raises(FileNotFoundError, match="neither evaluations.csv"):
+        read_evaluations(tmp_path)
+
+
+def test_pandas_reads_nullable_seeds():
+    assert pd.isna(tidy_rows({("base", "base"): [[1.0]]})["optimisation_seed"].iloc[0])

@@ -1,0 +1,156 @@
+"""Medians, std, CV, tie-breaking, baseline handling, bold logic and the LME test on literal data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from helpers_tidy import tidy_rows
+
+from analysis.aggregate import summarise_cells, with_baselines_per_objective
+from analysis.schema import Source, validate
+from analysis.stats import (
+    interquartile_mean,
+    mixed_effects_test,
+    probability_of_improvement,
+    stratified_resamples,
+)
+from analysis.tables import best_cell, column_tests
+
+SRC = Source("literal")
+
+
+def _cells(df):
+    return validate(df, SRC)
+
+
+def test_median_of_run_medians_std_and_cv():
+    df = _cells(
+        tidy_rows(
+            {
+                ("base", "base"): [[100.0, 300.0, 200.0]],
+                ("dehb", "dehb"): [[10.0, 20.0, 90.0], [50.0, 60.0, 70.0], [1.0, 2.0, 3.0]],
+            },
+            std=4.0,
+        )
+    )
+    cells = summarise_cells(df, "o_goal").set_index(["hpo", "rpo"])
+    assert cells.loc[("base", "base"), "median"] == 200.0
+    assert cells.loc[("base", "base"), ["n_runs", "n_evaluations"]].tolist() == [1, 3]
+    assert cells.loc[("dehb", "dehb"), "median"] == 20.0  # median of run medians 20, 60, 2
+    assert cells.loc[("dehb", "dehb"), ["n_runs", "n_evaluations"]].tolist() == [3, 9]
+    assert cells.loc[("dehb", "dehb"), "median_std"] == 4.0
+    # true CV per training = 100 * 4 / mean; median over runs of run medians: runs give 20, 400/60, 200
+    assert cells.loc[("dehb", "dehb"), "median_cv_percent"] == pytest.approx(100 * 4 / 20)
+
+
+def test_baseline_appears_in_each_objective_column():
+    single = tidy_rows(
+        {("base", "base"): [[1.0, 2.0]], ("dehb", "dehb"): [[3.0]]}, objective="single"
+    )
+    multi = tidy_rows({("dehb", "dehb"): [[4.0]]}, objective="multi")
+    rows = with_baselines_per_objective(_cells(pd.concat([single, multi])))
+    base = rows[(rows["hpo"] == "base") & (rows["rpo"] == "base")]
+    assert sorted(base["objective"]) == ["multi", "multi", "single", "single"]
+
+
+def test_best_cell_rounds_and_breaks_ties_by_row_order():
+    cells = pd.DataFrame({"median": [200.4, 199.6, 250.0], "rank": [4, 1, 2]})
+    assert (
+        best_cell(cells, "minimize", 0) == 1
+    )  # 200 == 200 after rounding: base/dehb (rank 1) wins
+    assert best_cell(cells, "minimize", 1) == 1
+    assert best_cell(cells, "maximize", 0) == 2
+    cells = pd.DataFrame({"median": [200.4, 199.6], "rank": [1, 4]})
+    assert best_cell(cells, "minimize", 0) == 0
+    assert best_cell(cells, "minimize", 1) == 1  # with one decimal the values differ
+
+
+def test_bold_is_best_or_not_significantly_worse(rng):
+    runs = lambda mu: [list(mu + rng.normal(0, 5, 10)) for _ in range(5)]  # noqa: E731
+    df = _cells(
+        tidy_rows(
+            {
+                ("base", "dehb"): runs(300.0),
+                ("dehb", "base"): runs(200.0),
+                ("dehb", "dehb"): runs(200.0),
+            }
+        )
+    )
+    perf, lme = column_tests(df, "o_goal", "run")
+    perf = perf.set_index(["hpo", "rpo"])
+    best = perf[perf["best"]]
+    assert len(best) == 1 and best["bold"].all() and best["p_value"].isna().all()
+    assert best.index[0] in {("dehb", "base"), ("dehb", "dehb")}
+    twin = ({("dehb", "base"), ("dehb", "dehb")} - {best.index[0]}).pop()
+    assert perf.loc[twin, "p_value"] >= 0.05 and perf.loc[twin, "bold"]  # same mean: not different
+    assert perf.loc[("base", "dehb"), "p_value"] < 1e-6 and not perf.loc[("base", "dehb"), "bold"]
+    assert set(lme["significant"]) == {True, False}
+    # default-shaped return is maximised (it is -o_goal here), so the same cell is best
+    perf_ret, _ = column_tests(df, "default_return", "run")
+    assert perf_ret.set_index(["hpo", "rpo"]).loc[best.index[0], "best"]
+
+
+def _two_cells(rng, effect, n_runs=5, n=10, run_sd=0.3):
+    def cell(mu):
+        values, groups = [], []
+        for r in range(n_runs):
+            offset = rng.normal(0, run_sd)
+            values += list(mu + offset + rng.normal(0, 1, n))
+            groups += [str(r)] * n
+        return np.array(values), groups
+
+    return cell(0.0), cell(effect)
+
+
+def test_lme_detects_a_known_effect(rng):
+    (a, ga), (b, gb) = _two_cells(rng, effect=2.0)
+    result = mixed_effects_test(a, b, ga, [f"b{g}" for g in gb])
+    assert result.p_value < 1e-3
+    assert 0 <= result.p_white <= 1 and 0 <= result.p_shapiro <= 1
+
+
+def test_lme_false_positive_rate_without_effect(rng):
+    rejections = 0
+    for _ in range(20):
+        (a, ga), (b, gb) = _two_cells(rng, effect=0.0)
+        rejections += mixed_effects_test(a, b, ga, [f"b{g}" for g in gb]).p_value < 0.05
+    assert rejections <= 4  # nominal 5%: 1 of 20 expected, 4 is P < 2% by the binomial
+
+
+def test_outliers_beyond_two_sd_are_removed(rng):
+    a = rng.normal(0, 1, 30)
+    b = rng.normal(0, 1, 30)
+    b[0] = 25.0
+    result = mixed_effects_test(a, b, ["g"] * 30, ["h"] * 30)
+    assert result.n_outliers >= 1
+
+
+def test_identical_constant_cells_are_not_different():
+    result = mixed_effects_test([1000.0] * 5, [1000.0] * 5, list("abcde"), list("abcde"))
+    assert result.p_value == 1.0 and result.n_outliers == 0
+
+
+def test_iqm_and_probability_of_improvement_on_literal_arrays():
+    assert interquartile_mean([1.0, 2.0, 3.0, 4.0, 100.0, 6.0, 7.0, 8.0]) == pytest.approx(
+        np.mean([3, 4, 6, 7])
+    )
+    assert probability_of_improvement([3.0, 4.0], [1.0, 3.0], maximize=True) == pytest.approx(
+        (1 + 0.5 + 1 + 1) / 4
+    )
+    assert probability_of_improvement([3.0, 4.0], [1.0, 3.0], maximize=False) == pytest.approx(
+        0.5 / 4
+    )
+    batched = probability_of_improvement(
+        np.array([[3.0, 4.0], [0.0, 0.0]]), np.array([[1.0, 3.0], [1.0, 1.0]]), True
+    )
+    np.testing.assert_allclose(batched, [3.5 / 4, 0.0])
+
+
+def test_stratified_bootstrap_is_seeded_and_keeps_strata():
+    strata = [np.array([1.0, 2.0, 3.0]), np.array([10.0, 20.0])]
+    a = stratified_resamples(strata, 50, np.random.default_rng(7))
+    b = stratified_resamples(strata, 50, np.random.default_rng(7))
+    np.testing.assert_array_equal(a, b)
+    assert a.shape == (50, 5)
+    assert set(np.unique(a[:, :3])) <= {1.0, 2.0, 3.0} and set(np.unique(a[:, 3:])) <= {10.0, 20.0}
