@@ -142,7 +142,7 @@ def test_plot_functions_draw_the_expected_artists():
             for w in (0.0, 1.0, 2.0)
         ]
     )
-    fig, ax = plt.subplots()
+    _, ax = plt.subplots()
     landscape_heatmap(grid, log_hp=True, ax=ax)
     assert ax.get_xscale() == "log"
     np.testing.assert_array_equal(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
+from helpers_tidy import tidy_rows
 
 from analysis.io import (
     read_evaluations,
@@ -12,8 +13,6 @@ from analysis.io import (
     read_published_evaluations,
 )
 from analysis.schema import InputTableError
-
-from helpers_tidy import tidy_rows
 
 
 def _write(tmp_path, df, name="evaluations.csv"):
@@ -154,12 +153,12 @@ def test_landscape_reader(tmp_path):
     assert grid.loc[grid["hp_value"] == 0.1, "o_goal"].tolist() == [1000.0, 900.0]
     bad = tmp_path / "bad.csv"
     bad.write_text("gamma,w,values\n0.1,1,2\n")
-    with pytest.raises(InputTableError, match="bad.csv, column `final_mean_return`"):
+    with pytest.raises(InputTableError, match=r"bad\.csv, column `final_mean_return`"):
         read_landscape(bad)
 
 
 def test_missing_input_folder(tmp_path):
-    with pytest.raises(FileNotFoundError, match="neither evaluations.csv"):
+    with pytest.raises(FileNotFoundError, match=r"neither evaluations\.csv"):
         read_evaluations(tmp_path)
 
 
