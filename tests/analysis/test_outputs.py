@@ -119,12 +119,12 @@ def test_figures_and_report_commands(tmp_path):
 
 
 def test_plot_functions_draw_the_expected_artists():
-    fig, ax = plt.subplots()
+    _, ax = plt.subplots()
     assert cell_boxplot({"a": [1, 2, 3], "b": [2, 3, 4]}, baseline=2.5, ax=ax) is ax
     red = [line for line in ax.get_lines() if line.get_color() == "red"]
     assert len(red) == 1 and red[0].get_ydata()[0] == 2.5
     assert [t.get_text() for t in ax.get_xticklabels()] == ["a", "b"]
-    fig, ax = plt.subplots()
+    _, ax = plt.subplots()
     incumbent_curves({"x": [[3, 2, 1], [4, 2, 2]]}, ax=ax)
     np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), [3.5, 2.0, 1.5])
     assert len(ax.collections) == 1  # the min/max band
