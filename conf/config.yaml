@@ -13,15 +13,31 @@ defaults:
   - objective: single
   - budget: paper
   - search: none
+  - search_space/hpo@search_space.hpo: ${algo}
   - evaluation: default
   - experiment: null
   - optional local: default
   - override hydra/launcher: local
+  - override hydra/sweeper: dehb
 
 seed: 0  # training seed; evaluation reset seeds are derived from it
 budget_steps: null  # training env steps of this run (the sweeper's fidelity); null: the budget's max
 
 hydra:
+  sweeper:
+    # The sweeper knows no RL: everything it needs is derived here from the groups above.
+    params: ${hpo_rs.search_params:}
+    random_weights: ${hpo_rs.random_weights:}
+    direction: ${env.task_objective.direction}
+    fidelity:
+      key: budget_steps
+      max: ${hpo_rs.max_steps:}
+      quantum: ${hpo_rs.rollout_quantum:}
+    seeds:
+      key: seed
+      values: ${budget.seeds}
+    limits:
+      brackets: ${budget.brackets.${algo.name}}
   job:
     chdir: false
   run:

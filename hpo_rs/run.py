@@ -11,12 +11,14 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from hpo_rs import resolvers
 from hpo_rs.algos.registry import make_trainer
 from hpo_rs.objectives import Objective
 from hpo_rs.records import RECORD_NAME, build_record, write_record
 from hpo_rs.spec import RunSpec, build_run_spec
 
 log = logging.getLogger(__name__)
+resolvers.register()  # before Hydra composes: the sweeper's inputs are derived from the config
 
 
 def make_objective(spec: RunSpec) -> Objective:

@@ -297,6 +297,8 @@ class BudgetConfig:
     step_scale: Mapping[str, float] = field(default_factory=lambda: {"default": 1.0})
     eval_episodes: int = 128
     final_eval_episodes: int = 128
+    brackets: Mapping[str, int] = field(default_factory=dict)  # DEHB brackets per algorithm (sweeps)
+    seeds: tuple[int, ...] = (5, 6, 7)  # training seeds per configuration (sweeps)
 
 
 @dataclass(frozen=True)
@@ -399,7 +401,8 @@ def resolve_step_scale(step_scale: Mapping[str, float], env: str, algo: str, bud
     )
 
 
-def _scaled(steps: int, scale: float) -> int:
+def scaled_steps(steps: int, scale: float) -> int:
+    """A step count of the baseline at a budget's scale (at least 1)."""
     return max(1, round(steps * scale))
 
 
@@ -407,14 +410,14 @@ def scale_hyperparameters(hp: Hyperparameters, scale: float) -> Hyperparameters:
     """Scale every step count of the baseline by the budget (learning starts, eval interval)."""
     if scale == 1.0:
         return hp
-    training_steps = _scaled(hp.training_steps, scale)
-    eval_every_steps = _scaled(hp.eval_every_steps, scale)
+    training_steps = scaled_steps(hp.training_steps, scale)
+    eval_every_steps = scaled_steps(hp.eval_every_steps, scale)
     if isinstance(hp, SacHyperparameters):
         return dataclasses.replace(
             hp,
             training_steps=training_steps,
             eval_every_steps=eval_every_steps,
-            learning_starts=_scaled(hp.learning_starts, scale),
+            learning_starts=scaled_steps(hp.learning_starts, scale),
         )
     return dataclasses.replace(hp, training_steps=training_steps, eval_every_steps=eval_every_steps)
 
@@ -447,6 +450,7 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         "objective",
         "budget",
         "search",
+        "search_space",  # the sweeper's data; a training ignores it
         "evaluation",
         "seed",
         "budget_steps",

@@ -3,3 +3,5 @@ name: paper
 step_scale: {default: 1.0}
 eval_episodes: 128
 final_eval_episodes: 128
+seeds: [5, 6, 7]  # training seeds per configuration in a sweep
+brackets: {ppo: 50, sac: 30}  # DEHB brackets: 133 and 80 full-budget equivalents

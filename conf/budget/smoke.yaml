@@ -7,3 +7,5 @@ step_scale:
   sac: 0.018  # LunarLander: 5e5 -> 9k steps, learning starts 180, eval every 450
 eval_episodes: 8
 final_eval_episodes: 16
+seeds: [5]  # one seed and one bracket: the demo sweep finishes in minutes
+brackets: {ppo: 1, sac: 1}

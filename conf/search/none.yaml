@@ -1,2 +1,4 @@
-# No search: train the configuration as composed (search spaces arrive with the sweeper).
+# base/base: nothing searched (a sweep over it is refused: the space would be empty).
 name: none
+hyperparameters: false
+reward: fixed  # search | random | fixed

@@ -1,0 +1,147 @@
+"""Where jobs run: submitit directly (asynchronous), or any Hydra launcher in batches.
+
+The asynchronous backend submits the submitit launcher plugin's own job callable (so every
+job gets Hydra's job dir and `.hydra/` files exactly as with `hydra/launcher=submitit_*`),
+configured from that launcher's own config keys; it only replaces the launcher's
+"submit a batch and wait for all" with "submit one, poll many".
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+from hydra.core.singleton import Singleton
+from hydra.core.utils import JobReturn
+from hydra.plugins.launcher import Launcher
+from omegaconf import OmegaConf
+
+from hydra_plugins.hpo_rs_sweeper._impl import Outcome, outcome_from_return
+
+log = logging.getLogger(__name__)
+
+_INIT_KEYS = {"submitit_folder", "max_num_timeout"}
+
+
+def is_submitit_launcher(launcher: Launcher) -> bool:
+    """Whether `launcher` is hydra-submitit-launcher's (local or SLURM)."""
+    from hydra_plugins.hydra_submitit_launcher.submitit_launcher import BaseSubmititLauncher
+
+    return isinstance(launcher, BaseSubmititLauncher)
+
+
+class SubmititBackend:
+    """Keeps jobs in flight through submitit and reports each as it finishes."""
+
+    async_ = True
+
+    def __init__(self, launcher: Any, n_values: int) -> None:
+        import submitit
+        from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
+
+        self.launcher = launcher
+        self.kind = launcher._EXECUTOR  # "local" or "slurm": never guessed from `sbatch` on PATH
+        self.n_values = n_values
+        params = dict(launcher.params)
+        self.folder = str(params["submitit_folder"])
+        init: dict[str, Any] = {"folder": self.folder}
+        if "max_num_timeout" in params:
+            init[f"{self.kind}_max_num_timeout"] = params["max_num_timeout"]
+        self.executor = submitit.AutoExecutor(cluster=self.kind, **init)
+        base = set(OmegaConf.structured(BaseQueueConf).keys())
+        self.executor.update_parameters(**{
+            (k if k in base else f"{self.kind}_{k}"): v for k, v in params.items() if k not in _INIT_KEYS})
+        self.jobs: dict[str, Any] = {}
+
+    def submit(self, overrides: list[str], job_num: int) -> str:
+        """Submit one Hydra job; returns its scheduler job id."""
+        job = self.executor.submit(self.launcher, overrides, "hydra.sweep.dir", job_num, f"job_id_for_{job_num}",
+                                   Singleton.get_state())
+        self.jobs[str(job.job_id)] = job
+        log.info("\t#%d (%s job %s): %s", job_num, self.kind, job.job_id, " ".join(overrides))
+        return str(job.job_id)
+
+    def poll(self) -> list[tuple[str, Outcome]]:
+        """Jobs finished since the last poll, with their outcomes (failures included)."""
+        from submitit.core.utils import UncompletedJobError
+
+        finished = []
+        for job_id, job in list(self.jobs.items()):
+            if not job.done():
+                continue
+            del self.jobs[job_id]
+            try:
+                job_return: JobReturn = job.result()
+            except UncompletedJobError as err:  # killed, timed out, cancelled, crashed
+                first_line = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+                finished.append((job_id, Outcome(False, error=f"{type(err).__name__}: {first_line}")))
+                continue
+            finished.append((job_id, outcome_from_return(job_return, self.n_values)))
+        return finished
+
+    def cancel(self, job_id: str) -> None:
+        """Cancel a job in flight."""
+        job = self.jobs.pop(job_id, None)
+        if job is not None:
+            job.cancel(check=False)
+
+    def attach(self, job_id: str) -> bool:
+        """Re-attach a job of an earlier driver (resume); False when it must be resubmitted."""
+        import submitit
+
+        if self.kind == "slurm":
+            self.jobs[job_id] = submitit.SlurmJob(folder=self.folder, job_id=job_id)
+            return True
+        job = submitit.LocalJob(folder=self.folder, job_id=job_id)
+        if job.paths.result_pickle.exists():  # it finished while no driver was watching
+            self.jobs[job_id] = job
+            return True
+        return False  # a local job's process died with its driver or left no result
+
+    def run_batch(self, batch: list[tuple[list[str], int]]) -> list[Outcome]:
+        """Not used by an asynchronous backend."""
+        raise NotImplementedError("the submitit backend is asynchronous")
+
+
+class LauncherBackend:
+    """Batches through any Hydra launcher (basic included): each batch waits for its slowest job."""
+
+    async_ = False
+
+    def __init__(self, launcher: Launcher, n_values: int) -> None:
+        self.launcher = launcher
+        self.n_values = n_values
+
+    def run_batch(self, batch: list[tuple[list[str], int]]) -> list[Outcome]:
+        """Launch the batch; job numbers are consecutive from the first one's."""
+        outcomes: list[Outcome] = []
+        start = 0
+        while start < len(batch):  # consecutive runs of job numbers go in one launch
+            end = start + 1
+            while end < len(batch) and batch[end][1] == batch[end - 1][1] + 1:
+                end += 1
+            returns = self.launcher.launch([o for o, _ in batch[start:end]], initial_job_idx=batch[start][1])
+            outcomes += [outcome_from_return(r, self.n_values) for r in returns]
+            start = end
+        return outcomes
+
+    def submit(self, overrides: list[str], job_num: int) -> str:
+        """Not used by a batch backend."""
+        raise NotImplementedError("the launcher backend runs batches")
+
+    def poll(self) -> list[tuple[str, Outcome]]:
+        """Not used by a batch backend."""
+        return []
+
+    def cancel(self, job_id: str) -> None:
+        """Batches finish before control returns: nothing to cancel."""
+
+    def attach(self, job_id: str) -> bool:
+        """Batch jobs never outlive their driver: always resubmit."""
+        return False
+
+
+def sweep_dir_of(config: Any) -> Path:
+    """The sweep dir of the composed config."""
+    return Path(str(config.hydra.sweep.dir))

@@ -1,0 +1,610 @@
+"""The sweep loop: ask, submit, collect, apply the failure policy, tell, persist, resume.
+
+Knows configurations, budgets, seeds, values and jobs; nothing about RL. Every event is
+appended to `sweeper_events.jsonl` (fsync'd, one JSON line each) before it takes effect, so a
+crash at any point loses nothing that finished: `resume=true` replays the log through a fresh
+optimizer (same seed, same ask/tell order, hence the same state), re-attaches or resubmits
+pending jobs and continues the job numbering. The derived outputs (trials.jsonl,
+incumbent.jsonl, optimization_results.yaml, final_config.yaml) are rewritten atomically after
+every tell.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, Trial, derive_seed
+
+log = logging.getLogger(__name__)
+
+EVENTS = "sweeper_events.jsonl"
+Optimizer = DEHB | RandomSearch
+
+
+# --------------------------------------------------------------------------------------------
+# Files
+# --------------------------------------------------------------------------------------------
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Replace `path` with `text` atomically (temporary file in the same folder, then rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        Path(tmp).replace(path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class Journal:
+    """The append-only event log of a sweep."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+
+    def append(self, event: dict[str, Any]) -> None:
+        """Append one event durably."""
+        with self.path.open("a") as handle:
+            handle.write(json.dumps(event, allow_nan=True) + "\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+
+    def read(self) -> list[dict[str, Any]]:
+        """All complete events (a line cut short by a crash is dropped and logged)."""
+        if not self.path.is_file():
+            return []
+        events = []
+        lines = self.path.read_text().splitlines(keepends=True)
+        for number, line in enumerate(lines, start=1):
+            if not line.endswith("\n"):
+                log.warning("%s line %d is incomplete (crash while writing); ignored", self.path, number)
+                break
+            events.append(json.loads(line))
+        return events
+
+
+# --------------------------------------------------------------------------------------------
+# Jobs and their outcomes
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one job produced: its raw value(s), or the error that failed it."""
+
+    ok: bool
+    values: tuple[float, ...] = ()
+    error: str | None = None
+    job_dir: str | None = None
+
+
+def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
+    """An Outcome from a Hydra `JobReturn`: failed on exception, wrong length, NaN or inf."""
+    from hydra.core.utils import JobStatus
+
+    job_dir = None
+    if job_return.hydra_cfg is not None:
+        job_dir = str(job_return.hydra_cfg.hydra.runtime.output_dir)
+    if job_return.status != JobStatus.COMPLETED:
+        error = job_return._return_value  # the exception run_job captured
+        return Outcome(False, error=f"{type(error).__name__}: {error}", job_dir=job_dir)
+    raw = job_return.return_value
+    values = list(raw) if isinstance(raw, list | tuple) else [raw]
+    if len(values) != n_values:
+        return Outcome(False, error=f"expected {n_values} value(s), the task returned {raw!r}", job_dir=job_dir)
+    try:
+        floats = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        return Outcome(False, error=f"the task returned a non-number: {raw!r}", job_dir=job_dir)
+    if not all(math.isfinite(v) for v in floats):
+        return Outcome(False, error=f"the task returned a non-finite value: {raw!r}", job_dir=job_dir)
+    return Outcome(True, values=floats, job_dir=job_dir)
+
+
+class Backend(Protocol):
+    """Runs jobs; `async_` backends keep many in flight, batch backends run a list and return."""
+
+    async_: bool
+
+    def submit(self, overrides: list[str], job_num: int) -> str: ...
+    def poll(self) -> list[tuple[str, Outcome]]: ...
+    def cancel(self, job_id: str) -> None: ...
+    def attach(self, job_id: str) -> bool: ...
+    def run_batch(self, batch: list[tuple[list[str], int]]) -> list[Outcome]: ...
+
+
+# --------------------------------------------------------------------------------------------
+# Sweep state
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class SeedRun:
+    """One (trial, seed) unit of work: a job per attempt."""
+
+    seed: int | tuple[int, ...]
+    attempt: int = 0
+    job_id: str | None = None
+    job_num: int | None = None
+    outcome: Outcome | None = None
+    started: float | None = None
+    finished: float | None = None
+    errors: list[str] = field(default_factory=list)
+
+
+@dataclass
+class TrialState:
+    """A trial between ask and tell."""
+
+    trial: Trial
+    overrides: list[str]
+    runs: list[SeedRun]
+    asked_at: float
+
+    @property
+    def done(self) -> bool:
+        return all(r.outcome is not None for r in self.runs)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The sweeper configuration the loop needs, as plain values."""
+
+    direction: str
+    seeds: tuple[int, ...]
+    seed_key: str
+    seed_mode: str
+    fidelity_key: str
+    n_workers: int
+    max_trials: int | None
+    max_env_steps: int | None
+    max_wall_s: float | None
+    on_exhaustion: str
+    max_retries: int
+    failed_value: str
+    max_failure_rate: float
+    min_trials_for_abort: int
+    failed_fitness: float
+    poll_interval_s: float
+    sweep_seed: int
+    random_weights: dict[str, Any]
+    max_batch_size: int | None
+
+    @property
+    def sign(self) -> float:
+        """Internal fitness = sign * raw value (DEHB minimises)."""
+        return 1.0 if self.direction == "minimize" else -1.0
+
+
+def format_value(value: Any) -> str:
+    """A parameter value in Hydra's override grammar."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    text = str(value)
+    return text if text.replace("_", "").replace(".", "").isalnum() else "'" + text.replace("'", "\\'") + "'"
+
+
+def draw_random_weights(spec: dict[str, Any], config: dict[str, Any], sweep_seed: int) -> dict[str, float]:
+    """Reward weights drawn uniformly in their ranges, seeded by the configuration (DEHB/RS).
+
+    `spec` maps a parameter path to `[low, high]`; the same hyperparameters always get the
+    same weights, whatever the seed or budget.
+    """
+    rng = np.random.default_rng(derive_seed(config, sweep_seed))
+    out = {}
+    for name in sorted(spec):
+        low, high = (float(x) for x in spec[name])
+        if low > high:
+            raise ValueError(f"`hydra.sweeper.random_weights.{name}`: low {low} > high {high}")
+        out[name] = float(rng.uniform(low, high))
+    return out
+
+
+class SweepLoop:
+    """One sweep: the optimizer, a backend, the journal and the limits and failure policy."""
+
+    def __init__(self, optimizer: Optimizer, backend: Backend, settings: Settings, sweep_dir: Path,
+                 schedule: Schedule, write_final_config: Callable[[list[str]], None],
+                 fixed_overrides: Sequence[str] = ()) -> None:
+        self.opt = optimizer
+        self.fixed_overrides = list(fixed_overrides)
+        self.backend = backend
+        self.s = settings
+        self.sweep_dir = sweep_dir
+        self.schedule = schedule
+        self.write_final_config = write_final_config
+        self.journal = Journal(sweep_dir / EVENTS)
+        self.pending: dict[int, TrialState] = {}
+        self.job_to_run: dict[str, tuple[int, int]] = {}
+        self.finished: list[dict[str, Any]] = []
+        self.incumbents: list[dict[str, Any]] = []
+        self.next_job_num = 0
+        self.reserved_steps = 0
+        self.start = time.time()
+        self.elapsed_before = 0.0
+        self.worst_raw: float | None = None
+        self.exhausted = False
+        self.seconds_per_step = 0.0
+
+    # ---- resume ----------------------------------------------------------------------------
+
+    def replay(self) -> None:
+        """Rebuild the state from the journal (resume), checking every ask reproduces."""
+        for event in self.journal.read():
+            kind = event["type"]
+            if kind == "ask":
+                trial = self._ask_logged(event)
+                self.pending[trial.trial_id] = TrialState(trial, event["overrides"],
+                                                          [SeedRun(_seed(s)) for s in event["seeds"]], event["time"])
+                self.reserved_steps += event["reserved_steps"]
+            elif kind == "submit":
+                run = self.pending[event["trial_id"]].runs[event["run"]]
+                run.job_id, run.job_num, run.attempt, run.started = (event["job_id"], event["job_num"],
+                                                                     event["attempt"], event["time"])
+                run.errors = list(event.get("errors", []))
+                self.job_to_run[run.job_id] = (event["trial_id"], event["run"])
+                self.next_job_num = max(self.next_job_num, event["job_num"] + 1)
+            elif kind == "result":
+                run = self.pending[event["trial_id"]].runs[event["run"]]
+                run.outcome = Outcome(event["ok"], tuple(event["values"]), event["error"], event["job_dir"])
+                run.finished = event["time"]
+                run.errors = list(event.get("errors", []))
+            elif kind == "reserve":
+                self.reserved_steps += event["steps"]
+            elif kind == "tell":
+                self._apply_tell(event)
+            elif kind == "stop":
+                self.elapsed_before = event["elapsed_s"]
+        self.start = time.time() - self.elapsed_before
+        log.info("resumed %s: %d trials finished, %d pending, next job #%d", self.sweep_dir, len(self.finished),
+                 len(self.pending), self.next_job_num)
+
+    def _ask_logged(self, event: dict[str, Any]) -> Trial:
+        trial = self.opt.ask()
+        logged = event["trial"]
+        if (trial is None or trial.trial_id != logged["trial_id"] or list(trial.vector) != logged["vector"]
+                or trial.config != logged["config"] or trial.budget != logged["budget"]):
+            raise RuntimeError(f"resume mismatch at trial {logged['trial_id']}: the sweep configuration or code "
+                               "changed since the log was written; resume only with the same configuration")
+        return trial
+
+    # ---- the loop --------------------------------------------------------------------------
+
+    def run(self) -> None:
+        """Run until the optimizer is finished or a limit is reached; never hangs on failures."""
+        for state in list(self.pending.values()):  # resumed work first
+            self._resume_pending(state)
+        while True:
+            self._fill()
+            if self._busy():
+                self._collect()
+                self._check_failure_rate()
+                if self._wall_exceeded() and self.s.on_exhaustion == "cancel":
+                    self._cancel_all()
+                    break
+                continue
+            if self.exhausted or self.opt.next_budget() is None:
+                break
+        self.journal.append({"type": "stop", "time": time.time(), "elapsed_s": time.time() - self.start})
+        self._write_outputs()
+
+    def _busy(self) -> bool:
+        return any(r.outcome is None for st in self.pending.values() for r in st.runs)
+
+    def _n_in_flight(self) -> int:
+        return sum(r.outcome is None and r.job_id is not None for st in self.pending.values() for r in st.runs)
+
+    def _wall_exceeded(self) -> bool:
+        return self.s.max_wall_s is not None and time.time() - self.start >= self.s.max_wall_s
+
+    def _can_start(self, budget: int) -> bool:
+        cost = budget * len(self.s.seeds)
+        if self.s.max_trials is not None and len(self.opt.trials) >= self.s.max_trials:
+            return False
+        if self.s.max_env_steps is not None and self.reserved_steps + cost > self.s.max_env_steps:
+            return False
+        if self.s.max_wall_s is not None:
+            expected = self.seconds_per_step * budget
+            if time.time() - self.start + expected > self.s.max_wall_s:
+                return False
+        return True
+
+    def _unsubmitted(self) -> list[tuple[int, int]]:
+        return [(t, i) for t, st in sorted(self.pending.items()) for i, r in enumerate(st.runs)
+                if r.outcome is None and r.job_id is None]
+
+    def _fill(self) -> None:
+        """Start work up to the worker limit: unsubmitted seeds first, then new trials."""
+        capacity = self.s.n_workers if self.backend.async_ else (self.s.max_batch_size or self.s.n_workers)
+        batch: list[tuple[int, int]] = []
+        while self._n_in_flight() + len(batch) < capacity:
+            waiting = [w for w in self._unsubmitted() if w not in batch]
+            if waiting:
+                if self.backend.async_:
+                    self._submit(self.pending[waiting[0][0]], waiting[0][1])
+                else:
+                    batch.append(waiting[0])
+                continue
+            if self.exhausted:
+                break
+            budget = self.opt.next_budget()
+            if budget is None:  # finished, or everything left waits for results in flight
+                break
+            if not self._can_start(budget):
+                self.exhausted = True
+                log.info("limit reached: no new trials; %s in-flight work",
+                         "draining" if self.s.on_exhaustion == "drain" else "cancelling")
+                if self.s.on_exhaustion == "cancel":
+                    self._cancel_all()
+                break
+            self._ask()
+        if batch:
+            self._run_batch(batch)
+
+    def _ask(self) -> TrialState:
+        trial = self.opt.ask()
+        assert trial is not None  # next_budget said one is ready
+        overrides = [f"{k}={format_value(v)}" for k, v in sorted(trial.config.items())]
+        if self.s.random_weights:
+            weights = draw_random_weights(self.s.random_weights, trial.config, self.s.sweep_seed)
+            overrides += [f"{k}={format_value(v)}" for k, v in weights.items()]
+        overrides.append(f"{self.s.fidelity_key}={trial.budget}")
+        seeds: list[int | tuple[int, ...]] = (
+            [tuple(self.s.seeds)] if self.s.seed_mode == "all" else list(self.s.seeds))
+        reserved = trial.budget * len(self.s.seeds)
+        self.reserved_steps += reserved
+        now = time.time()
+        self.journal.append({"type": "ask", "time": now, "trial": asdict(trial), "overrides": overrides,
+                             "seeds": [list(s) if isinstance(s, tuple) else s for s in seeds],
+                             "reserved_steps": reserved})
+        state = TrialState(trial, overrides, [SeedRun(s) for s in seeds], now)
+        self.pending[trial.trial_id] = state
+        return state
+
+    def _job_overrides(self, state: TrialState, run: SeedRun) -> list[str]:
+        if isinstance(run.seed, tuple):
+            seed_text = "[" + ",".join(str(s) for s in run.seed) + "]"
+        else:
+            seed_text = str(run.seed)
+        return [*self.fixed_overrides, *state.overrides, f"{self.s.seed_key}={seed_text}"]
+
+    def _submit(self, state: TrialState, index: int) -> None:
+        run = state.runs[index]
+        job_num = self.next_job_num
+        self.next_job_num += 1
+        job_id = self.backend.submit(self._job_overrides(state, run), job_num)
+        run.job_id, run.job_num, run.started = job_id, job_num, time.time()
+        self.job_to_run[job_id] = (state.trial.trial_id, index)
+        self.journal.append({"type": "submit", "time": run.started, "trial_id": state.trial.trial_id, "run": index,
+                             "job_id": job_id, "job_num": job_num, "attempt": run.attempt, "errors": run.errors})
+
+    def _run_batch(self, batch: list[tuple[int, int]]) -> None:
+        jobs = []
+        for trial_id, index in batch:
+            run = self.pending[trial_id].runs[index]
+            run.job_num, run.job_id, run.started = self.next_job_num, f"batch_{self.next_job_num}", time.time()
+            self.next_job_num += 1
+            self.journal.append({"type": "submit", "time": run.started, "trial_id": trial_id, "run": index,
+                                 "job_id": run.job_id, "job_num": run.job_num, "attempt": run.attempt,
+                                 "errors": run.errors})
+            jobs.append((self._job_overrides(self.pending[trial_id], run), run.job_num))
+        outcomes = self.backend.run_batch(jobs)
+        for (trial_id, index), outcome in zip(batch, outcomes, strict=True):
+            self._record(trial_id, index, outcome)
+
+    def _collect(self) -> None:
+        if not self.backend.async_:
+            return  # batches finish inside _fill; failed seeds wait there for their retry
+        finished = self.backend.poll()
+        if not finished:
+            time.sleep(self.s.poll_interval_s)
+        for job_id, outcome in finished:
+            if job_id in self.job_to_run:
+                self._record(*self.job_to_run.pop(job_id), outcome)
+
+    def _record(self, trial_id: int, index: int, outcome: Outcome) -> None:
+        state = self.pending[trial_id]
+        run = state.runs[index]
+        now = time.time()
+        if not outcome.ok:
+            run.errors.append(outcome.error or "unknown error")
+            if run.attempt < self.s.max_retries and not (self.exhausted and self.s.on_exhaustion == "cancel"):
+                log.warning("trial %d seed %s failed (attempt %d): %s; retrying", trial_id, run.seed, run.attempt + 1,
+                            outcome.error)
+                extra = state.trial.budget * (len(run.seed) if isinstance(run.seed, tuple) else 1)
+                self.reserved_steps += extra  # a retry spends its budget again
+                self.journal.append({"type": "reserve", "time": now, "trial_id": trial_id, "steps": extra})
+                run.attempt += 1
+                run.job_id = None  # _fill resubmits it
+                return
+        run.outcome, run.finished = outcome, now
+        if outcome.ok and run.started is not None and state.trial.budget > 0:
+            per_step = (now - run.started) / state.trial.budget
+            self.seconds_per_step = max(self.seconds_per_step, per_step)
+        self.journal.append({"type": "result", "time": now, "trial_id": trial_id, "run": index, "ok": outcome.ok,
+                             "values": list(outcome.values), "error": outcome.error, "job_dir": outcome.job_dir,
+                             "errors": run.errors})
+        if state.done:
+            self._tell(state)
+
+    def _tell(self, state: TrialState) -> None:
+        values = [v for r in state.runs if r.outcome is not None and r.outcome.ok for v in r.outcome.values]
+        failed = any(r.outcome is not None and not r.outcome.ok for r in state.runs)
+        if failed:
+            raw = self._failure_value()
+            status = "failed"
+        else:
+            raw = float(np.mean(values))
+            self.worst_raw = raw if self.worst_raw is None else (
+                max(self.worst_raw, raw) if self.s.sign > 0 else min(self.worst_raw, raw))
+            status = "ok"
+        fitness = self.s.sign * raw if raw is not None else self.s.failed_fitness
+        event = {"type": "tell", "time": time.time(), "trial_id": state.trial.trial_id, "status": status,
+                 "value": raw, "fitness": fitness, "seed_values": values,
+                 "errors": [e for r in state.runs for e in r.errors]}
+        self.journal.append(event)
+        self._apply_tell(event)
+        self._write_outputs()
+        self._progress()
+
+    def _failure_value(self) -> float | None:
+        if self.s.failed_value == "worst":
+            return self.worst_raw
+        return float(self.s.failed_value)
+
+    def _apply_tell(self, event: dict[str, Any]) -> None:
+        state = self.pending.pop(event["trial_id"])
+        for run in state.runs:
+            if run.job_id is not None:
+                self.job_to_run.pop(run.job_id, None)
+        self.opt.tell(state.trial.trial_id, float(event["fitness"]))
+        if event["status"] == "ok":
+            raw = float(event["value"])
+            self.worst_raw = raw if self.worst_raw is None else (
+                max(self.worst_raw, raw) if self.s.sign > 0 else min(self.worst_raw, raw))
+        trial = state.trial
+        record = {
+            "trial_id": trial.trial_id, "config": trial.config, "bracket": trial.bracket, "rung": trial.rung,
+            "budget": trial.budget, "origin": trial.origin,
+            "seeds": [list(r.seed) if isinstance(r.seed, tuple) else r.seed for r in state.runs],
+            "seed_values": event["seed_values"], "value": event["value"], "fitness": event["fitness"],
+            "direction": self.s.direction, "cost": trial.budget * len(self.s.seeds), "status": event["status"],
+            "errors": event["errors"], "retries": sum(r.attempt for r in state.runs),
+            "job_ids": [r.job_id for r in state.runs], "job_nums": [r.job_num for r in state.runs],
+            "job_dirs": [r.outcome.job_dir if r.outcome else None for r in state.runs],
+            "asked_at": state.asked_at, "told_at": event["time"], "overrides": state.overrides,
+        }
+        self.finished.append(record)
+        best = self.opt.incumbent()
+        if best is not None and (not self.incumbents or self.incumbents[-1]["trial_id"] != best[0].trial_id):
+            spent = sum(r["cost"] for r in self.finished)
+            self.incumbents.append({"trial_id": best[0].trial_id, "config": best[0].config,
+                                    "value": self.s.sign * best[1], "fitness": best[1], "budget": best[0].budget,
+                                    "cumulative_cost": spent, "wall_s": event["time"] - self.start,
+                                    "n_trials": len(self.finished)})
+
+    def _resume_pending(self, state: TrialState) -> None:
+        for index, run in enumerate(state.runs):
+            if run.outcome is not None:
+                continue
+            if run.job_id is not None and self.backend.async_ and self.backend.attach(run.job_id):
+                self.job_to_run[run.job_id] = (state.trial.trial_id, index)
+            elif self.backend.async_:
+                self._submit(state, index)
+            else:
+                run.job_id = None
+        if state.done:
+            self._tell(state)
+
+    def _cancel_all(self) -> None:
+        for state in list(self.pending.values()):
+            for run in state.runs:
+                if run.outcome is None and run.job_id is not None:
+                    self.backend.cancel(run.job_id)
+                    self.job_to_run.pop(run.job_id, None)
+            self.journal.append({"type": "cancel", "time": time.time(), "trial_id": state.trial.trial_id})
+            del self.pending[state.trial.trial_id]
+
+    def _check_failure_rate(self) -> None:
+        failed = [r for r in self.finished if r["status"] == "failed"]
+        n = len(self.finished)
+        if n >= self.s.min_trials_for_abort and len(failed) > self.s.max_failure_rate * n:
+            self._cancel_all()
+            self._write_outputs()
+            details = "; ".join(f"trial {r['trial_id']}: {r['errors'][-1] if r['errors'] else '?'}" for r in failed[:5])
+            raise RuntimeError(f"sweep aborted: {len(failed)} of {n} trials failed, more than "
+                               f"max_failure_rate={self.s.max_failure_rate}: {details}")
+
+    # ---- outputs ---------------------------------------------------------------------------
+
+    def _progress(self) -> None:
+        n_failed = sum(r["status"] == "failed" for r in self.finished)
+        spent = sum(r["cost"] for r in self.finished)
+        best = self.opt.incumbent()
+        elapsed = time.time() - self.start
+        eta = ""
+        if self.s.max_env_steps and spent:
+            eta = f", ETA {elapsed * (self.s.max_env_steps - spent) / spent:.0f} s"
+        log.info("[sweep] %d done, %d in flight, %d failed; %d env steps spent; incumbent %s%s",
+                 len(self.finished), self._n_in_flight(), n_failed, spent,
+                 "none yet" if best is None else f"{self.s.sign * best[1]:.6g} (trial {best[0].trial_id})", eta)
+
+    def _write_outputs(self) -> None:
+        write_atomic(self.sweep_dir / "trials.jsonl",
+                     "".join(json.dumps(r, allow_nan=True) + "\n" for r in self.finished))
+        write_atomic(self.sweep_dir / "incumbent.jsonl",
+                     "".join(json.dumps(r, allow_nan=True) + "\n" for r in self.incumbents))
+        best = self.opt.incumbent()
+        if best is None:
+            return
+        trial, fitness = best
+        record = next(r for r in self.finished if r["trial_id"] == trial.trial_id)
+        any_fid = self.opt.incumbent(any_fidelity=True)
+        results = {"name": "dehb" if isinstance(self.opt, DEHB) else "random", "best_params": dict(trial.config),
+                   "best_value": self.s.sign * fitness, "direction": self.s.direction, "trial_id": trial.trial_id,
+                   "budget": trial.budget, "overrides": record["overrides"],
+                   "any_fidelity_best": None if any_fid is None else {
+                       "trial_id": any_fid[0].trial_id, "budget": any_fid[0].budget,
+                       "value": self.s.sign * any_fid[1]}}
+        write_atomic(self.sweep_dir / "optimization_results.yaml", OmegaConf.to_yaml(OmegaConf.create(results)))
+        self.write_final_config(record["overrides"])
+
+
+def _seed(value: Any) -> int | tuple[int, ...]:
+    return tuple(value) if isinstance(value, list) else int(value)
+
+
+def settings_from(conf: DictConfig, n_seeds_default: Sequence[int]) -> Settings:
+    """Settings from the sweeper config (validated)."""
+    seeds = tuple(int(s) for s in conf.seeds["values"]) or tuple(n_seeds_default)
+    if conf.direction not in ("minimize", "maximize"):
+        raise ValueError(f"`hydra.sweeper.direction` is {conf.direction!r}; allowed: minimize, maximize")
+    if conf.seeds.mode not in ("per_seed", "all"):
+        raise ValueError(f"`hydra.sweeper.seeds.mode` is {conf.seeds.mode!r}; allowed: per_seed, all")
+    if conf.limits.on_exhaustion not in ("drain", "cancel"):
+        raise ValueError(f"`hydra.sweeper.limits.on_exhaustion` is {conf.limits.on_exhaustion!r}; allowed: drain, cancel")
+    failed_value = str(conf.failure.failed_value)
+    if failed_value != "worst":
+        try:
+            float(failed_value)
+        except ValueError as err:
+            raise ValueError(f"`hydra.sweeper.failure.failed_value` is {failed_value!r}; allowed: worst or a number") from err
+    if not 0.0 <= float(conf.failure.max_failure_rate) <= 1.0:
+        raise ValueError("`hydra.sweeper.failure.max_failure_rate` must be in [0, 1]")
+    n_workers = int(conf.n_workers) if conf.n_workers is not None else (os.cpu_count() or 1)
+    if n_workers < 1:
+        raise ValueError(f"`hydra.sweeper.n_workers` ({n_workers}) must be >= 1")
+    return Settings(
+        direction=str(conf.direction), seeds=seeds, seed_key=str(conf.seeds.key), seed_mode=str(conf.seeds.mode),
+        fidelity_key=str(conf.fidelity.key), n_workers=n_workers, max_trials=conf.limits.n_trials,
+        max_env_steps=conf.limits.env_steps, max_wall_s=conf.limits.wall_time_s,
+        on_exhaustion=str(conf.limits.on_exhaustion), max_retries=int(conf.failure.max_retries),
+        failed_value=failed_value, max_failure_rate=float(conf.failure.max_failure_rate),
+        min_trials_for_abort=int(conf.failure.min_trials), failed_fitness=float(conf.failed_fitness),
+        poll_interval_s=float(conf.poll_interval_s), sweep_seed=int(conf.seed),
+        random_weights=OmegaConf.to_container(conf.random_weights, resolve=True),  # type: ignore[arg-type]
+        max_batch_size=conf.max_batch_size,
+    )

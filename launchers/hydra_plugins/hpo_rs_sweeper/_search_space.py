@@ -1,0 +1,102 @@
+"""One pure conversion of a search-space mapping into a ConfigSpace space.
+
+Values are either Hydra sweep-grammar strings (`interval(a, b)`, `tag(log, interval(a, b))`,
+`int(interval(a, b))`, `choice(a, b, ...)`, `range(a, b[, step])`) or ConfigSpace-style dicts
+(`{type: float|int|categorical, lower, upper, log, choices}`). Invalid spaces fail before any
+job starts, naming the parameter.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from ConfigSpace import Categorical, ConfigurationSpace, Float, Integer
+from ConfigSpace.hyperparameters import Hyperparameter
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.override_parser.types import ChoiceSweep, IntervalSweep, RangeSweep
+from hydra.errors import HydraException
+
+
+class SearchSpaceError(ValueError):
+    """An invalid search space; the message names the parameter."""
+
+
+def _numeric(name: str, low: Any, high: Any, log: bool, integer: bool) -> Hyperparameter:
+    if not isinstance(low, int | float) or not isinstance(high, int | float):
+        raise SearchSpaceError(f"`{name}`: bounds must be numbers, got {low!r}, {high!r}")
+    if low > high:
+        raise SearchSpaceError(f"`{name}`: lower bound {low} > upper bound {high}")
+    if log and low <= 0:
+        raise SearchSpaceError(f"`{name}`: a log scale needs a lower bound > 0, got {low}")
+    if low == high:
+        raise SearchSpaceError(f"`{name}`: empty interval [{low}, {high}]; fix the value instead")
+    if integer:
+        return Integer(name, (int(low), int(high)), log=log)
+    return Float(name, (float(low), float(high)), log=log)
+
+
+def _categorical(name: str, choices: list[Any]) -> Hyperparameter:
+    if not choices:
+        raise SearchSpaceError(f"`{name}`: empty choice")
+    if len(set(map(repr, choices))) != len(choices):
+        raise SearchSpaceError(f"`{name}`: duplicate choices in {choices}")
+    return Categorical(name, choices)
+
+
+def _from_grammar(name: str, text: str, parser: OverridesParser) -> Hyperparameter:
+    try:
+        override = parser.parse_override(f"{name}={text}")
+    except HydraException as err:
+        raise SearchSpaceError(f"`{name}`: cannot parse {text!r}: {err}") from err
+    if not override.is_sweep_override():
+        raise SearchSpaceError(f"`{name}`: {text!r} is a fixed value, not a sweep; fix it in the config instead")
+    sweep = override.value()
+    log = "log" in sweep.tags
+    if isinstance(sweep, IntervalSweep):
+        integer = isinstance(sweep.start, int) and isinstance(sweep.end, int)
+        return _numeric(name, sweep.start, sweep.end, log, integer)
+    if isinstance(sweep, RangeSweep):
+        assert sweep.start is not None and sweep.stop is not None
+        return _categorical(name, list(sweep.range()))
+    if isinstance(sweep, ChoiceSweep):
+        return _categorical(name, list(sweep.list))
+    raise SearchSpaceError(f"`{name}`: unsupported sweep {text!r}; use interval, tag(log, ...), choice or range")
+
+
+def _from_dict(name: str, spec: Mapping[str, Any]) -> Hyperparameter:
+    kind = spec.get("type")
+    known = {"type", "lower", "upper", "log", "choices"}
+    unknown = sorted(set(spec) - known)
+    if unknown:
+        raise SearchSpaceError(f"`{name}`: unknown key(s) {unknown}; allowed: {sorted(known)}")
+    if kind in ("float", "uniform_float", "int", "uniform_int"):
+        if "lower" not in spec or "upper" not in spec:
+            raise SearchSpaceError(f"`{name}`: a {kind} needs `lower` and `upper`")
+        return _numeric(name, spec["lower"], spec["upper"], bool(spec.get("log", False)), "int" in str(kind))
+    if kind == "categorical":
+        return _categorical(name, list(spec.get("choices", [])))
+    raise SearchSpaceError(f"`{name}`: unknown type {kind!r}; allowed: float, int, categorical")
+
+
+def to_configspace(params: Mapping[str, Any], seed: int) -> ConfigurationSpace:
+    """The ConfigSpace space of `params` (parameter path -> sweep string or dict).
+
+    Raises:
+        SearchSpaceError: naming the parameter, for an unparsable or invalid entry.
+    """
+    parser = OverridesParser.create()
+    space = ConfigurationSpace(seed=seed)
+    for name in sorted(params):
+        spec = params[name]
+        if isinstance(spec, str):
+            space.add(_from_grammar(name, spec, parser))
+        elif isinstance(spec, Mapping):
+            space.add(_from_dict(name, spec))
+        elif isinstance(spec, list | tuple):
+            space.add(_categorical(name, list(spec)))
+        else:
+            raise SearchSpaceError(f"`{name}`: expected a sweep string or a mapping, got {spec!r}")
+    if not list(space.values()):
+        raise SearchSpaceError("empty search space: give at least one parameter in hydra.sweeper.params")
+    return space

@@ -1,0 +1,34 @@
+"""A tiny Hydra task for sweeper tests: a deterministic synthetic objective, with failure knobs."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+
+def branin(x: float, y: float) -> float:
+    """Branin-Hoo; minimum 0.397887 at (pi, 2.275) and two more."""
+    return (y - 5.1 / (4 * math.pi**2) * x**2 + 5 / math.pi * x - 6) ** 2 + 10 * (1 - 1 / (8 * math.pi)) * math.cos(x) + 10
+
+
+@hydra.main(version_base="1.3", config_path="conf", config_name="config")
+def main(cfg: DictConfig) -> float:
+    job = HydraConfig.get().job.num
+    if job in cfg.fail_jobs:
+        raise RuntimeError(f"injected failure in job {job}")
+    if cfg.fail_above is not None and cfg.x > cfg.fail_above:
+        raise ValueError(f"x={cfg.x} above {cfg.fail_above}")
+    if job in cfg.nan_jobs:
+        return float("nan")
+    time.sleep(cfg.sleep_per_budget * cfg.budget)
+    # fidelity: a budget-dependent bias; seeds: a small deterministic offset
+    value = branin(cfg.x, cfg.y) + 30.0 / cfg.budget + 0.01 * cfg.seed
+    return -value if cfg.maximize else value
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,34 @@
+defaults:
+  - override hydra/sweeper: dehb
+  - _self_
+
+x: 0.0
+y: 0.0
+seed: 0
+budget: 90
+maximize: false
+fail_jobs: []
+fail_above: null
+nan_jobs: []
+sleep_per_budget: 0.0
+
+hydra:
+  sweeper:
+    params:
+      x: interval(-5.0, 10.0)
+      y: interval(0.0, 15.0)
+    fidelity:
+      key: budget
+      max: 90
+    seeds:
+      key: seed
+      values: [1, 2]
+    limits:
+      brackets: 3
+    n_workers: 2
+    poll_interval_s: 0.05
+  sweep:
+    dir: ${oc.env:SWEEP_DIR}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,69 @@
+"""An in-process backend for sweep-loop tests (imported by them, not a test module).
+
+It runs a Python function per job with a scripted completion order, which real submitit
+cannot offer; the real backends are exercised by the subprocess tests in test_sweeps.py.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable
+
+from hydra_plugins.hpo_rs_sweeper._impl import Outcome
+
+
+def parse(overrides: list[str]) -> dict[str, float]:
+    out = {}
+    for item in overrides:
+        key, value = item.split("=", 1)
+        try:
+            out[key] = float(value)
+        except ValueError:
+            pass
+    return out
+
+
+class FunctionBackend:
+    """Each job: fn(parsed overrides, job_num) -> Outcome; finishes in a seeded random order."""
+
+    async_ = True
+
+    def __init__(self, fn: Callable[[dict[str, float], int], Outcome], order_seed: int | None = 0,
+                 max_per_poll: int = 1) -> None:
+        self.fn = fn
+        self.rng = random.Random(order_seed)
+        self.order_seed = order_seed
+        self.max_per_poll = max_per_poll
+        self.running: dict[str, tuple[list[str], int]] = {}
+        self.submitted: list[tuple[list[str], int]] = []
+        self.max_in_flight = 0
+        self.cancelled: list[str] = []
+
+    def submit(self, overrides: list[str], job_num: int) -> str:
+        job_id = f"j{job_num}"
+        self.running[job_id] = (overrides, job_num)
+        self.submitted.append((overrides, job_num))
+        self.max_in_flight = max(self.max_in_flight, len(self.running))
+        return job_id
+
+    def poll(self) -> list[tuple[str, Outcome]]:
+        if not self.running:
+            return []
+        ids = sorted(self.running, key=lambda j: int(j[1:]))
+        if self.order_seed is not None:
+            self.rng.shuffle(ids)
+        out = []
+        for job_id in ids[: self.max_per_poll]:
+            overrides, job_num = self.running.pop(job_id)
+            out.append((job_id, self.fn(parse(overrides), job_num)))
+        return out
+
+    def cancel(self, job_id: str) -> None:
+        self.running.pop(job_id, None)
+        self.cancelled.append(job_id)
+
+    def attach(self, job_id: str) -> bool:
+        return False
+
+    def run_batch(self, batch):
+        raise NotImplementedError
