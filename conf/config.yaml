@@ -22,6 +22,7 @@ defaults:
 
 seed: 0  # training seed; evaluation reset seeds are derived from it
 budget_steps: null  # training env steps of this run (the sweeper's fidelity); null: the budget's max
+compilation_cache_dir: .cache/jax  # JAX's persistent compilation cache, shared by all jobs; null: off
 
 hydra:
   sweeper:

@@ -20,7 +20,9 @@ SEARCH_MODES = ("search", "random", "fixed")
 
 def max_steps(*, _root_: DictConfig) -> int:
     """The full budget of (env, algo) at the chosen budget: the sweeper's maximum fidelity."""
-    scale = resolve_step_scale(_root_.budget.step_scale, _root_.env.name, _root_.algo.name, _root_.budget.name)
+    scale = resolve_step_scale(
+        _root_.budget.step_scale, _root_.env.name, _root_.algo.name, _root_.budget.name
+    )
     return scaled_steps(int(_root_.algo.training_steps), scale)
 
 
@@ -41,12 +43,14 @@ def search_params(*, _root_: DictConfig) -> dict[str, Any]:
     """`hydra.sweeper.params`: algo hyperparameters and/or env reward weights, as `search` says."""
     search = _root_.search
     if search.reward not in SEARCH_MODES:
-        raise ValueError(f"`search.reward` is {search.reward!r}; allowed: {', '.join(SEARCH_MODES)}")
+        raise ValueError(
+            f"`search.reward` is {search.reward!r}; allowed: {', '.join(SEARCH_MODES)}"
+        )
     params: dict[str, Any] = {}
     if search.hyperparameters:
         space = OmegaConf.to_container(_root_.search_space.hpo, resolve=True)
         assert isinstance(space, dict)
-        params.update({f"algo.{k}": _render(k, v, _root_.algo) for k, v in space.items()})
+        params.update({f"algo.{k!s}": _render(str(k), v, _root_.algo) for k, v in space.items()})
     if search.reward == "search":
         for term, (low, high) in _root_.env.reward.ranges.items():
             params[f"env.reward.weights.{term}"] = f"interval({float(low)}, {float(high)})"
@@ -57,12 +61,19 @@ def random_weights(*, _root_: DictConfig) -> dict[str, list[float]]:
     """`hydra.sweeper.random_weights`: reward weights drawn per configuration (DEHB/RS)."""
     if _root_.search.reward != "random":
         return {}
-    return {f"env.reward.weights.{t}": [float(lo), float(hi)] for t, (lo, hi) in _root_.env.reward.ranges.items()}
+    return {
+        f"env.reward.weights.{t}": [float(lo), float(hi)]
+        for t, (lo, hi) in _root_.env.reward.ranges.items()
+    }
 
 
 def register() -> None:
     """Register the resolvers once (idempotent)."""
-    for name, fn in (("hpo_rs.max_steps", max_steps), ("hpo_rs.rollout_quantum", rollout_quantum),
-                     ("hpo_rs.search_params", search_params), ("hpo_rs.random_weights", random_weights)):
+    for name, fn in (
+        ("hpo_rs.max_steps", max_steps),
+        ("hpo_rs.rollout_quantum", rollout_quantum),
+        ("hpo_rs.search_params", search_params),
+        ("hpo_rs.random_weights", random_weights),
+    ):
         if not OmegaConf.has_resolver(name):
             OmegaConf.register_new_resolver(name, fn)

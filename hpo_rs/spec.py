@@ -297,7 +297,9 @@ class BudgetConfig:
     step_scale: Mapping[str, float] = field(default_factory=lambda: {"default": 1.0})
     eval_episodes: int = 128
     final_eval_episodes: int = 128
-    brackets: Mapping[str, int] = field(default_factory=dict)  # DEHB brackets per algorithm (sweeps)
+    brackets: Mapping[str, int] = field(
+        default_factory=dict
+    )  # DEHB brackets per algorithm (sweeps)
     seeds: tuple[int, ...] = (5, 6, 7)  # training seeds per configuration (sweeps)
 
 
@@ -454,6 +456,7 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         "evaluation",
         "seed",
         "budget_steps",
+        "compilation_cache_dir",  # where JAX keeps compiled programs (execution, not training)
     }
     unknown = sorted(set(cfg) - known)
     _check(not unknown, f"unknown top-level key(s) {unknown}; allowed: {', '.join(sorted(known))}")

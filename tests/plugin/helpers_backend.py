@@ -28,8 +28,12 @@ class FunctionBackend:
 
     async_ = True
 
-    def __init__(self, fn: Callable[[dict[str, float], int], Outcome], order_seed: int | None = 0,
-                 max_per_poll: int = 1) -> None:
+    def __init__(
+        self,
+        fn: Callable[[dict[str, float], int], Outcome],
+        order_seed: int | None = 0,
+        max_per_poll: int = 1,
+    ) -> None:
         self.fn = fn
         self.rng = random.Random(order_seed)
         self.order_seed = order_seed

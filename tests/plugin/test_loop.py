@@ -12,19 +12,35 @@ import math
 
 import pytest
 from helpers_backend import FunctionBackend
-from omegaconf import OmegaConf
-
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
 from hydra_plugins.hpo_rs_sweeper._impl import Outcome, Settings, SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
+from omegaconf import OmegaConf
 
 
 def _settings(**changes):
-    base = dict(direction="minimize", seeds=(1, 2), seed_key="seed", seed_mode="per_seed", fidelity_key="budget",
-                n_workers=3, max_trials=None, max_env_steps=None, max_wall_s=None, on_exhaustion="drain",
-                max_retries=1, failed_value="worst", max_failure_rate=0.5, min_trials_for_abort=4,
-                failed_fitness=math.inf, poll_interval_s=0.0, sweep_seed=0, random_weights={}, max_batch_size=None)
+    base = dict(
+        direction="minimize",
+        seeds=(1, 2),
+        seed_key="seed",
+        seed_mode="per_seed",
+        fidelity_key="budget",
+        n_workers=3,
+        max_trials=None,
+        max_env_steps=None,
+        max_wall_s=None,
+        on_exhaustion="drain",
+        max_retries=1,
+        failed_value="worst",
+        max_failure_rate=0.5,
+        min_trials_for_abort=4,
+        failed_fitness=math.inf,
+        poll_interval_s=0.0,
+        sweep_seed=0,
+        random_weights={},
+        max_batch_size=None,
+    )
     base.update(changes)
     return Settings(**base)
 
@@ -56,12 +72,19 @@ def test_a_sweep_completes_with_correct_accounting(tmp_path):
     trials = _trials(tmp_path)
     assert len(trials) == 13 + 4 + 3
     assert sum(t["cost"] for t in trials) == 2 * (9 * 10 + 3 * 30 + 90 + 3 * 30 + 90 + 3 * 90)
-    assert all(len(t["seed_values"]) == 2 and t["value"] == pytest.approx(sum(t["seed_values"]) / 2) for t in trials)
+    assert all(
+        len(t["seed_values"]) == 2 and t["value"] == pytest.approx(sum(t["seed_values"]) / 2)
+        for t in trials
+    )
     assert len(backend.submitted) == 2 * 20 and backend.max_in_flight <= 3
     best = OmegaConf.load(tmp_path / "optimization_results.yaml")
-    assert best.budget == 90 and best.best_value == min(t["value"] for t in trials if t["budget"] == 90)
+    assert best.budget == 90 and best.best_value == min(
+        t["value"] for t in trials if t["budget"] == 90
+    )
     incumbents = [json.loads(x) for x in (tmp_path / "incumbent.jsonl").read_text().splitlines()]
-    assert [i["value"] for i in incumbents] == sorted((i["value"] for i in incumbents), reverse=True)
+    assert [i["value"] for i in incumbents] == sorted(
+        (i["value"] for i in incumbents), reverse=True
+    )
     assert incumbents[-1]["cumulative_cost"] <= sum(t["cost"] for t in trials)
 
 
@@ -90,8 +113,11 @@ def test_a_permanent_failure_anywhere_in_a_bracket_never_hangs(tmp_path, positio
 
 
 def test_a_transient_failure_is_retried_and_succeeds(tmp_path):
-    loop, backend = _loop(tmp_path, lambda p, job: Outcome(False, error="flaky") if job == 3 else ok(p, job),
-                          brackets=1)
+    loop, backend = _loop(
+        tmp_path,
+        lambda p, job: Outcome(False, error="flaky") if job == 3 else ok(p, job),
+        brackets=1,
+    )
     loop.run()
     trials = _trials(tmp_path)
     assert all(t["status"] == "ok" for t in trials)
@@ -101,8 +127,12 @@ def test_a_transient_failure_is_retried_and_succeeds(tmp_path):
 
 
 def test_abort_past_the_failure_rate_names_the_failures(tmp_path):
-    loop, backend = _loop(tmp_path, lambda p, job: Outcome(False, error=f"bad job {job}") if p["x"] > 0 else ok(p, job),
-                          max_failure_rate=0.1, max_retries=0)
+    loop, backend = _loop(
+        tmp_path,
+        lambda p, job: Outcome(False, error=f"bad job {job}") if p["x"] > 0 else ok(p, job),
+        max_failure_rate=0.1,
+        max_retries=0,
+    )
     with pytest.raises(RuntimeError, match=r"sweep aborted: \d+ of \d+ trials failed.*bad job"):
         loop.run()
     assert not backend.running  # in-flight work was cancelled
@@ -111,7 +141,9 @@ def test_abort_past_the_failure_rate_names_the_failures(tmp_path):
 
 @pytest.mark.parametrize("order_seed", [0, 1, 2])
 def test_env_step_limit_never_overshoots_with_several_workers(tmp_path, order_seed):
-    loop, backend = _loop(tmp_path, brackets=None, order_seed=order_seed, max_env_steps=1000, n_workers=4)
+    loop, backend = _loop(
+        tmp_path, brackets=None, order_seed=order_seed, max_env_steps=1000, n_workers=4
+    )
     loop.run()
     trials = _trials(tmp_path)
     spent = sum(t["cost"] for t in trials)
@@ -120,13 +152,18 @@ def test_env_step_limit_never_overshoots_with_several_workers(tmp_path, order_se
 
 
 def test_trial_limit_with_cancel(tmp_path):
-    loop, backend = _loop(tmp_path, brackets=None, max_trials=7, on_exhaustion="cancel")
+    loop, _ = _loop(tmp_path, brackets=None, max_trials=7, on_exhaustion="cancel")
     loop.run()
     assert len(_trials(tmp_path)) <= 7
 
 
 def test_maximisation_is_negated_only_inside(tmp_path):
-    loop, _ = _loop(tmp_path, lambda p, job: Outcome(True, values=(-_value(p),)), brackets=2, direction="maximize")
+    loop, _ = _loop(
+        tmp_path,
+        lambda p, job: Outcome(True, values=(-_value(p),)),
+        brackets=2,
+        direction="maximize",
+    )
     loop.run()
     trials = _trials(tmp_path)
     assert all(t["fitness"] == pytest.approx(-t["value"]) for t in trials)
@@ -153,7 +190,9 @@ def test_replay_rebuilds_the_exact_state(tmp_path):
     replayed, _ = _loop(tmp_path / "a", brackets=2)
     replayed.replay()
     assert replayed.opt.population == first.opt.population
-    assert [t.vector for t in replayed.opt.trials.values()] == [t.vector for t in first.opt.trials.values()]
+    assert [t.vector for t in replayed.opt.trials.values()] == [
+        t.vector for t in first.opt.trials.values()
+    ]
     assert replayed.finished == first.finished and not replayed.pending
 
 
@@ -162,7 +201,13 @@ def test_replay_refuses_a_changed_configuration(tmp_path):
     first.run()
     space = to_configspace({"x": "interval(-4.0, 5.0)", "y": "interval(-5.0, 5.0)"}, seed=0)
     schedule = make_schedule(90, None, 3, 1)
-    other = SweepLoop(DEHB(space, schedule, 0, max_brackets=1), FunctionBackend(ok), _settings(), tmp_path, schedule,
-                      lambda o: None)
+    other = SweepLoop(
+        DEHB(space, schedule, 0, max_brackets=1),
+        FunctionBackend(ok),
+        _settings(),
+        tmp_path,
+        schedule,
+        lambda o: None,
+    )
     with pytest.raises(RuntimeError, match="resume mismatch"):
         other.replay()

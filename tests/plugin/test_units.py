@@ -8,7 +8,6 @@ import random
 import numpy as np
 import pytest
 from ConfigSpace import Categorical, Float, Integer
-
 from hydra_plugins.hpo_rs_sweeper._fidelity import FidelityError, make_schedule
 from hydra_plugins.hpo_rs_sweeper._impl import draw_random_weights, format_value
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, derive_seed
@@ -38,17 +37,20 @@ def test_to_configspace_table(spec, expected):
     assert space["p"] == expected
 
 
-@pytest.mark.parametrize(("spec", "message"), [
-    ("interval(5.0, 1.0)", r"`p`: lower bound 5.0 > upper bound 1.0"),
-    ("tag(log, interval(0.0, 1.0))", r"`p`: a log scale needs a lower bound > 0"),
-    ("choice()", r"`p`"),
-    ({"type": "categorical", "choices": []}, r"`p`: empty choice"),
-    ({"type": "beta", "lower": 0, "upper": 1}, r"`p`: unknown type 'beta'"),
-    ({"type": "float", "lower": 0}, r"`p`: a float needs `lower` and `upper`"),
-    ("0.5", r"`p`: '0.5' is a fixed value"),
-    ("interval(1.0, 1.0)", r"`p`: empty interval"),
-    ("choice(1, 1)", r"`p`: duplicate choices"),
-])
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("interval(5.0, 1.0)", r"`p`: lower bound 5.0 > upper bound 1.0"),
+        ("tag(log, interval(0.0, 1.0))", r"`p`: a log scale needs a lower bound > 0"),
+        ("choice()", r"`p`"),
+        ({"type": "categorical", "choices": []}, r"`p`: empty choice"),
+        ({"type": "beta", "lower": 0, "upper": 1}, r"`p`: unknown type 'beta'"),
+        ({"type": "float", "lower": 0}, r"`p`: a float needs `lower` and `upper`"),
+        ("0.5", r"`p`: '0.5' is a fixed value"),
+        ("interval(1.0, 1.0)", r"`p`: empty interval"),
+        ("choice(1, 1)", r"`p`: duplicate choices"),
+    ],
+)
 def test_invalid_spaces_name_the_parameter(spec, message):
     with pytest.raises(SearchSpaceError, match=message):
         to_configspace({"p": spec}, seed=0)
@@ -116,7 +118,12 @@ def _run(optimizer, fn):
 
 def _branin(c, budget):
     x, y = c["x"], c["y"]
-    return (y - 5.1 / (4 * np.pi**2) * x**2 + 5 / np.pi * x - 6) ** 2 + 10 * (1 - 1 / (8 * np.pi)) * np.cos(x) + 10 + 30 / budget
+    return (
+        (y - 5.1 / (4 * np.pi**2) * x**2 + 5 / np.pi * x - 6) ** 2
+        + 10 * (1 - 1 / (8 * np.pi)) * np.cos(x)
+        + 10
+        + 30 / budget
+    )
 
 
 def _space():
@@ -135,7 +142,7 @@ def test_same_seed_same_trials_and_budget_accounting():
     assert cost == pytest.approx(schedule.total_full_budget_equivalents(6)) == 16
     best, fitness = a.incumbent()
     assert best.rung == schedule.s_max  # the incumbent is taken at the maximum fidelity only
-    any_best, any_fitness = a.incumbent(any_fidelity=True)
+    _, any_fitness = a.incumbent(any_fidelity=True)
     assert any_fitness <= fitness
 
 

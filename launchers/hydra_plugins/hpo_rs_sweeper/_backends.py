@@ -15,9 +15,8 @@ from typing import Any
 from hydra.core.singleton import Singleton
 from hydra.core.utils import JobReturn
 from hydra.plugins.launcher import Launcher
-from omegaconf import OmegaConf
-
 from hydra_plugins.hpo_rs_sweeper._impl import Outcome, outcome_from_return
+from omegaconf import OmegaConf
 
 log = logging.getLogger(__name__)
 
@@ -26,7 +25,9 @@ _INIT_KEYS = {"submitit_folder", "max_num_timeout"}
 
 def is_submitit_launcher(launcher: Launcher) -> bool:
     """Whether `launcher` is hydra-submitit-launcher's (local or SLURM)."""
-    from hydra_plugins.hydra_submitit_launcher.submitit_launcher import BaseSubmititLauncher
+    from hydra_plugins.hydra_submitit_launcher.submitit_launcher import (  # type: ignore[import-untyped]
+        BaseSubmititLauncher,
+    )
 
     return isinstance(launcher, BaseSubmititLauncher)
 
@@ -38,7 +39,9 @@ class SubmititBackend:
 
     def __init__(self, launcher: Any, n_values: int) -> None:
         import submitit
-        from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
+        from hydra_plugins.hydra_submitit_launcher.config import (  # type: ignore[import-untyped]
+            BaseQueueConf,
+        )
 
         self.launcher = launcher
         self.kind = launcher._EXECUTOR  # "local" or "slurm": never guessed from `sbatch` on PATH
@@ -50,14 +53,25 @@ class SubmititBackend:
             init[f"{self.kind}_max_num_timeout"] = params["max_num_timeout"]
         self.executor = submitit.AutoExecutor(cluster=self.kind, **init)
         base = set(OmegaConf.structured(BaseQueueConf).keys())
-        self.executor.update_parameters(**{
-            (k if k in base else f"{self.kind}_{k}"): v for k, v in params.items() if k not in _INIT_KEYS})
+        self.executor.update_parameters(
+            **{
+                (k if k in base else f"{self.kind}_{k}"): v
+                for k, v in params.items()
+                if k not in _INIT_KEYS
+            }
+        )
         self.jobs: dict[str, Any] = {}
 
     def submit(self, overrides: list[str], job_num: int) -> str:
         """Submit one Hydra job; returns its scheduler job id."""
-        job = self.executor.submit(self.launcher, overrides, "hydra.sweep.dir", job_num, f"job_id_for_{job_num}",
-                                   Singleton.get_state())
+        job = self.executor.submit(
+            self.launcher,
+            overrides,
+            "hydra.sweep.dir",
+            job_num,
+            f"job_id_for_{job_num}",
+            Singleton.get_state(),
+        )
         self.jobs[str(job.job_id)] = job
         log.info("\t#%d (%s job %s): %s", job_num, self.kind, job.job_id, " ".join(overrides))
         return str(job.job_id)
@@ -74,8 +88,12 @@ class SubmititBackend:
             try:
                 job_return: JobReturn = job.result()
             except UncompletedJobError as err:  # killed, timed out, cancelled, crashed
-                first_line = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-                finished.append((job_id, Outcome(False, error=f"{type(err).__name__}: {first_line}")))
+                first_line = (
+                    str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+                )
+                finished.append(
+                    (job_id, Outcome(False, error=f"{type(err).__name__}: {first_line}"))
+                )
                 continue
             finished.append((job_id, outcome_from_return(job_return, self.n_values)))
         return finished
@@ -93,7 +111,7 @@ class SubmititBackend:
         if self.kind == "slurm":
             self.jobs[job_id] = submitit.SlurmJob(folder=self.folder, job_id=job_id)
             return True
-        job = submitit.LocalJob(folder=self.folder, job_id=job_id)
+        job: Any = submitit.LocalJob(folder=self.folder, job_id=job_id)
         if job.paths.result_pickle.exists():  # it finished while no driver was watching
             self.jobs[job_id] = job
             return True
@@ -121,7 +139,9 @@ class LauncherBackend:
             end = start + 1
             while end < len(batch) and batch[end][1] == batch[end - 1][1] + 1:
                 end += 1
-            returns = self.launcher.launch([o for o, _ in batch[start:end]], initial_job_idx=batch[start][1])
+            returns = self.launcher.launch(
+                [o for o, _ in batch[start:end]], initial_job_idx=batch[start][1]
+            )
             outcomes += [outcome_from_return(r, self.n_values) for r in returns]
             start = end
         return outcomes

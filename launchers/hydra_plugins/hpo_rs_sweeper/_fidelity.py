@@ -42,7 +42,13 @@ class Schedule:
 
     def bracket_cost(self, s: int) -> float:
         """Cost of bracket `s` in full-budget equivalents (one seed)."""
-        return sum(n * self.budgets[r] for n, r in zip(self.bracket_sizes(s), self.bracket_rungs(s), strict=True)) / self.budgets[-1]
+        return (
+            sum(
+                n * self.budgets[r]
+                for n, r in zip(self.bracket_sizes(s), self.bracket_rungs(s), strict=True)
+            )
+            / self.budgets[-1]
+        )
 
     def total_full_budget_equivalents(self, n_brackets: int) -> float:
         """Full-budget equivalents of the first `n_brackets` brackets, on the nominal rungs."""
@@ -50,12 +56,18 @@ class Schedule:
         total = 0.0
         for index in range(n_brackets):
             s = self.bracket_s(index)
-            total += sum(n * nominal[r] for n, r in zip(self.bracket_sizes(s), self.bracket_rungs(s), strict=True))
+            total += sum(
+                n * nominal[r]
+                for n, r in zip(self.bracket_sizes(s), self.bracket_rungs(s), strict=True)
+            )
         return total / self.budgets[-1]
 
     def bracket_steps(self, s: int) -> int:
         """Env steps of bracket `s` for one seed, on the integer budgets."""
-        return sum(n * self.budgets[r] for n, r in zip(self.bracket_sizes(s), self.bracket_rungs(s), strict=True))
+        return sum(
+            n * self.budgets[r]
+            for n, r in zip(self.bracket_sizes(s), self.bracket_rungs(s), strict=True)
+        )
 
 
 def make_schedule(max_budget: int, min_budget: int | None, eta: int, quantum: int) -> Schedule:
@@ -75,12 +87,14 @@ def make_schedule(max_budget: int, min_budget: int | None, eta: int, quantum: in
         raise FidelityError(f"`hydra.sweeper.fidelity.max` ({max_budget}) must be >= 1")
     low = max_budget / eta**2 if min_budget is None else min_budget
     if not 0 < low <= max_budget:
-        raise FidelityError(f"`hydra.sweeper.fidelity.min` ({min_budget}) must be in (0, max={max_budget}]")
-    s_max = int(math.floor(math.log(max_budget / low, eta) + 1e-9))
+        raise FidelityError(
+            f"`hydra.sweeper.fidelity.min` ({min_budget}) must be in (0, max={max_budget}]"
+        )
+    s_max = math.floor(math.log(max_budget / low, eta) + 1e-9)
     budgets: list[int] = []
     for r in range(s_max + 1):
         nominal = max_budget / eta ** (s_max - r)
-        rounded = max(quantum, int(round(nominal / quantum)) * quantum)
+        rounded = max(quantum, round(nominal / quantum) * quantum)
         budgets.append(min(rounded, max_budget))
     budgets[-1] = max_budget
     unique = sorted(set(budgets))  # rounding may merge rungs at tiny budgets: keep them distinct

@@ -23,10 +23,9 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
-
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, Trial, derive_seed
+from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
 
@@ -76,7 +75,9 @@ class Journal:
         lines = self.path.read_text().splitlines(keepends=True)
         for number, line in enumerate(lines, start=1):
             if not line.endswith("\n"):
-                log.warning("%s line %d is incomplete (crash while writing); ignored", self.path, number)
+                log.warning(
+                    "%s line %d is incomplete (crash while writing); ignored", self.path, number
+                )
                 break
             events.append(json.loads(line))
         return events
@@ -110,13 +111,17 @@ def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
     raw = job_return.return_value
     values = list(raw) if isinstance(raw, list | tuple) else [raw]
     if len(values) != n_values:
-        return Outcome(False, error=f"expected {n_values} value(s), the task returned {raw!r}", job_dir=job_dir)
+        return Outcome(
+            False, error=f"expected {n_values} value(s), the task returned {raw!r}", job_dir=job_dir
+        )
     try:
         floats = tuple(float(v) for v in values)
     except (TypeError, ValueError):
         return Outcome(False, error=f"the task returned a non-number: {raw!r}", job_dir=job_dir)
     if not all(math.isfinite(v) for v in floats):
-        return Outcome(False, error=f"the task returned a non-finite value: {raw!r}", job_dir=job_dir)
+        return Outcome(
+            False, error=f"the task returned a non-finite value: {raw!r}", job_dir=job_dir
+        )
     return Outcome(True, values=floats, job_dir=job_dir)
 
 
@@ -204,10 +209,16 @@ def format_value(value: Any) -> str:
     if isinstance(value, int):
         return str(value)
     text = str(value)
-    return text if text.replace("_", "").replace(".", "").isalnum() else "'" + text.replace("'", "\\'") + "'"
+    return (
+        text
+        if text.replace("_", "").replace(".", "").isalnum()
+        else "'" + text.replace("'", "\\'") + "'"
+    )
 
 
-def draw_random_weights(spec: dict[str, Any], config: dict[str, Any], sweep_seed: int) -> dict[str, float]:
+def draw_random_weights(
+    spec: dict[str, Any], config: dict[str, Any], sweep_seed: int
+) -> dict[str, float]:
     """Reward weights drawn uniformly in their ranges, seeded by the configuration (DEHB/RS).
 
     `spec` maps a parameter path to `[low, high]`; the same hyperparameters always get the
@@ -226,9 +237,16 @@ def draw_random_weights(spec: dict[str, Any], config: dict[str, Any], sweep_seed
 class SweepLoop:
     """One sweep: the optimizer, a backend, the journal and the limits and failure policy."""
 
-    def __init__(self, optimizer: Optimizer, backend: Backend, settings: Settings, sweep_dir: Path,
-                 schedule: Schedule, write_final_config: Callable[[list[str]], None],
-                 fixed_overrides: Sequence[str] = ()) -> None:
+    def __init__(
+        self,
+        optimizer: Optimizer,
+        backend: Backend,
+        settings: Settings,
+        sweep_dir: Path,
+        schedule: Schedule,
+        write_final_config: Callable[[list[str]], None],
+        fixed_overrides: Sequence[str] = (),
+    ) -> None:
         self.opt = optimizer
         self.fixed_overrides = list(fixed_overrides)
         self.backend = backend
@@ -257,19 +275,29 @@ class SweepLoop:
             kind = event["type"]
             if kind == "ask":
                 trial = self._ask_logged(event)
-                self.pending[trial.trial_id] = TrialState(trial, event["overrides"],
-                                                          [SeedRun(_seed(s)) for s in event["seeds"]], event["time"])
+                self.pending[trial.trial_id] = TrialState(
+                    trial,
+                    event["overrides"],
+                    [SeedRun(_seed(s)) for s in event["seeds"]],
+                    event["time"],
+                )
                 self.reserved_steps += event["reserved_steps"]
             elif kind == "submit":
                 run = self.pending[event["trial_id"]].runs[event["run"]]
-                run.job_id, run.job_num, run.attempt, run.started = (event["job_id"], event["job_num"],
-                                                                     event["attempt"], event["time"])
+                run.job_id, run.job_num, run.attempt, run.started = (
+                    event["job_id"],
+                    event["job_num"],
+                    event["attempt"],
+                    event["time"],
+                )
                 run.errors = list(event.get("errors", []))
                 self.job_to_run[run.job_id] = (event["trial_id"], event["run"])
                 self.next_job_num = max(self.next_job_num, event["job_num"] + 1)
             elif kind == "result":
                 run = self.pending[event["trial_id"]].runs[event["run"]]
-                run.outcome = Outcome(event["ok"], tuple(event["values"]), event["error"], event["job_dir"])
+                run.outcome = Outcome(
+                    event["ok"], tuple(event["values"]), event["error"], event["job_dir"]
+                )
                 run.finished = event["time"]
                 run.errors = list(event.get("errors", []))
             elif kind == "reserve":
@@ -279,16 +307,28 @@ class SweepLoop:
             elif kind == "stop":
                 self.elapsed_before = event["elapsed_s"]
         self.start = time.time() - self.elapsed_before
-        log.info("resumed %s: %d trials finished, %d pending, next job #%d", self.sweep_dir, len(self.finished),
-                 len(self.pending), self.next_job_num)
+        log.info(
+            "resumed %s: %d trials finished, %d pending, next job #%d",
+            self.sweep_dir,
+            len(self.finished),
+            len(self.pending),
+            self.next_job_num,
+        )
 
     def _ask_logged(self, event: dict[str, Any]) -> Trial:
         trial = self.opt.ask()
         logged = event["trial"]
-        if (trial is None or trial.trial_id != logged["trial_id"] or list(trial.vector) != logged["vector"]
-                or trial.config != logged["config"] or trial.budget != logged["budget"]):
-            raise RuntimeError(f"resume mismatch at trial {logged['trial_id']}: the sweep configuration or code "
-                               "changed since the log was written; resume only with the same configuration")
+        if (
+            trial is None
+            or trial.trial_id != logged["trial_id"]
+            or list(trial.vector) != logged["vector"]
+            or trial.config != logged["config"]
+            or trial.budget != logged["budget"]
+        ):
+            raise RuntimeError(
+                f"resume mismatch at trial {logged['trial_id']}: the sweep configuration or code "
+                "changed since the log was written; resume only with the same configuration"
+            )
         return trial
 
     # ---- the loop --------------------------------------------------------------------------
@@ -299,6 +339,7 @@ class SweepLoop:
             self._resume_pending(state)
         while True:
             self._fill()
+            self._check_failure_rate()
             if self._busy():
                 self._collect()
                 self._check_failure_rate()
@@ -308,14 +349,20 @@ class SweepLoop:
                 continue
             if self.exhausted or self.opt.next_budget() is None:
                 break
-        self.journal.append({"type": "stop", "time": time.time(), "elapsed_s": time.time() - self.start})
+        self.journal.append(
+            {"type": "stop", "time": time.time(), "elapsed_s": time.time() - self.start}
+        )
         self._write_outputs()
 
     def _busy(self) -> bool:
         return any(r.outcome is None for st in self.pending.values() for r in st.runs)
 
     def _n_in_flight(self) -> int:
-        return sum(r.outcome is None and r.job_id is not None for st in self.pending.values() for r in st.runs)
+        return sum(
+            r.outcome is None and r.job_id is not None
+            for st in self.pending.values()
+            for r in st.runs
+        )
 
     def _wall_exceeded(self) -> bool:
         return self.s.max_wall_s is not None and time.time() - self.start >= self.s.max_wall_s
@@ -333,12 +380,18 @@ class SweepLoop:
         return True
 
     def _unsubmitted(self) -> list[tuple[int, int]]:
-        return [(t, i) for t, st in sorted(self.pending.items()) for i, r in enumerate(st.runs)
-                if r.outcome is None and r.job_id is None]
+        return [
+            (t, i)
+            for t, st in sorted(self.pending.items())
+            for i, r in enumerate(st.runs)
+            if r.outcome is None and r.job_id is None
+        ]
 
     def _fill(self) -> None:
         """Start work up to the worker limit: unsubmitted seeds first, then new trials."""
-        capacity = self.s.n_workers if self.backend.async_ else (self.s.max_batch_size or self.s.n_workers)
+        capacity = (
+            self.s.n_workers if self.backend.async_ else (self.s.max_batch_size or self.s.n_workers)
+        )
         batch: list[tuple[int, int]] = []
         while self._n_in_flight() + len(batch) < capacity:
             waiting = [w for w in self._unsubmitted() if w not in batch]
@@ -355,8 +408,10 @@ class SweepLoop:
                 break
             if not self._can_start(budget):
                 self.exhausted = True
-                log.info("limit reached: no new trials; %s in-flight work",
-                         "draining" if self.s.on_exhaustion == "drain" else "cancelling")
+                log.info(
+                    "limit reached: no new trials; %s in-flight work",
+                    "draining" if self.s.on_exhaustion == "drain" else "cancelling",
+                )
                 if self.s.on_exhaustion == "cancel":
                     self._cancel_all()
                 break
@@ -373,13 +428,21 @@ class SweepLoop:
             overrides += [f"{k}={format_value(v)}" for k, v in weights.items()]
         overrides.append(f"{self.s.fidelity_key}={trial.budget}")
         seeds: list[int | tuple[int, ...]] = (
-            [tuple(self.s.seeds)] if self.s.seed_mode == "all" else list(self.s.seeds))
+            [tuple(self.s.seeds)] if self.s.seed_mode == "all" else list(self.s.seeds)
+        )
         reserved = trial.budget * len(self.s.seeds)
         self.reserved_steps += reserved
         now = time.time()
-        self.journal.append({"type": "ask", "time": now, "trial": asdict(trial), "overrides": overrides,
-                             "seeds": [list(s) if isinstance(s, tuple) else s for s in seeds],
-                             "reserved_steps": reserved})
+        self.journal.append(
+            {
+                "type": "ask",
+                "time": now,
+                "trial": asdict(trial),
+                "overrides": overrides,
+                "seeds": [list(s) if isinstance(s, tuple) else s for s in seeds],
+                "reserved_steps": reserved,
+            }
+        )
         state = TrialState(trial, overrides, [SeedRun(s) for s in seeds], now)
         self.pending[trial.trial_id] = state
         return state
@@ -398,18 +461,41 @@ class SweepLoop:
         job_id = self.backend.submit(self._job_overrides(state, run), job_num)
         run.job_id, run.job_num, run.started = job_id, job_num, time.time()
         self.job_to_run[job_id] = (state.trial.trial_id, index)
-        self.journal.append({"type": "submit", "time": run.started, "trial_id": state.trial.trial_id, "run": index,
-                             "job_id": job_id, "job_num": job_num, "attempt": run.attempt, "errors": run.errors})
+        self.journal.append(
+            {
+                "type": "submit",
+                "time": run.started,
+                "trial_id": state.trial.trial_id,
+                "run": index,
+                "job_id": job_id,
+                "job_num": job_num,
+                "attempt": run.attempt,
+                "errors": run.errors,
+            }
+        )
 
     def _run_batch(self, batch: list[tuple[int, int]]) -> None:
         jobs = []
         for trial_id, index in batch:
             run = self.pending[trial_id].runs[index]
-            run.job_num, run.job_id, run.started = self.next_job_num, f"batch_{self.next_job_num}", time.time()
+            run.job_num, run.job_id, run.started = (
+                self.next_job_num,
+                f"batch_{self.next_job_num}",
+                time.time(),
+            )
             self.next_job_num += 1
-            self.journal.append({"type": "submit", "time": run.started, "trial_id": trial_id, "run": index,
-                                 "job_id": run.job_id, "job_num": run.job_num, "attempt": run.attempt,
-                                 "errors": run.errors})
+            self.journal.append(
+                {
+                    "type": "submit",
+                    "time": run.started,
+                    "trial_id": trial_id,
+                    "run": index,
+                    "job_id": run.job_id,
+                    "job_num": run.job_num,
+                    "attempt": run.attempt,
+                    "errors": run.errors,
+                }
+            )
             jobs.append((self._job_overrides(self.pending[trial_id], run), run.job_num))
         outcomes = self.backend.run_batch(jobs)
         for (trial_id, index), outcome in zip(batch, outcomes, strict=True):
@@ -431,12 +517,21 @@ class SweepLoop:
         now = time.time()
         if not outcome.ok:
             run.errors.append(outcome.error or "unknown error")
-            if run.attempt < self.s.max_retries and not (self.exhausted and self.s.on_exhaustion == "cancel"):
-                log.warning("trial %d seed %s failed (attempt %d): %s; retrying", trial_id, run.seed, run.attempt + 1,
-                            outcome.error)
+            if run.attempt < self.s.max_retries and not (
+                self.exhausted and self.s.on_exhaustion == "cancel"
+            ):
+                log.warning(
+                    "trial %d seed %s failed (attempt %d): %s; retrying",
+                    trial_id,
+                    run.seed,
+                    run.attempt + 1,
+                    outcome.error,
+                )
                 extra = state.trial.budget * (len(run.seed) if isinstance(run.seed, tuple) else 1)
                 self.reserved_steps += extra  # a retry spends its budget again
-                self.journal.append({"type": "reserve", "time": now, "trial_id": trial_id, "steps": extra})
+                self.journal.append(
+                    {"type": "reserve", "time": now, "trial_id": trial_id, "steps": extra}
+                )
                 run.attempt += 1
                 run.job_id = None  # _fill resubmits it
                 return
@@ -444,27 +539,52 @@ class SweepLoop:
         if outcome.ok and run.started is not None and state.trial.budget > 0:
             per_step = (now - run.started) / state.trial.budget
             self.seconds_per_step = max(self.seconds_per_step, per_step)
-        self.journal.append({"type": "result", "time": now, "trial_id": trial_id, "run": index, "ok": outcome.ok,
-                             "values": list(outcome.values), "error": outcome.error, "job_dir": outcome.job_dir,
-                             "errors": run.errors})
+        self.journal.append(
+            {
+                "type": "result",
+                "time": now,
+                "trial_id": trial_id,
+                "run": index,
+                "ok": outcome.ok,
+                "values": list(outcome.values),
+                "error": outcome.error,
+                "job_dir": outcome.job_dir,
+                "errors": run.errors,
+            }
+        )
         if state.done:
             self._tell(state)
 
     def _tell(self, state: TrialState) -> None:
-        values = [v for r in state.runs if r.outcome is not None and r.outcome.ok for v in r.outcome.values]
+        values = [
+            v
+            for r in state.runs
+            if r.outcome is not None and r.outcome.ok
+            for v in r.outcome.values
+        ]
         failed = any(r.outcome is not None and not r.outcome.ok for r in state.runs)
         if failed:
             raw = self._failure_value()
             status = "failed"
         else:
             raw = float(np.mean(values))
-            self.worst_raw = raw if self.worst_raw is None else (
-                max(self.worst_raw, raw) if self.s.sign > 0 else min(self.worst_raw, raw))
+            self.worst_raw = (
+                raw
+                if self.worst_raw is None
+                else (max(self.worst_raw, raw) if self.s.sign > 0 else min(self.worst_raw, raw))
+            )
             status = "ok"
         fitness = self.s.sign * raw if raw is not None else self.s.failed_fitness
-        event = {"type": "tell", "time": time.time(), "trial_id": state.trial.trial_id, "status": status,
-                 "value": raw, "fitness": fitness, "seed_values": values,
-                 "errors": [e for r in state.runs for e in r.errors]}
+        event = {
+            "type": "tell",
+            "time": time.time(),
+            "trial_id": state.trial.trial_id,
+            "status": status,
+            "value": raw,
+            "fitness": fitness,
+            "seed_values": values,
+            "errors": [e for r in state.runs for e in r.errors],
+        }
         self.journal.append(event)
         self._apply_tell(event)
         self._write_outputs()
@@ -483,28 +603,53 @@ class SweepLoop:
         self.opt.tell(state.trial.trial_id, float(event["fitness"]))
         if event["status"] == "ok":
             raw = float(event["value"])
-            self.worst_raw = raw if self.worst_raw is None else (
-                max(self.worst_raw, raw) if self.s.sign > 0 else min(self.worst_raw, raw))
+            self.worst_raw = (
+                raw
+                if self.worst_raw is None
+                else (max(self.worst_raw, raw) if self.s.sign > 0 else min(self.worst_raw, raw))
+            )
         trial = state.trial
         record = {
-            "trial_id": trial.trial_id, "config": trial.config, "bracket": trial.bracket, "rung": trial.rung,
-            "budget": trial.budget, "origin": trial.origin,
+            "trial_id": trial.trial_id,
+            "config": trial.config,
+            "bracket": trial.bracket,
+            "rung": trial.rung,
+            "budget": trial.budget,
+            "origin": trial.origin,
             "seeds": [list(r.seed) if isinstance(r.seed, tuple) else r.seed for r in state.runs],
-            "seed_values": event["seed_values"], "value": event["value"], "fitness": event["fitness"],
-            "direction": self.s.direction, "cost": trial.budget * len(self.s.seeds), "status": event["status"],
-            "errors": event["errors"], "retries": sum(r.attempt for r in state.runs),
-            "job_ids": [r.job_id for r in state.runs], "job_nums": [r.job_num for r in state.runs],
+            "seed_values": event["seed_values"],
+            "value": event["value"],
+            "fitness": event["fitness"],
+            "direction": self.s.direction,
+            "cost": trial.budget * len(self.s.seeds),
+            "status": event["status"],
+            "errors": event["errors"],
+            "retries": sum(r.attempt for r in state.runs),
+            "job_ids": [r.job_id for r in state.runs],
+            "job_nums": [r.job_num for r in state.runs],
             "job_dirs": [r.outcome.job_dir if r.outcome else None for r in state.runs],
-            "asked_at": state.asked_at, "told_at": event["time"], "overrides": state.overrides,
+            "asked_at": state.asked_at,
+            "told_at": event["time"],
+            "overrides": state.overrides,
         }
         self.finished.append(record)
         best = self.opt.incumbent()
-        if best is not None and (not self.incumbents or self.incumbents[-1]["trial_id"] != best[0].trial_id):
+        if best is not None and (
+            not self.incumbents or self.incumbents[-1]["trial_id"] != best[0].trial_id
+        ):
             spent = sum(r["cost"] for r in self.finished)
-            self.incumbents.append({"trial_id": best[0].trial_id, "config": best[0].config,
-                                    "value": self.s.sign * best[1], "fitness": best[1], "budget": best[0].budget,
-                                    "cumulative_cost": spent, "wall_s": event["time"] - self.start,
-                                    "n_trials": len(self.finished)})
+            self.incumbents.append(
+                {
+                    "trial_id": best[0].trial_id,
+                    "config": best[0].config,
+                    "value": self.s.sign * best[1],
+                    "fitness": best[1],
+                    "budget": best[0].budget,
+                    "cumulative_cost": spent,
+                    "wall_s": event["time"] - self.start,
+                    "n_trials": len(self.finished),
+                }
+            )
 
     def _resume_pending(self, state: TrialState) -> None:
         for index, run in enumerate(state.runs):
@@ -525,7 +670,9 @@ class SweepLoop:
                 if run.outcome is None and run.job_id is not None:
                     self.backend.cancel(run.job_id)
                     self.job_to_run.pop(run.job_id, None)
-            self.journal.append({"type": "cancel", "time": time.time(), "trial_id": state.trial.trial_id})
+            self.journal.append(
+                {"type": "cancel", "time": time.time(), "trial_id": state.trial.trial_id}
+            )
             del self.pending[state.trial.trial_id]
 
     def _check_failure_rate(self) -> None:
@@ -534,9 +681,14 @@ class SweepLoop:
         if n >= self.s.min_trials_for_abort and len(failed) > self.s.max_failure_rate * n:
             self._cancel_all()
             self._write_outputs()
-            details = "; ".join(f"trial {r['trial_id']}: {r['errors'][-1] if r['errors'] else '?'}" for r in failed[:5])
-            raise RuntimeError(f"sweep aborted: {len(failed)} of {n} trials failed, more than "
-                               f"max_failure_rate={self.s.max_failure_rate}: {details}")
+            details = "; ".join(
+                f"trial {r['trial_id']}: {r['errors'][-1] if r['errors'] else '?'}"
+                for r in failed[:5]
+            )
+            raise RuntimeError(
+                f"sweep aborted: {len(failed)} of {n} trials failed, more than "
+                f"max_failure_rate={self.s.max_failure_rate}: {details}"
+            )
 
     # ---- outputs ---------------------------------------------------------------------------
 
@@ -548,28 +700,53 @@ class SweepLoop:
         eta = ""
         if self.s.max_env_steps and spent:
             eta = f", ETA {elapsed * (self.s.max_env_steps - spent) / spent:.0f} s"
-        log.info("[sweep] %d done, %d in flight, %d failed; %d env steps spent; incumbent %s%s",
-                 len(self.finished), self._n_in_flight(), n_failed, spent,
-                 "none yet" if best is None else f"{self.s.sign * best[1]:.6g} (trial {best[0].trial_id})", eta)
+        log.info(
+            "[sweep] %d done, %d in flight, %d failed; %d env steps spent; incumbent %s%s",
+            len(self.finished),
+            self._n_in_flight(),
+            n_failed,
+            spent,
+            "none yet"
+            if best is None
+            else f"{self.s.sign * best[1]:.6g} (trial {best[0].trial_id})",
+            eta,
+        )
 
     def _write_outputs(self) -> None:
-        write_atomic(self.sweep_dir / "trials.jsonl",
-                     "".join(json.dumps(r, allow_nan=True) + "\n" for r in self.finished))
-        write_atomic(self.sweep_dir / "incumbent.jsonl",
-                     "".join(json.dumps(r, allow_nan=True) + "\n" for r in self.incumbents))
+        write_atomic(
+            self.sweep_dir / "trials.jsonl",
+            "".join(json.dumps(r, allow_nan=True) + "\n" for r in self.finished),
+        )
+        write_atomic(
+            self.sweep_dir / "incumbent.jsonl",
+            "".join(json.dumps(r, allow_nan=True) + "\n" for r in self.incumbents),
+        )
         best = self.opt.incumbent()
         if best is None:
             return
         trial, fitness = best
         record = next(r for r in self.finished if r["trial_id"] == trial.trial_id)
         any_fid = self.opt.incumbent(any_fidelity=True)
-        results = {"name": "dehb" if isinstance(self.opt, DEHB) else "random", "best_params": dict(trial.config),
-                   "best_value": self.s.sign * fitness, "direction": self.s.direction, "trial_id": trial.trial_id,
-                   "budget": trial.budget, "overrides": record["overrides"],
-                   "any_fidelity_best": None if any_fid is None else {
-                       "trial_id": any_fid[0].trial_id, "budget": any_fid[0].budget,
-                       "value": self.s.sign * any_fid[1]}}
-        write_atomic(self.sweep_dir / "optimization_results.yaml", OmegaConf.to_yaml(OmegaConf.create(results)))
+        results = {
+            "name": "dehb" if isinstance(self.opt, DEHB) else "random",
+            "best_params": dict(trial.config),
+            "best_value": self.s.sign * fitness,
+            "direction": self.s.direction,
+            "trial_id": trial.trial_id,
+            "budget": trial.budget,
+            "overrides": record["overrides"],
+            "any_fidelity_best": None
+            if any_fid is None
+            else {
+                "trial_id": any_fid[0].trial_id,
+                "budget": any_fid[0].budget,
+                "value": self.s.sign * any_fid[1],
+            },
+        }
+        write_atomic(
+            self.sweep_dir / "optimization_results.yaml",
+            OmegaConf.to_yaml(OmegaConf.create(results)),
+        )
         self.write_final_config(record["overrides"])
 
 
@@ -581,30 +758,50 @@ def settings_from(conf: DictConfig, n_seeds_default: Sequence[int]) -> Settings:
     """Settings from the sweeper config (validated)."""
     seeds = tuple(int(s) for s in conf.seeds["values"]) or tuple(n_seeds_default)
     if conf.direction not in ("minimize", "maximize"):
-        raise ValueError(f"`hydra.sweeper.direction` is {conf.direction!r}; allowed: minimize, maximize")
+        raise ValueError(
+            f"`hydra.sweeper.direction` is {conf.direction!r}; allowed: minimize, maximize"
+        )
     if conf.seeds.mode not in ("per_seed", "all"):
-        raise ValueError(f"`hydra.sweeper.seeds.mode` is {conf.seeds.mode!r}; allowed: per_seed, all")
+        raise ValueError(
+            f"`hydra.sweeper.seeds.mode` is {conf.seeds.mode!r}; allowed: per_seed, all"
+        )
     if conf.limits.on_exhaustion not in ("drain", "cancel"):
-        raise ValueError(f"`hydra.sweeper.limits.on_exhaustion` is {conf.limits.on_exhaustion!r}; allowed: drain, cancel")
+        raise ValueError(
+            f"`hydra.sweeper.limits.on_exhaustion` is {conf.limits.on_exhaustion!r}; "
+            "allowed: drain, cancel"
+        )
     failed_value = str(conf.failure.failed_value)
     if failed_value != "worst":
         try:
             float(failed_value)
         except ValueError as err:
-            raise ValueError(f"`hydra.sweeper.failure.failed_value` is {failed_value!r}; allowed: worst or a number") from err
+            raise ValueError(
+                f"`hydra.sweeper.failure.failed_value` is {failed_value!r}; "
+                "allowed: worst or a number"
+            ) from err
     if not 0.0 <= float(conf.failure.max_failure_rate) <= 1.0:
         raise ValueError("`hydra.sweeper.failure.max_failure_rate` must be in [0, 1]")
     n_workers = int(conf.n_workers) if conf.n_workers is not None else (os.cpu_count() or 1)
     if n_workers < 1:
         raise ValueError(f"`hydra.sweeper.n_workers` ({n_workers}) must be >= 1")
     return Settings(
-        direction=str(conf.direction), seeds=seeds, seed_key=str(conf.seeds.key), seed_mode=str(conf.seeds.mode),
-        fidelity_key=str(conf.fidelity.key), n_workers=n_workers, max_trials=conf.limits.n_trials,
-        max_env_steps=conf.limits.env_steps, max_wall_s=conf.limits.wall_time_s,
-        on_exhaustion=str(conf.limits.on_exhaustion), max_retries=int(conf.failure.max_retries),
-        failed_value=failed_value, max_failure_rate=float(conf.failure.max_failure_rate),
-        min_trials_for_abort=int(conf.failure.min_trials), failed_fitness=float(conf.failed_fitness),
-        poll_interval_s=float(conf.poll_interval_s), sweep_seed=int(conf.seed),
+        direction=str(conf.direction),
+        seeds=seeds,
+        seed_key=str(conf.seeds.key),
+        seed_mode=str(conf.seeds.mode),
+        fidelity_key=str(conf.fidelity.key),
+        n_workers=n_workers,
+        max_trials=conf.limits.n_trials,
+        max_env_steps=conf.limits.env_steps,
+        max_wall_s=conf.limits.wall_time_s,
+        on_exhaustion=str(conf.limits.on_exhaustion),
+        max_retries=int(conf.failure.max_retries),
+        failed_value=failed_value,
+        max_failure_rate=float(conf.failure.max_failure_rate),
+        min_trials_for_abort=int(conf.failure.min_trials),
+        failed_fitness=float(conf.failed_fitness),
+        poll_interval_s=float(conf.poll_interval_s),
+        sweep_seed=int(conf.seed),
         random_weights=OmegaConf.to_container(conf.random_weights, resolve=True),  # type: ignore[arg-type]
         max_batch_size=conf.max_batch_size,
     )

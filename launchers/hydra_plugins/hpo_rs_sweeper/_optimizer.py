@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from ConfigSpace import CategoricalHyperparameter, ConfigurationSpace
-
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
 
 
@@ -62,8 +61,13 @@ def derive_seed(values: dict[str, Any], sweep_seed: int) -> int:
     across seeds and budgets. Canonical JSON, so dict order and int/float spelling of equal
     numbers do not matter.
     """
-    canonical = json.dumps({k: float(v) if isinstance(v, int | float) and not isinstance(v, bool) else v
-                            for k, v in sorted(values.items())}, sort_keys=True)
+    canonical = json.dumps(
+        {
+            k: float(v) if isinstance(v, int | float) and not isinstance(v, bool) else v
+            for k, v in sorted(values.items())
+        },
+        sort_keys=True,
+    )
     digest = hashlib.sha256(f"{sweep_seed}|{canonical}".encode()).digest()
     return int.from_bytes(digest[:8], "little") % 2**32
 
@@ -81,8 +85,16 @@ class _Bracket:
 class DEHB:
     """DEHB with ask/tell; see the module docstring."""
 
-    def __init__(self, space: ConfigurationSpace, schedule: Schedule, seed: int, *, mutation_factor: float = 0.2,
-                 crossover_prob: float = 0.5, max_brackets: int | None = None) -> None:
+    def __init__(
+        self,
+        space: ConfigurationSpace,
+        schedule: Schedule,
+        seed: int,
+        *,
+        mutation_factor: float = 0.2,
+        crossover_prob: float = 0.5,
+        max_brackets: int | None = None,
+    ) -> None:
         self.space = space
         self.schedule = schedule
         self.dim = len(list(space.values()))
@@ -93,7 +105,9 @@ class DEHB:
         n_rungs = schedule.s_max + 1
         capacity = [0] * n_rungs
         for s in range(schedule.s_max + 1):
-            for size, rung in zip(schedule.bracket_sizes(s), schedule.bracket_rungs(s), strict=True):
+            for size, rung in zip(
+                schedule.bracket_sizes(s), schedule.bracket_rungs(s), strict=True
+            ):
                 capacity[rung] = max(capacity[rung], size)
         self.capacity = capacity
         self.population: list[list[tuple[tuple[float, ...], float]]] = [[] for _ in range(n_rungs)]
@@ -113,8 +127,14 @@ class DEHB:
         if self.max_brackets is not None and len(self.brackets) >= self.max_brackets:
             return None
         s = self.schedule.bracket_s(len(self.brackets))
-        bracket = _Bracket(len(self.brackets), s, self.schedule.bracket_rungs(s), self.schedule.bracket_sizes(s),
-                           asked=[[] for _ in range(s + 1)], promoted=[[] for _ in range(s + 1)])
+        bracket = _Bracket(
+            len(self.brackets),
+            s,
+            self.schedule.bracket_rungs(s),
+            self.schedule.bracket_sizes(s),
+            asked=[[] for _ in range(s + 1)],
+            promoted=[[] for _ in range(s + 1)],
+        )
         self.brackets.append(bracket)
         return self._ask_in(bracket)
 
@@ -139,12 +159,17 @@ class DEHB:
         """All brackets allowed have been asked and told."""
         if self.max_brackets is None or len(self.brackets) < self.max_brackets:
             return False
-        return all(len(b.asked[-1]) == b.sizes[-1] for b in self.brackets) and len(self.fitness) == len(self.trials)
+        return all(len(b.asked[-1]) == b.sizes[-1] for b in self.brackets) and len(
+            self.fitness
+        ) == len(self.trials)
 
     def incumbent(self, any_fidelity: bool = False) -> tuple[Trial, float] | None:
         """Best trial at the maximum fidelity (or, as a diagnostic, at any fidelity)."""
-        told = [(self.trials[t], f) for t, f in self.fitness.items()
-                if any_fidelity or self.trials[t].rung == self.schedule.s_max]
+        told = [
+            (self.trials[t], f)
+            for t, f in self.fitness.items()
+            if any_fidelity or self.trials[t].rung == self.schedule.s_max
+        ]
         if not told:
             return None
         return min(told, key=lambda tf: (tf[1], tf[0].trial_id))
@@ -159,7 +184,9 @@ class DEHB:
                 return self.schedule.budgets[bracket.rungs[k]]
         if self.max_brackets is not None and len(self.brackets) >= self.max_brackets:
             return None
-        return self.schedule.budgets[self.schedule.bracket_rungs(self.schedule.bracket_s(len(self.brackets)))[0]]
+        return self.schedule.budgets[
+            self.schedule.bracket_rungs(self.schedule.bracket_s(len(self.brackets)))[0]
+        ]
 
     def _ready_rung(self, bracket: _Bracket) -> int | None:
         for k in range(len(bracket.rungs)):
@@ -174,11 +201,15 @@ class DEHB:
         if k is None:
             return None
         if k > 0 and not bracket.promoted[k]:
-            bracket.promoted[k] = self._promote(bracket, k)  # promotions wait for the whole rung below
+            bracket.promoted[k] = self._promote(
+                bracket, k
+            )  # promotions wait for the whole rung below
         return self._new_trial(bracket, k, bracket.rungs[k])
 
     def _rung_complete(self, bracket: _Bracket, k: int) -> bool:
-        return len(bracket.asked[k]) == bracket.sizes[k] and all(t in self.fitness for t in bracket.asked[k])
+        return len(bracket.asked[k]) == bracket.sizes[k] and all(
+            t in self.fitness for t in bracket.asked[k]
+        )
 
     def _promote(self, bracket: _Bracket, k: int) -> list[tuple[float, ...]]:
         below = sorted(bracket.asked[k - 1], key=lambda t: (self.fitness[t], t))
@@ -204,14 +235,23 @@ class DEHB:
                 if len(parents) < 3:
                     parents += [v for v, _ in pop]
             vector, origin = self._mutate_and_cross(np.asarray(pop[target][0]), parents), "mutation"
-        trial = Trial(trial_id=len(self.trials), bracket=bracket.index, rung=rung, budget=self.schedule.budgets[rung],
-                      vector=tuple(float(x) for x in vector), config=vector_to_config(self.space, vector),
-                      origin=origin, target=target)
+        trial = Trial(
+            trial_id=len(self.trials),
+            bracket=bracket.index,
+            rung=rung,
+            budget=self.schedule.budgets[rung],
+            vector=tuple(float(x) for x in vector),
+            config=vector_to_config(self.space, vector),
+            origin=origin,
+            target=target,
+        )
         self.trials[trial.trial_id] = trial
         bracket.asked[k].append(trial.trial_id)
         return trial
 
-    def _mutate_and_cross(self, target: npt.NDArray[np.float64], parents: list[tuple[float, ...]]) -> npt.NDArray[np.float64]:
+    def _mutate_and_cross(
+        self, target: npt.NDArray[np.float64], parents: list[tuple[float, ...]]
+    ) -> npt.NDArray[np.float64]:
         pool = np.asarray(parents, dtype=float)
         if len(pool) >= 3:
             a, b, c = pool[self.rng.choice(len(pool), 3, replace=False)]
@@ -229,7 +269,9 @@ class DEHB:
 class RandomSearch:
     """Uniform random configurations at the full budget, with the same interface as DEHB."""
 
-    def __init__(self, space: ConfigurationSpace, schedule: Schedule, seed: int, *, max_trials: int | None) -> None:
+    def __init__(
+        self, space: ConfigurationSpace, schedule: Schedule, seed: int, *, max_trials: int | None
+    ) -> None:
         self.space = space
         self.schedule = schedule
         self.dim = len(list(space.values()))
@@ -249,9 +291,15 @@ class RandomSearch:
         if self.max_trials is not None and len(self.trials) >= self.max_trials:
             return None
         vector = self.rng.random(self.dim)
-        trial = Trial(len(self.trials), bracket=len(self.trials), rung=self.schedule.s_max,
-                      budget=self.schedule.budgets[-1], vector=tuple(float(x) for x in vector),
-                      config=vector_to_config(self.space, vector), origin="random")
+        trial = Trial(
+            len(self.trials),
+            bracket=len(self.trials),
+            rung=self.schedule.s_max,
+            budget=self.schedule.budgets[-1],
+            vector=tuple(float(x) for x in vector),
+            config=vector_to_config(self.space, vector),
+            origin="random",
+        )
         self.trials[trial.trial_id] = trial
         return trial
 

@@ -8,13 +8,22 @@ from pathlib import Path
 from typing import Any
 
 from hydra.core.override_parser.overrides_parser import OverridesParser
-from omegaconf import DictConfig, OmegaConf
-
-from hydra_plugins.hpo_rs_sweeper._backends import LauncherBackend, SubmititBackend, is_submitit_launcher
+from hydra_plugins.hpo_rs_sweeper._backends import (
+    LauncherBackend,
+    SubmititBackend,
+    is_submitit_launcher,
+)
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import EVENTS, Journal, SweepLoop, settings_from, write_atomic
+from hydra_plugins.hpo_rs_sweeper._impl import (
+    EVENTS,
+    Journal,
+    SweepLoop,
+    settings_from,
+    write_atomic,
+)
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
+from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
 
@@ -38,34 +47,53 @@ def check_paths(config: DictConfig, names: list[str]) -> None:
         if name.startswith("+"):
             continue
         if OmegaConf.select(config, name, default=missing, throw_on_missing=False) is missing:
-            raise SearchSpaceError(f"`{name}`: no such key in the composed config; check the parameter path")
+            raise SearchSpaceError(
+                f"`{name}`: no such key in the composed config; check the parameter path"
+            )
 
 
-def schedule_record(schedule: Schedule, algorithm: str, n_brackets: int | None, n_trials: int | None,
-                    n_seeds: int) -> dict[str, Any]:
+def schedule_record(
+    schedule: Schedule, algorithm: str, n_brackets: int | None, n_trials: int | None, n_seeds: int
+) -> dict[str, Any]:
     """What `fidelity_schedule.yaml` records, with the total cost of the limits given."""
     record: dict[str, Any] = {
-        "algorithm": algorithm, "eta": schedule.eta,
-        "rungs": [f"max/{schedule.eta ** (schedule.s_max - r)}" if r < schedule.s_max else "max"
-                  for r in range(schedule.s_max + 1)],
+        "algorithm": algorithm,
+        "eta": schedule.eta,
+        "rungs": [
+            f"max/{schedule.eta ** (schedule.s_max - r)}" if r < schedule.s_max else "max"
+            for r in range(schedule.s_max + 1)
+        ],
         "budgets": list(schedule.budgets),
-        "bracket_sizes": {f"s={s}": list(schedule.bracket_sizes(s)) for s in range(schedule.s_max, -1, -1)},
+        "bracket_sizes": {
+            f"s={s}": list(schedule.bracket_sizes(s)) for s in range(schedule.s_max, -1, -1)
+        },
         "n_seeds": n_seeds,
     }
     if algorithm == "dehb" and n_brackets is not None:
         steps = sum(schedule.bracket_steps(schedule.bracket_s(i)) for i in range(n_brackets))
-        record.update(n_brackets=n_brackets,
-                      total_full_budget_equivalents=schedule.total_full_budget_equivalents(n_brackets),
-                      total_env_steps=steps * n_seeds)
+        record.update(
+            n_brackets=n_brackets,
+            total_full_budget_equivalents=schedule.total_full_budget_equivalents(n_brackets),
+            total_env_steps=steps * n_seeds,
+        )
     elif algorithm == "random" and n_trials is not None:
-        record.update(n_trials=n_trials, total_full_budget_equivalents=float(n_trials),
-                      total_env_steps=n_trials * schedule.budgets[-1] * n_seeds)
+        record.update(
+            n_trials=n_trials,
+            total_full_budget_equivalents=float(n_trials),
+            total_env_steps=n_trials * schedule.budgets[-1] * n_seeds,
+        )
     return record
 
 
-def run_sweep(algorithm: str, conf: DictConfig, arguments: list[str], sweep_dir: Path,
-              make_launcher: Callable[[], Any], write_final_config: Callable[[list[str]], None],
-              task_config: DictConfig | None = None) -> dict[str, Any]:
+def run_sweep(
+    algorithm: str,
+    conf: DictConfig,
+    arguments: list[str],
+    sweep_dir: Path,
+    make_launcher: Callable[[], Any],
+    write_final_config: Callable[[list[str]], None],
+    task_config: DictConfig | None = None,
+) -> dict[str, Any]:
     """Validate everything, write the schedule, then run (or resume) the sweep.
 
     Raises:
@@ -79,52 +107,102 @@ def run_sweep(algorithm: str, conf: DictConfig, arguments: list[str], sweep_dir:
         check_paths(task_config, [*params, *conf.random_weights])
     overlap = sorted(set(params) & set(conf.random_weights))
     if overlap:
-        raise SearchSpaceError(f"{overlap}: a parameter cannot be both searched and drawn at random")
+        raise SearchSpaceError(
+            f"{overlap}: a parameter cannot be both searched and drawn at random"
+        )
     settings = settings_from(conf, [0])
-    schedule = make_schedule(int(conf.fidelity.max), conf.fidelity.min, int(conf.fidelity.eta),
-                             int(conf.fidelity.quantum))
+    schedule = make_schedule(
+        int(conf.fidelity.max),
+        conf.fidelity.min,
+        int(conf.fidelity.eta),
+        int(conf.fidelity.quantum),
+    )
     n_brackets = conf.limits.brackets
     if algorithm == "dehb":
-        optimizer: DEHB | RandomSearch = DEHB(space, schedule, int(conf.seed), mutation_factor=float(conf.de.mutation_factor),
-                                              crossover_prob=float(conf.de.crossover_prob), max_brackets=n_brackets)
+        optimizer: DEHB | RandomSearch = DEHB(
+            space,
+            schedule,
+            int(conf.seed),
+            mutation_factor=float(conf.de.mutation_factor),
+            crossover_prob=float(conf.de.crossover_prob),
+            max_brackets=n_brackets,
+        )
         n_trials = conf.limits.n_trials
     else:
         n_trials = conf.limits.n_trials
-        if n_trials is None and n_brackets is not None:  # the same budget as that many DEHB brackets
+        if (
+            n_trials is None and n_brackets is not None
+        ):  # the same budget as that many DEHB brackets
             n_trials = round(schedule.total_full_budget_equivalents(int(n_brackets)))
         optimizer = RandomSearch(space, schedule, int(conf.seed), max_trials=n_trials)
-    if n_brackets is None and n_trials is None and settings.max_env_steps is None and settings.max_wall_s is None:
-        raise ValueError("an endless sweep: set one of hydra.sweeper.limits.brackets, n_trials, env_steps or wall_time_s")
+    if (
+        n_brackets is None
+        and n_trials is None
+        and settings.max_env_steps is None
+        and settings.max_wall_s is None
+    ):
+        raise ValueError(
+            "an endless sweep: set one of hydra.sweeper.limits.brackets, n_trials, env_steps "
+            "or wall_time_s"
+        )
 
     plan = schedule_record(schedule, algorithm, n_brackets, n_trials, len(settings.seeds))
     write_atomic(sweep_dir / "fidelity_schedule.yaml", OmegaConf.to_yaml(OmegaConf.create(plan)))
     total = plan.get("total_env_steps")
-    log.info("%s sweep: budgets %s, brackets %s, %s full-budget equivalents, %s env steps with %d seed(s); "
-             "files in %s", algorithm, plan["budgets"], n_brackets, plan.get("total_full_budget_equivalents", "?"),
-             f"{total:,}" if total is not None else "?", len(settings.seeds), sweep_dir)
+    log.info(
+        "%s sweep: budgets %s, brackets %s, %s full-budget equivalents, "
+        "%s env steps with %d seed(s); "
+        "files in %s",
+        algorithm,
+        plan["budgets"],
+        n_brackets,
+        plan.get("total_full_budget_equivalents", "?"),
+        f"{total:,}" if total is not None else "?",
+        len(settings.seeds),
+        sweep_dir,
+    )
     if conf.dry_run:
-        log.info("dry run: nothing launched; the schedule is in %s", sweep_dir / "fidelity_schedule.yaml")
+        log.info(
+            "dry run: nothing launched; the schedule is in %s", sweep_dir / "fidelity_schedule.yaml"
+        )
         return plan
 
     events = sweep_dir / EVENTS
     if events.exists() and not conf.resume:
-        raise FileExistsError(f"{sweep_dir} already holds a sweep; pass hydra.sweeper.resume=true to continue "
-                              "it, or choose another hydra.sweep.dir")
+        raise FileExistsError(
+            f"{sweep_dir} already holds a sweep; pass hydra.sweeper.resume=true to continue "
+            "it, or choose another hydra.sweep.dir"
+        )
     launcher = make_launcher()
     n_values = len(settings.seeds) if settings.seed_mode == "all" else 1
     mode = str(conf.mode)
     if mode not in ("auto", "async", "batch"):
         raise ValueError(f"`hydra.sweeper.mode` is {mode!r}; allowed: auto, async, batch")
     if mode == "async" and not is_submitit_launcher(launcher):
-        raise ValueError("`hydra.sweeper.mode=async` needs hydra/launcher=submitit_local or submitit_slurm "
-                         f"(got {type(launcher).__name__}); use mode=batch for other launchers")
-    backend = (SubmititBackend(launcher, n_values) if mode != "batch" and is_submitit_launcher(launcher)
-               else LauncherBackend(launcher, n_values))
-    loop = SweepLoop(optimizer, backend, settings, sweep_dir, schedule,
-                     lambda overrides: write_final_config([*fixed, *overrides]), fixed_overrides=fixed)
+        raise ValueError(
+            "`hydra.sweeper.mode=async` needs hydra/launcher=submitit_local or submitit_slurm "
+            f"(got {type(launcher).__name__}); use mode=batch for other launchers"
+        )
+    backend = (
+        SubmititBackend(launcher, n_values)
+        if mode != "batch" and is_submitit_launcher(launcher)
+        else LauncherBackend(launcher, n_values)
+    )
+    loop = SweepLoop(
+        optimizer,
+        backend,
+        settings,
+        sweep_dir,
+        schedule,
+        lambda overrides: write_final_config([*fixed, *overrides]),
+        fixed_overrides=fixed,
+    )
     if conf.resume and Journal(events).read():
         loop.replay()
     loop.run()
     best = optimizer.incumbent()
-    return {"best_value": None if best is None else settings.sign * best[1],
-            "best_params": None if best is None else best[0].config, "n_trials": len(loop.finished)}
+    return {
+        "best_value": None if best is None else settings.sign * best[1],
+        "best_params": None if best is None else best[0].config,
+        "n_trials": len(loop.finished),
+    }

@@ -12,7 +12,6 @@ from collections.abc import Mapping
 from typing import Any
 
 from ConfigSpace import Categorical, ConfigurationSpace, Float, Integer
-from ConfigSpace.hyperparameters import Hyperparameter
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import ChoiceSweep, IntervalSweep, RangeSweep
 from hydra.errors import HydraException
@@ -22,7 +21,7 @@ class SearchSpaceError(ValueError):
     """An invalid search space; the message names the parameter."""
 
 
-def _numeric(name: str, low: Any, high: Any, log: bool, integer: bool) -> Hyperparameter:
+def _numeric(name: str, low: Any, high: Any, log: bool, integer: bool) -> Any:
     if not isinstance(low, int | float) or not isinstance(high, int | float):
         raise SearchSpaceError(f"`{name}`: bounds must be numbers, got {low!r}, {high!r}")
     if low > high:
@@ -36,7 +35,7 @@ def _numeric(name: str, low: Any, high: Any, log: bool, integer: bool) -> Hyperp
     return Float(name, (float(low), float(high)), log=log)
 
 
-def _categorical(name: str, choices: list[Any]) -> Hyperparameter:
+def _categorical(name: str, choices: list[Any]) -> Any:
     if not choices:
         raise SearchSpaceError(f"`{name}`: empty choice")
     if len(set(map(repr, choices))) != len(choices):
@@ -44,14 +43,16 @@ def _categorical(name: str, choices: list[Any]) -> Hyperparameter:
     return Categorical(name, choices)
 
 
-def _from_grammar(name: str, text: str, parser: OverridesParser) -> Hyperparameter:
+def _from_grammar(name: str, text: str, parser: OverridesParser) -> Any:
     try:
         override = parser.parse_override(f"{name}={text}")
     except HydraException as err:
         raise SearchSpaceError(f"`{name}`: cannot parse {text!r}: {err}") from err
     if not override.is_sweep_override():
-        raise SearchSpaceError(f"`{name}`: {text!r} is a fixed value, not a sweep; fix it in the config instead")
-    sweep = override.value()
+        raise SearchSpaceError(
+            f"`{name}`: {text!r} is a fixed value, not a sweep; fix it in the config instead"
+        )
+    sweep: Any = override.value()
     log = "log" in sweep.tags
     if isinstance(sweep, IntervalSweep):
         integer = isinstance(sweep.start, int) and isinstance(sweep.end, int)
@@ -61,10 +62,12 @@ def _from_grammar(name: str, text: str, parser: OverridesParser) -> Hyperparamet
         return _categorical(name, list(sweep.range()))
     if isinstance(sweep, ChoiceSweep):
         return _categorical(name, list(sweep.list))
-    raise SearchSpaceError(f"`{name}`: unsupported sweep {text!r}; use interval, tag(log, ...), choice or range")
+    raise SearchSpaceError(
+        f"`{name}`: unsupported sweep {text!r}; use interval, tag(log, ...), choice or range"
+    )
 
 
-def _from_dict(name: str, spec: Mapping[str, Any]) -> Hyperparameter:
+def _from_dict(name: str, spec: Mapping[str, Any]) -> Any:
     kind = spec.get("type")
     known = {"type", "lower", "upper", "log", "choices"}
     unknown = sorted(set(spec) - known)
@@ -73,7 +76,9 @@ def _from_dict(name: str, spec: Mapping[str, Any]) -> Hyperparameter:
     if kind in ("float", "uniform_float", "int", "uniform_int"):
         if "lower" not in spec or "upper" not in spec:
             raise SearchSpaceError(f"`{name}`: a {kind} needs `lower` and `upper`")
-        return _numeric(name, spec["lower"], spec["upper"], bool(spec.get("log", False)), "int" in str(kind))
+        return _numeric(
+            name, spec["lower"], spec["upper"], bool(spec.get("log", False)), "int" in str(kind)
+        )
     if kind == "categorical":
         return _categorical(name, list(spec.get("choices", [])))
     raise SearchSpaceError(f"`{name}`: unknown type {kind!r}; allowed: float, int, categorical")
@@ -98,5 +103,7 @@ def to_configspace(params: Mapping[str, Any], seed: int) -> ConfigurationSpace:
         else:
             raise SearchSpaceError(f"`{name}`: expected a sweep string or a mapping, got {spec!r}")
     if not list(space.values()):
-        raise SearchSpaceError("empty search space: give at least one parameter in hydra.sweeper.params")
+        raise SearchSpaceError(
+            "empty search space: give at least one parameter in hydra.sweeper.params"
+        )
     return space

@@ -6,7 +6,6 @@ module during plugin discovery (through a loader that leaves it out of `sys.modu
 is why it avoids `from __future__ import annotations`: dataclasses would fail to resolve).
 """
 
-
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -83,7 +82,9 @@ class SweeperConf:
     poll_interval_s: float = 0.2
     resume: bool = False
     dry_run: bool = False  # write and print the fidelity schedule, launch nothing
-    random_weights: dict[str, Any] = field(default_factory=dict)  # drawn per configuration (DEHB/RS)
+    random_weights: dict[str, Any] = field(
+        default_factory=dict
+    )  # drawn per configuration (DEHB/RS)
     failed_fitness: float = math.inf  # internal fitness told for failures when no value was seen
 
 
@@ -102,5 +103,9 @@ class RandomSweeperConf(SweeperConf):
     _target_: str = "hydra_plugins.hpo_rs_sweeper.sweeper.RandomSweeper"
 
 
-ConfigStore.instance().store(group="hydra/sweeper", name="dehb", node=DEHBSweeperConf, provider="hpo_rs")
-ConfigStore.instance().store(group="hydra/sweeper", name="random", node=RandomSweeperConf, provider="hpo_rs")
+ConfigStore.instance().store(
+    group="hydra/sweeper", name="dehb", node=DEHBSweeperConf, provider="hpo_rs"
+)
+ConfigStore.instance().store(
+    group="hydra/sweeper", name="random", node=RandomSweeperConf, provider="hpo_rs"
+)

@@ -9,9 +9,8 @@ from typing import Any
 from hydra.core.plugins import Plugins
 from hydra.plugins.sweeper import Sweeper
 from hydra.types import HydraContext, TaskFunction
-from omegaconf import DictConfig, OmegaConf, open_dict
-
 from hydra_plugins.hpo_rs_sweeper import config as _config  # noqa: F401  (registers the schemas)
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 log = logging.getLogger(__name__)
 
@@ -28,7 +27,9 @@ class _HpoRsSweeper(Sweeper):
         self.task_function: TaskFunction | None = None
         self.launcher: Any = None
 
-    def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
+    def setup(
+        self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig
+    ) -> None:
         """Keep the context; the launcher is instantiated only when the sweep really launches."""
         self.config = config
         self.hydra_context = hydra_context
@@ -38,27 +39,42 @@ class _HpoRsSweeper(Sweeper):
         """Run (or, with `dry_run`, only plan) the sweep."""
         from hydra_plugins.hpo_rs_sweeper._run import run_sweep
 
-        assert self.config is not None and self.hydra_context is not None and self.task_function is not None
+        assert (
+            self.config is not None
+            and self.hydra_context is not None
+            and self.task_function is not None
+        )
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
 
+        context, task, config = self.hydra_context, self.task_function, self.config
+
         def make_launcher() -> Any:
-            launcher = Plugins.instance().instantiate_launcher(
-                hydra_context=self.hydra_context, task_function=self.task_function, config=self.config)
-            return launcher
+            return Plugins.instance().instantiate_launcher(
+                hydra_context=context, task_function=task, config=config
+            )
 
         def write_final_config(overrides: list[str]) -> None:
             assert self.hydra_context is not None and self.config is not None
-            final = self.hydra_context.config_loader.load_sweep_config(self.config, [*arguments, *overrides])
+            final = self.hydra_context.config_loader.load_sweep_config(
+                self.config, [*arguments, *overrides]
+            )
             with open_dict(final):
                 del final["hydra"]
             from hydra_plugins.hpo_rs_sweeper._impl import write_atomic
 
             write_atomic(sweep_dir / "final_config.yaml", OmegaConf.to_yaml(final))
 
-        return run_sweep(self.algorithm, self.conf, arguments, sweep_dir, make_launcher, write_final_config,
-                         task_config=self.config)
+        return run_sweep(
+            self.algorithm,
+            self.conf,
+            arguments,
+            sweep_dir,
+            make_launcher,
+            write_final_config,
+            task_config=self.config,
+        )
 
 
 class DEHBSweeper(_HpoRsSweeper):

@@ -12,7 +12,11 @@ from omegaconf import DictConfig
 
 def branin(x: float, y: float) -> float:
     """Branin-Hoo; minimum 0.397887 at (pi, 2.275) and two more."""
-    return (y - 5.1 / (4 * math.pi**2) * x**2 + 5 / math.pi * x - 6) ** 2 + 10 * (1 - 1 / (8 * math.pi)) * math.cos(x) + 10
+    return (
+        (y - 5.1 / (4 * math.pi**2) * x**2 + 5 / math.pi * x - 6) ** 2
+        + 10 * (1 - 1 / (8 * math.pi)) * math.cos(x)
+        + 10
+    )
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")

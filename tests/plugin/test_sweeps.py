@@ -1,0 +1,218 @@
+"""Real sweeps of the tiny app through Hydra: basic launcher (batch) and submitit local (async),
+plugin discovery, invalid spaces before any job, dry run, and kill -9 then resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+APP = Path(__file__).resolve().parent / "app" / "app.py"
+
+
+def _sweep(sweep_dir: Path, *overrides: str, wait: bool = True, timeout: float = 300):
+    env = {**os.environ, "SWEEP_DIR": str(sweep_dir), "HYDRA_FULL_ERROR": "1"}
+    cmd = [sys.executable, str(APP), "-m", *overrides]
+    if not wait:
+        return subprocess.Popen(
+            cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def _trials(sweep_dir: Path):
+    return [json.loads(line) for line in (sweep_dir / "trials.jsonl").read_text().splitlines()]
+
+
+def _key(trials):
+    return [(t["trial_id"], t["config"], t["budget"], t["value"], t["status"]) for t in trials]
+
+
+def test_plugins_are_discoverable():
+    code = (
+        "from hydra.core.plugins import Plugins; from hydra.plugins.sweeper import Sweeper; "
+        "print([p.__name__ for p in Plugins.instance().discover(Sweeper)])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert "DEHBSweeper" in out.stdout and "RandomSweeper" in out.stdout
+
+
+def test_sweeper_has_no_project_imports():
+    root = Path(__file__).resolve().parents[2] / "launchers" / "hydra_plugins"
+    for path in root.rglob("*.py"):
+        text = path.read_text()
+        assert (
+            "import hpo_rs" not in text
+            and "from hpo_rs" not in text
+            and "from analysis" not in text
+        ), path
+
+
+@pytest.mark.slow
+def test_basic_launcher_sweep_writes_every_output(tmp_path):
+    out = _sweep(tmp_path / "s", "hydra/launcher=basic")
+    assert out.returncode == 0, out.stderr[-3000:]
+    trials = _trials(tmp_path / "s")
+    assert len(trials) == 13 + 4 + 3 and all(t["status"] == "ok" for t in trials)
+    for name in (
+        "multirun.yaml",
+        "trials.jsonl",
+        "incumbent.jsonl",
+        "optimization_results.yaml",
+        "final_config.yaml",
+        "fidelity_schedule.yaml",
+        "sweeper_events.jsonl",
+    ):
+        assert (tmp_path / "s" / name).is_file(), name
+    assert all(
+        Path(d).joinpath(".hydra", "overrides.yaml").is_file()
+        for t in trials
+        for d in t["job_dirs"]
+    )
+    best = min((t for t in trials if t["budget"] == 90), key=lambda t: t["value"])
+    final = (tmp_path / "s" / "final_config.yaml").read_text()
+    assert f"x: {best['config']['x']}" in final and "budget: 90" in final
+    # the same sweep seed gives the same trials
+    again = _sweep(tmp_path / "t", "hydra/launcher=basic")
+    assert again.returncode == 0 and _key(_trials(tmp_path / "t")) == _key(trials)
+
+
+@pytest.mark.slow
+def test_submitit_local_async_sweep_matches_batch_on_one_worker(tmp_path):
+    common = (
+        "hydra.sweeper.limits.brackets=1",
+        "hydra.sweeper.n_workers=1",
+        "hydra.sweeper.seeds.values=[1]",
+    )
+    a = _sweep(
+        tmp_path / "async",
+        "hydra/launcher=submitit_local",
+        f"hydra.launcher.submitit_folder={tmp_path}/async/.submitit/%j",
+        *common,
+    )
+    assert a.returncode == 0, a.stdout[-2000:] + a.stderr[-3000:]
+    b = _sweep(tmp_path / "batch", "hydra/launcher=basic", *common)
+    assert b.returncode == 0, b.stderr[-3000:]
+    assert _key(_trials(tmp_path / "async")) == _key(_trials(tmp_path / "batch"))
+
+
+@pytest.mark.slow
+def test_submitit_local_failure_and_retry(tmp_path):
+    out = _sweep(
+        tmp_path / "s",
+        "hydra/launcher=submitit_local",
+        f"hydra.launcher.submitit_folder={tmp_path}/s/.submitit/%j",
+        "hydra.sweeper.limits.brackets=1",
+        "hydra.sweeper.seeds.values=[1]",
+        "fail_jobs=[8]",
+        "hydra.sweeper.failure.max_retries=1",
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    trials = _trials(tmp_path / "s")
+    assert len(trials) == 13 and all(t["status"] == "ok" for t in trials)
+    retried = [t for t in trials if t["retries"]]
+    assert len(retried) == 1 and "injected failure in job 8" in retried[0]["errors"][0]
+
+
+@pytest.mark.slow
+def test_permanent_failures_abort_past_the_rate_with_the_basic_launcher(tmp_path):
+    out = _sweep(
+        tmp_path / "s",
+        "hydra/launcher=basic",
+        "fail_above=-1.0",
+        "hydra.sweeper.failure.max_retries=0",
+    )
+    assert out.returncode != 0
+    assert "sweep aborted" in out.stderr and "x=" in out.stderr and "above -1.0" in out.stderr
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("hydra.sweeper.params.x='interval(5.0, 1.0)'", "`x`: lower bound 5.0 > upper bound 1.0"),
+        (
+            "hydra.sweeper.params.x='tag(log, interval(0.0, 1.0))'",
+            "`x`: a log scale needs a lower bound > 0",
+        ),
+        (
+            "+hydra.sweeper.params.nope='interval(0.0, 1.0)'",
+            "`nope`: no such key in the composed config",
+        ),
+        ("hydra.sweeper.params.x='choice()'", "`x`"),
+    ],
+)
+def test_invalid_spaces_fail_before_any_job(tmp_path, override, message):
+    out = _sweep(tmp_path / "s", "hydra/launcher=basic", override)
+    assert out.returncode != 0 and message in out.stderr
+    assert not (tmp_path / "s" / "sweeper_events.jsonl").exists()
+    assert not (tmp_path / "s" / "0").exists()
+
+
+def test_dry_run_plans_without_launching(tmp_path):
+    out = _sweep(
+        tmp_path / "s",
+        "hydra.sweeper.dry_run=true",
+        "hydra.sweeper.limits.brackets=50",
+        "hydra.sweeper.fidelity.max=1000000",
+        "hydra.sweeper.fidelity.quantum=1024",
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    plan = (tmp_path / "s" / "fidelity_schedule.yaml").read_text()
+    assert "total_full_budget_equivalents: 133.0" in plan and "- 111616" in plan
+    assert "env steps with 2 seed(s)" in out.stdout + out.stderr
+    assert not (tmp_path / "s" / "0").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kill_after_events", [5, 23, 61])
+def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path, kill_after_events):
+    common = (
+        "hydra/launcher=basic",
+        "hydra.sweeper.n_workers=1",
+        "hydra.sweeper.limits.brackets=2",
+        "sleep_per_budget=0.001",
+    )
+    reference = _sweep(tmp_path / "ref", *common)
+    assert reference.returncode == 0, reference.stderr[-2000:]
+    events = tmp_path / "s" / "sweeper_events.jsonl"
+    proc = _sweep(tmp_path / "s", *common, wait=False)
+    deadline = time.time() + 120
+    while time.time() < deadline and (
+        not events.exists() or len(events.read_text().splitlines()) < kill_after_events
+    ):
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert len(events.read_text().splitlines()) < 2 * 17 * 3  # it was killed mid-sweep
+    resumed = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert _key(_trials(tmp_path / "s")) == _key(_trials(tmp_path / "ref"))
+    ref_inc = [
+        (i["trial_id"], i["value"])
+        for i in map(json.loads, (tmp_path / "ref" / "incumbent.jsonl").read_text().splitlines())
+    ]
+    inc = [
+        (i["trial_id"], i["value"])
+        for i in map(json.loads, (tmp_path / "s" / "incumbent.jsonl").read_text().splitlines())
+    ]
+    assert inc == ref_inc
+    job_nums = sorted(n for t in _trials(tmp_path / "s") for n in t["job_nums"])
+    assert len(job_nums) == len(set(job_nums))  # job numbers continue, never reused
+
+
+def test_refuses_to_overwrite_a_sweep_without_resume(tmp_path):
+    first = _sweep(
+        tmp_path / "s",
+        "hydra/launcher=basic",
+        "hydra.sweeper.limits.brackets=1",
+        "hydra.sweeper.seeds.values=[1]",
+    )
+    assert first.returncode == 0
+    again = _sweep(tmp_path / "s", "hydra/launcher=basic", "hydra.sweeper.limits.brackets=1")
+    assert again.returncode != 0 and "hydra.sweeper.resume=true" in again.stderr
