@@ -32,8 +32,8 @@ $(VENV)/.installed: pyproject.toml requirements.lock
 
 install: $(VENV)/.installed  ## Create .venv with the pinned dependency set (idempotent)
 
-demo: install  ## The main job: train and evaluate the LunarLander SAC baseline (smoke budget)
-	$(PY) -m hpo_rs env=lunarlander algo=sac budget=smoke
+demo: install  ## The main job: a DEHB sweep of LunarLander SAC (combined search, multi objective, smoke budget)
+	$(PY) -m hpo_rs env=lunarlander algo=sac search=combined objective=multi budget=smoke -m
 
 test: install lint type  ## Lint, type-check and run every CPU test
 	$(PY) -m pytest -m "not gpu" -rs $(PYTEST_ARGS)

@@ -4,7 +4,7 @@
 name: smoke
 step_scale:
   ppo: 0.09  # LunarLander: 1e6 -> 90k steps, eval every 7.2k
-  sac: 0.018  # LunarLander: 5e5 -> 9k steps, learning starts 180, eval every 450
+  sac: 0.012  # LunarLander: 5e5 -> 6k steps (rungs 667/2k/6k), learning starts 120, eval every 300
 eval_episodes: 8
 final_eval_episodes: 16
 seeds: [5]  # one seed and one bracket: the demo sweep finishes in minutes

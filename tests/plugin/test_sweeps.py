@@ -20,9 +20,7 @@ def _sweep(sweep_dir: Path, *overrides: str, wait: bool = True, timeout: float =
     env = {**os.environ, "SWEEP_DIR": str(sweep_dir), "HYDRA_FULL_ERROR": "1"}
     cmd = [sys.executable, str(APP), "-m", *overrides]
     if not wait:
-        return subprocess.Popen(
-            cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-        )
+        return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
 
 

@@ -107,8 +107,8 @@ def test_sac_training_writes_a_valid_run_record(tmp_path):
     assert record["objective"] == "multi"
     # multi objective for a minimised o_goal: E + sigma over the fresh evaluation episodes
     assert math.isclose(record["objective_value"], record["o_goal_mean"] + record["o_goal_std"])
-    assert len(record["evaluations"]) == 3  # 180, 360 and the end at 400
-    assert [p["env_steps"] for p in record["evaluations"]] == [180, 360, 400]
+    assert len(record["evaluations"]) == 4  # every 120 steps and the end at 400
+    assert [p["env_steps"] for p in record["evaluations"]] == [120, 240, 360, 400]
 
 
 @pytest.mark.slow

@@ -57,7 +57,7 @@ def test_authors_baseline_is_one_override(compose_config):
 def test_smoke_budget_scales_every_step_count(compose_config):
     sac = build_run_spec(compose_config("algo=sac", "budget=smoke"))
     hp = sac.algo.hyperparameters
-    assert (sac.budget_steps, hp.learning_starts, sac.evaluation.every_steps) == (9000, 180, 450)
+    assert (sac.budget_steps, hp.learning_starts, sac.evaluation.every_steps) == (6000, 120, 300)
     ppo = build_run_spec(compose_config("algo=ppo", "budget=smoke"))
     assert (ppo.budget_steps, ppo.evaluation.every_steps) == (90_000, 7200)
     assert sac.evaluation.n_episodes == 8 and sac.evaluation.final_n_episodes == 16
@@ -127,7 +127,7 @@ BAD_INPUTS = [
     ),
     (
         ["budget=smoke", "budget_steps=100"],
-        r"`budget_steps` \(100\) is below one evaluation interval `algo.eval_every_steps` \(450",
+        r"`budget_steps` \(100\) is below one evaluation interval `algo.eval_every_steps` \(300",
     ),
     (["budget.eval_episodes=0"], r"`budget.eval_episodes` \(0\) must be >= 1"),
     (["budget.final_eval_episodes=0"], r"`budget.final_eval_episodes` \(0\) must be >= 1"),

@@ -60,12 +60,14 @@ class Journal:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
 
-    def append(self, event: dict[str, Any]) -> None:
-        """Append one event durably."""
+    def append(self, event: dict[str, Any], durable: bool = False) -> None:
+        """Append one event; flushed to the OS at once (survives the driver's kill -9), and
+        with `durable` also fsync'd (survives the machine's crash)."""
         with self.path.open("a") as handle:
             handle.write(json.dumps(event, allow_nan=True) + "\n")
             handle.flush()
-            os.fsync(handle.fileno())
+            if durable:
+                os.fsync(handle.fileno())
 
     def read(self) -> list[dict[str, Any]]:
         """All complete events (a line cut short by a crash is dropped and logged)."""
@@ -307,6 +309,7 @@ class SweepLoop:
             elif kind == "stop":
                 self.elapsed_before = event["elapsed_s"]
         self.start = time.time() - self.elapsed_before
+        self._write_outputs()  # the line files now match the log exactly
         log.info(
             "resumed %s: %d trials finished, %d pending, next job #%d",
             self.sweep_dir,
@@ -335,6 +338,8 @@ class SweepLoop:
 
     def run(self) -> None:
         """Run until the optimizer is finished or a limit is reached; never hangs on failures."""
+        if not self.finished:
+            self._write_outputs()  # a fresh sweep: empty line files to append to
         for state in list(self.pending.values()):  # resumed work first
             self._resume_pending(state)
         while True:
@@ -585,9 +590,9 @@ class SweepLoop:
             "seed_values": values,
             "errors": [e for r in state.runs for e in r.errors],
         }
-        self.journal.append(event)
-        self._apply_tell(event)
-        self._write_outputs()
+        self.journal.append(event, durable=True)
+        changed = self._apply_tell(event)
+        self._append_outputs(changed)
         self._progress()
 
     def _failure_value(self) -> float | None:
@@ -595,7 +600,8 @@ class SweepLoop:
             return self.worst_raw
         return float(self.s.failed_value)
 
-    def _apply_tell(self, event: dict[str, Any]) -> None:
+    def _apply_tell(self, event: dict[str, Any]) -> bool:
+        """Apply a tell to the optimizer and the records; True if the incumbent changed."""
         state = self.pending.pop(event["trial_id"])
         for run in state.runs:
             if run.job_id is not None:
@@ -650,6 +656,8 @@ class SweepLoop:
                     "n_trials": len(self.finished),
                 }
             )
+            return True
+        return False
 
     def _resume_pending(self, state: TrialState) -> None:
         for index, run in enumerate(state.runs):
@@ -712,7 +720,17 @@ class SweepLoop:
             eta,
         )
 
+    def _append_outputs(self, incumbent_changed: bool) -> None:
+        """After a tell: append to the line files; rewrite result files if the incumbent moved."""
+        with (self.sweep_dir / "trials.jsonl").open("a") as handle:
+            handle.write(json.dumps(self.finished[-1], allow_nan=True) + "\n")
+        if incumbent_changed:
+            with (self.sweep_dir / "incumbent.jsonl").open("a") as handle:
+                handle.write(json.dumps(self.incumbents[-1], allow_nan=True) + "\n")
+            self._write_results()
+
     def _write_outputs(self) -> None:
+        """Rewrite every output from the state (fresh start, after a resume, at the end)."""
         write_atomic(
             self.sweep_dir / "trials.jsonl",
             "".join(json.dumps(r, allow_nan=True) + "\n" for r in self.finished),
@@ -721,6 +739,9 @@ class SweepLoop:
             self.sweep_dir / "incumbent.jsonl",
             "".join(json.dumps(r, allow_nan=True) + "\n" for r in self.incumbents),
         )
+        self._write_results()
+
+    def _write_results(self) -> None:
         best = self.opt.incumbent()
         if best is None:
             return

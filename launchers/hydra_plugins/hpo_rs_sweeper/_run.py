@@ -201,6 +201,18 @@ def run_sweep(
         loop.replay()
     loop.run()
     best = optimizer.incumbent()
+    if best is None:
+        log.info("sweep finished without a full-budget result; files in %s", sweep_dir)
+    else:
+        log.info(
+            "sweep finished: %d trials; incumbent %.6g (%s) at %d steps: %s; files in %s",
+            len(loop.finished),
+            settings.sign * best[1],
+            settings.direction,
+            best[0].budget,
+            " ".join(f"{k}={v}" for k, v in sorted(best[0].config.items())),
+            sweep_dir,
+        )
     return {
         "best_value": None if best is None else settings.sign * best[1],
         "best_params": None if best is None else best[0].config,

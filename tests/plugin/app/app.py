@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import random
 import time
 
 import hydra
@@ -28,7 +29,11 @@ def main(cfg: DictConfig) -> float:
         raise ValueError(f"x={cfg.x} above {cfg.fail_above}")
     if job in cfg.nan_jobs:
         return float("nan")
-    time.sleep(cfg.sleep_per_budget * cfg.budget)
+    # budget-proportional duration with seeded lognormal noise (a straggler workload)
+    noise = random.Random(f"{cfg.x}|{cfg.y}|{cfg.seed}|{cfg.budget}").lognormvariate(
+        0.0, cfg.sleep_noise
+    )
+    time.sleep(cfg.sleep_per_budget * cfg.budget * noise)
     # fidelity: a budget-dependent bias; seeds: a small deterministic offset
     value = branin(cfg.x, cfg.y) + 30.0 / cfg.budget + 0.01 * cfg.seed
     return -value if cfg.maximize else value

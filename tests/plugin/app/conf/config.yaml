@@ -11,6 +11,7 @@ fail_jobs: []
 fail_above: null
 nan_jobs: []
 sleep_per_budget: 0.0
+sleep_noise: 0.0
 
 hydra:
   sweeper:
