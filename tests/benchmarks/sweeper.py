@@ -19,12 +19,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "plugin"))
 
-from helpers_backend import FunctionBackend  # noqa: E402
-
-from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule  # noqa: E402
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome, Settings, SweepLoop  # noqa: E402
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB  # noqa: E402
-from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace  # noqa: E402
+from helpers_backend import FunctionBackend
+from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
+from hydra_plugins.hpo_rs_sweeper._impl import Outcome, Settings, SweepLoop
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 
 APP = Path(__file__).resolve().parents[1] / "plugin" / "app" / "app.py"
 

@@ -62,7 +62,8 @@ class Journal:
 
     def append(self, event: dict[str, Any], durable: bool = False) -> None:
         """Append one event; flushed to the OS at once (survives the driver's kill -9), and
-        with `durable` also fsync'd (survives the machine's crash)."""
+        with `durable` also fsync'd (survives the machine's crash).
+        """
         with self.path.open("a") as handle:
             handle.write(json.dumps(event, allow_nan=True) + "\n")
             handle.flush()
