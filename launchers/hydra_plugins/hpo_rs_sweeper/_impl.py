@@ -61,8 +61,9 @@ class Journal:
         path.parent.mkdir(parents=True, exist_ok=True)
 
     def append(self, event: dict[str, Any], durable: bool = False) -> None:
-        """Append one event; flushed to the OS at once (survives the driver's kill -9), and
-        with `durable` also fsync'd (survives the machine's crash).
+        """Append one event, flushed to the OS at once: it survives the driver's kill -9.
+
+        With `durable` it is also fsync'd, so it survives the machine's crash (tells are).
         """
         with self.path.open("a") as handle:
             handle.write(json.dumps(event, allow_nan=True) + "\n")
