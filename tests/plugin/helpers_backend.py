@@ -6,10 +6,15 @@ cannot offer; the real backends are exercised by the subprocess tests in test_sw
 
 from __future__ import annotations
 
+import hashlib
 import random
 from collections.abc import Callable
 
 from hydra_plugins.hpo_rs_sweeper._impl import Outcome
+
+
+def hash_text(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def parse(overrides: list[str]) -> dict[str, float]:
@@ -33,6 +38,8 @@ class FunctionBackend:
         fn: Callable[[dict[str, float], int], Outcome],
         order_seed: int | None = 0,
         max_per_poll: int = 1,
+        order_by_content: bool = False,
+        crash_after_polls: int | None = None,
     ) -> None:
         self.fn = fn
         self.rng = random.Random(order_seed)
@@ -42,6 +49,11 @@ class FunctionBackend:
         self.submitted: list[tuple[list[str], int]] = []
         self.max_in_flight = 0
         self.cancelled: list[str] = []
+        # order_by_content: jobs finish in an order fixed by what they run (not by job number),
+        # so a resumed driver that resubmits the same jobs sees the same completion order
+        self.order_by_content = order_by_content
+        self.crash_after_polls = crash_after_polls
+        self.polls = 0
 
     def submit(self, overrides: list[str], job_num: int) -> str:
         job_id = f"j{job_num}"
@@ -53,8 +65,13 @@ class FunctionBackend:
     def poll(self) -> list[tuple[str, Outcome]]:
         if not self.running:
             return []
+        self.polls += 1
+        if self.crash_after_polls is not None and self.polls > self.crash_after_polls:
+            raise KeyboardInterrupt("simulated driver crash")
         ids = sorted(self.running, key=lambda j: int(j[1:]))
-        if self.order_seed is not None:
+        if self.order_by_content:
+            ids.sort(key=lambda j: hash_text(" ".join(self.running[j][0])))
+        elif self.order_seed is not None:
             self.rng.shuffle(ids)
         out = []
         for job_id in ids[: self.max_per_poll]:

@@ -53,11 +53,11 @@ def ok(p, job):
     return Outcome(True, values=(_value(p),))
 
 
-def _loop(tmp_path, fn=ok, brackets=3, order_seed=0, **settings):
+def _loop(tmp_path, fn=ok, brackets=3, order_seed=0, backend_options=None, **settings):
     space = to_configspace({"x": "interval(-5.0, 5.0)", "y": "interval(-5.0, 5.0)"}, seed=0)
     schedule = make_schedule(90, None, 3, 1)
     opt = DEHB(space, schedule, 0, max_brackets=brackets)
-    backend = FunctionBackend(fn, order_seed=order_seed)
+    backend = FunctionBackend(fn, order_seed=order_seed, **(backend_options or {}))
     loop = SweepLoop(opt, backend, _settings(**settings), tmp_path, schedule, lambda o: None)
     return loop, backend
 
@@ -211,3 +211,34 @@ def test_replay_refuses_a_changed_configuration(tmp_path):
     )
     with pytest.raises(RuntimeError, match="resume mismatch"):
         other.replay()
+
+
+@pytest.mark.parametrize("crash_after", [3, 10, 18])
+def test_crash_with_out_of_order_completions_then_resume_is_exact(tmp_path, crash_after):
+    options = {"order_by_content": True, "max_per_poll": 2}
+    reference, _ = _loop(tmp_path / "ref", brackets=3, backend_options=options)
+    reference.run()
+    crashed, _ = _loop(
+        tmp_path / "s", brackets=3, backend_options={**options, "crash_after_polls": crash_after}
+    )
+    with pytest.raises(KeyboardInterrupt):
+        crashed.run()
+    assert len(crashed.finished) < len(reference.finished)
+    resumed, _ = _loop(tmp_path / "s", brackets=3, backend_options=options)
+    resumed.replay()
+    resumed.run()
+    key = lambda t: (t["trial_id"], t["config"], t["budget"], t["seed_values"], t["status"])  # noqa: E731
+    assert [key(t) for t in _trials(tmp_path / "s")] == [key(t) for t in _trials(tmp_path / "ref")]
+    assert resumed.incumbents[-1]["trial_id"] == reference.incumbents[-1]["trial_id"]
+
+
+def test_one_job_for_all_seeds(tmp_path):
+    def fn(p, job):
+        return Outcome(True, values=(_value({**p, "seed": 1}), _value({**p, "seed": 2})))
+
+    backend_loop, backend = _loop(tmp_path, fn, brackets=1, seed_mode="all")
+    backend_loop.run()
+    trials = _trials(tmp_path)
+    assert len(backend.submitted) == 13  # one job per configuration
+    assert all(o[-1] == "seed=[1,2]" for o, _ in backend.submitted)
+    assert all(len(t["seed_values"]) == 2 and t["cost"] == 2 * t["budget"] for t in trials)

@@ -342,8 +342,7 @@ class SweepLoop:
         """Run until the optimizer is finished or a limit is reached; never hangs on failures."""
         if not self.finished:
             self._write_outputs()  # a fresh sweep: empty line files to append to
-        for state in list(self.pending.values()):  # resumed work first
-            self._resume_pending(state)
+        self._resume_pending()
         while True:
             self._fill()
             self._check_failure_rate()
@@ -661,17 +660,28 @@ class SweepLoop:
             return True
         return False
 
-    def _resume_pending(self, state: TrialState) -> None:
-        for index, run in enumerate(state.runs):
-            if run.outcome is not None:
-                continue
-            if run.job_id is not None and self.backend.async_ and self.backend.attach(run.job_id):
+    def _resume_pending(self) -> None:
+        """Re-attach the jobs a killed driver left in flight, or resubmit them (in their
+        original order); runs that were never submitted wait for `_fill` as before."""
+        in_flight = sorted(
+            (
+                (run.job_num or 0, state, index)
+                for state in self.pending.values()
+                for index, run in enumerate(state.runs)
+                if run.outcome is None and run.job_id is not None
+            ),
+            key=lambda item: item[0],
+        )
+        for _, state, index in in_flight:
+            run = state.runs[index]
+            assert run.job_id is not None
+            if self.backend.async_ and self.backend.attach(run.job_id):
                 self.job_to_run[run.job_id] = (state.trial.trial_id, index)
             elif self.backend.async_:
                 self._submit(state, index)
             else:
-                run.job_id = None
-        if state.done:
+                run.job_id = None  # a batch never outlives its driver: _fill runs it again
+        for state in [s for s in self.pending.values() if s.done]:
             self._tell(state)
 
     def _cancel_all(self) -> None:
