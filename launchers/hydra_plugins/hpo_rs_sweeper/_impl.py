@@ -662,7 +662,8 @@ class SweepLoop:
 
     def _resume_pending(self) -> None:
         """Re-attach the jobs a killed driver left in flight, or resubmit them (in their
-        original order); runs that were never submitted wait for `_fill` as before."""
+        original order); runs that were never submitted wait for `_fill` as before.
+        """
         in_flight = sorted(
             (
                 (run.job_num or 0, state, index)
