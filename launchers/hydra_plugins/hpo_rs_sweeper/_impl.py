@@ -661,8 +661,9 @@ class SweepLoop:
         return False
 
     def _resume_pending(self) -> None:
-        """Re-attach the jobs a killed driver left in flight, or resubmit them (in their
-        original order); runs that were never submitted wait for `_fill` as before.
+        """Re-attach the jobs a killed driver left in flight, or resubmit them in their order.
+
+        Runs that were never submitted wait for `_fill`, as they did before the crash.
         """
         in_flight = sorted(
             (
