@@ -101,21 +101,19 @@ def test_submitit_local_async_sweep_matches_batch_on_one_worker(tmp_path):
 
 
 @pytest.mark.slow
-def test_submitit_local_failure_and_retry(tmp_path):
-    out = _sweep(
-        tmp_path / "s",
-        "hydra/launcher=submitit_local",
-        f"hydra.launcher.submitit_folder={tmp_path}/s/.submitit/%j",
-        "hydra.sweeper.limits.brackets=1",
-        "hydra.sweeper.seeds.values=[1]",
-        "fail_jobs=[8]",
-        "hydra.sweeper.failure.max_retries=1",
-    )
+@pytest.mark.parametrize(("launcher", "job"), [("basic", 0), ("basic", 8), ("basic", 11), ("basic", 12),
+                                               ("submitit_local", 8), ("submitit_local", 12)])
+def test_a_failing_job_anywhere_is_retried_then_recorded(tmp_path, launcher, job):
+    # one seed: job 8 is the last of rung 0, 11 the last of rung 1, 12 the bracket's last job
+    extra = [f"hydra.launcher.submitit_folder={tmp_path}/s/.submitit/%j"] if launcher != "basic" else []
+    out = _sweep(tmp_path / "s", f"hydra/launcher={launcher}", *extra, "hydra.sweeper.limits.brackets=1",
+                 "hydra.sweeper.seeds.values=[1]", f"fail_jobs=[{job}]", "hydra.sweeper.failure.max_retries=1")
     assert out.returncode == 0, out.stderr[-3000:]
     trials = _trials(tmp_path / "s")
     assert len(trials) == 13 and all(t["status"] == "ok" for t in trials)
     retried = [t for t in trials if t["retries"]]
-    assert len(retried) == 1 and "injected failure in job 8" in retried[0]["errors"][0]
+    assert len(retried) == 1 and f"injected failure in job {job}" in retried[0]["errors"][0]
+    assert sorted(n for t in trials for n in t["job_nums"]) == sorted(set(range(14)) - {job})
 
 
 @pytest.mark.slow
