@@ -110,7 +110,7 @@ def bench_overhead(brackets: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--brackets", type=int, default=2)
+    parser.add_argument("--brackets", type=int, default=5)
     parser.add_argument("--workers", type=int, default=4)
     parser.add_argument(
         "--per-budget", type=float, default=0.05, help="seconds of sleep per budget unit"
