@@ -101,13 +101,31 @@ def test_submitit_local_async_sweep_matches_batch_on_one_worker(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("launcher", "job"), [("basic", 0), ("basic", 8), ("basic", 11), ("basic", 12),
-                                               ("submitit_local", 8), ("submitit_local", 12)])
+@pytest.mark.parametrize(
+    ("launcher", "job"),
+    [
+        ("basic", 0),
+        ("basic", 8),
+        ("basic", 11),
+        ("basic", 12),
+        ("submitit_local", 8),
+        ("submitit_local", 12),
+    ],
+)
 def test_a_failing_job_anywhere_is_retried_then_recorded(tmp_path, launcher, job):
     # one seed: job 8 is the last of rung 0, 11 the last of rung 1, 12 the bracket's last job
-    extra = [f"hydra.launcher.submitit_folder={tmp_path}/s/.submitit/%j"] if launcher != "basic" else []
-    out = _sweep(tmp_path / "s", f"hydra/launcher={launcher}", *extra, "hydra.sweeper.limits.brackets=1",
-                 "hydra.sweeper.seeds.values=[1]", f"fail_jobs=[{job}]", "hydra.sweeper.failure.max_retries=1")
+    extra = (
+        [f"hydra.launcher.submitit_folder={tmp_path}/s/.submitit/%j"] if launcher != "basic" else []
+    )
+    out = _sweep(
+        tmp_path / "s",
+        f"hydra/launcher={launcher}",
+        *extra,
+        "hydra.sweeper.limits.brackets=1",
+        "hydra.sweeper.seeds.values=[1]",
+        f"fail_jobs=[{job}]",
+        "hydra.sweeper.failure.max_retries=1",
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     trials = _trials(tmp_path / "s")
     assert len(trials) == 13 and all(t["status"] == "ok" for t in trials)
