@@ -1,12 +1,13 @@
 """Our DEHB core (and random search) behind ask/tell.
 
 DEHB (Awad et al., 2021): differential evolution inside Hyperband brackets. Each rung keeps
-a population; a bracket's first rung is random until that rung's population is full, then
-DE (rand1_bin) mutants of it, with parents from the next lower rung's population when there
-is one; later rungs of a bracket first promote the best configurations of the rung below
-(successive halving), and once their population is full evolve mutants whose parents are
-those promoted configurations, each mutant competing with one population member (its
-target) and replacing it when at least as good. Fitness is minimised.
+a population. Until a rung's population is full, a bracket's first rung samples at random
+and its later rungs promote the best configurations of the rung below (successive halving).
+Once it is full, every new trial is a DE (rand1_bin) mutant competing with one population
+member (its target) and replacing it when at least as good; the mutation parents are the
+best of the next lower rung's population (the rung's own at the lowest budget), topped up
+from all rungs' populations when fewer than three, as the reference implementation does.
+Fitness is minimised.
 
 Every random choice is drawn from one seeded generator inside `ask`, and `tell` draws
 nothing, so replaying the same sequence of asks and tells rebuilds the exact state (resume).
@@ -227,13 +228,7 @@ class DEHB:
         else:
             target = self._next_slot[rung]
             self._next_slot[rung] = (target + 1) % len(pop)
-            if k == 0:
-                lower = self.population[rung - 1] if rung > 0 else []
-                parents = [v for v, _ in lower] if len(lower) >= 3 else [v for v, _ in pop]
-            else:
-                parents = list(bracket.promoted[k])
-                if len(parents) < 3:
-                    parents += [v for v, _ in pop]
+            parents = self._parents(rung, bracket.sizes[k])
             vector, origin = self._mutate_and_cross(np.asarray(pop[target][0]), parents), "mutation"
         trial = Trial(
             trial_id=len(self.trials),
@@ -248,6 +243,20 @@ class DEHB:
         self.trials[trial.trial_id] = trial
         bracket.asked[k].append(trial.trial_id)
         return trial
+
+    def _parents(self, rung: int, n: int) -> list[tuple[float, ...]]:
+        """Mutation parents: the best `n` of the next lower rung's population.
+
+        At the lowest budget the rung's own population; topped up from the global population
+        (every rung) when fewer than three, as DEHB's reference implementation keeps diversity.
+        """
+        source = self.population[rung - 1] if rung > 0 else self.population[rung]
+        parents = [v for v, _ in sorted(source, key=lambda vf: vf[1])[:n]]
+        if len(parents) < 3:
+            pool = [v for population in self.population for v, _ in population]
+            picks = self.rng.choice(len(pool), min(len(pool), 4 - len(parents)), replace=False)
+            parents += [pool[i] for i in picks]
+        return parents
 
     def _mutate_and_cross(
         self, target: npt.NDArray[np.float64], parents: list[tuple[float, ...]]
