@@ -83,11 +83,28 @@ CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 @hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="config")
-def main(cfg: DictConfig) -> float:
-    """Hydra entry point; returns the objective value (the sweeper's raw value)."""
+def main(cfg: DictConfig) -> float | list[float]:
+    """Hydra entry point; returns the objective value (the sweeper's raw value).
+
+    With `seed=[a,b,...]` (the sweeper's one-job-for-all-seeds mode) the seeds train one after
+    the other in this process, sharing its compiled programs; each writes its record under
+    `seed_<n>/` and the job returns their values in seed order.
+    """
     config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     hydra_cfg = HydraConfig.get()
     output_dir = Path(hydra_cfg.runtime.output_dir)
-    record = run(config, output_dir, list(hydra_cfg.overrides.task))
-    log.info(summary(record, output_dir / RECORD_NAME))
-    return float(record["objective_value"])
+    overrides = list(hydra_cfg.overrides.task)
+    seeds = config["seed"]
+    if not isinstance(seeds, list):
+        record = run(config, output_dir, overrides)
+        log.info(summary(record, output_dir / RECORD_NAME))
+        return float(record["objective_value"])
+    for seed in seeds:  # validate every seed's spec before training any
+        build_run_spec({**config, "seed": seed})
+    values = []
+    for seed in seeds:
+        seed_dir = output_dir / f"seed_{seed}"
+        record = run({**config, "seed": seed}, seed_dir, overrides)
+        log.info(summary(record, seed_dir / RECORD_NAME))
+        values.append(float(record["objective_value"]))
+    return values

@@ -112,6 +112,27 @@ def test_sac_training_writes_a_valid_run_record(tmp_path):
 
 
 @pytest.mark.slow
+def test_one_job_trains_a_list_of_seeds(tmp_path):
+    out = _run(
+        tmp_path,
+        "algo=ppo",
+        "budget=smoke",
+        "budget_steps=1024",
+        "algo.n_steps=256",
+        "algo.eval_every_steps=10000",
+        "budget.eval_episodes=2",
+        "budget.final_eval_episodes=2",
+        "seed=[3,4]",
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    records = [
+        json.loads((tmp_path / "run" / f"seed_{s}" / "run_record.json").read_text()) for s in (3, 4)
+    ]
+    assert [r["seed"] for r in records] == [3, 4]
+    assert records[0]["evaluation_seeds"] != records[1]["evaluation_seeds"]
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("override", "message"),
     [

@@ -197,6 +197,7 @@ class Settings:
     sweep_seed: int
     random_weights: dict[str, Any]
     max_batch_size: int | None
+    planned_env_steps: int | None = None  # the whole sweep's cost when known (for the ETA)
 
     @property
     def sign(self) -> float:
@@ -720,8 +721,11 @@ class SweepLoop:
         best = self.opt.incumbent()
         elapsed = time.time() - self.start
         eta = ""
-        if self.s.max_env_steps and spent:
-            eta = f", ETA {elapsed * (self.s.max_env_steps - spent) / spent:.0f} s"
+        totals = [t for t in (self.s.max_env_steps, self.s.planned_env_steps) if t]
+        if totals and spent:
+            total = min(totals)
+            remaining = elapsed * max(0, total - spent) / spent
+            eta = f", {100 * spent / total:.0f}% of {total} steps, ETA {remaining:.0f} s"
         log.info(
             "[sweep] %d done, %d in flight, %d failed; %d env steps spent; incumbent %s%s",
             len(self.finished),

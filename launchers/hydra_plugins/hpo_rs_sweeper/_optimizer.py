@@ -213,8 +213,18 @@ class DEHB:
         )
 
     def _promote(self, bracket: _Bracket, k: int) -> list[tuple[float, ...]]:
-        below = sorted(bracket.asked[k - 1], key=lambda t: (self.fitness[t], t))
-        return [self.trials[t].vector for t in below[: bracket.sizes[k]]]
+        """The best of the rung below, for promotion to rung k of the bracket.
+
+        Configurations the higher rung's population already holds go last (diversity, as in
+        the reference implementation).
+        """
+        below = [
+            self.trials[t].vector
+            for t in sorted(bracket.asked[k - 1], key=lambda t: (self.fitness[t], t))
+        ]
+        present = {v for v, _ in self.population[bracket.rungs[k]]}
+        ordered = [v for v in below if v not in present] + [v for v in below if v in present]
+        return ordered[: bracket.sizes[k]]
 
     def _new_trial(self, bracket: _Bracket, k: int, rung: int) -> Trial:
         position = len(bracket.asked[k])

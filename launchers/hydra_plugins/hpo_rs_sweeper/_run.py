@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 from pathlib import Path
@@ -147,6 +148,7 @@ def run_sweep(
         )
 
     plan = schedule_record(schedule, algorithm, n_brackets, n_trials, len(settings.seeds))
+    settings = dataclasses.replace(settings, planned_env_steps=plan.get("total_env_steps"))
     write_atomic(sweep_dir / "fidelity_schedule.yaml", OmegaConf.to_yaml(OmegaConf.create(plan)))
     total = plan.get("total_env_steps")
     log.info(
