@@ -19,9 +19,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "plugin"))
 
-from helpers_backend import FunctionBackend
+from helpers_backend import FunctionBackend, make_settings
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome, Settings, SweepLoop
+from hydra_plugins.hpo_rs_sweeper._impl import Outcome, SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 
@@ -65,27 +65,7 @@ def bench_async(brackets: int, workers: int, per_budget: float) -> None:
 def bench_overhead(brackets: int) -> None:
     space = to_configspace({f"p{i}": "interval(0.0, 1.0)" for i in range(8)}, seed=0)
     schedule = make_schedule(90, None, 3, 1)
-    settings = Settings(
-        direction="minimize",
-        seeds=(1, 2, 3),
-        seed_key="seed",
-        seed_mode="per_seed",
-        fidelity_key="budget",
-        n_workers=4,
-        max_trials=None,
-        max_env_steps=None,
-        max_wall_s=None,
-        on_exhaustion="drain",
-        max_retries=1,
-        failed_value="worst",
-        max_failure_rate=0.5,
-        min_trials_for_abort=4,
-        failed_fitness=float("inf"),
-        poll_interval_s=0.0,
-        sweep_seed=0,
-        random_weights={},
-        max_batch_size=None,
-    )
+    settings = make_settings(seeds=(1, 2, 3), n_workers=4)
     backend = FunctionBackend(
         lambda p, job: Outcome(True, values=(sum(v for k, v in p.items() if k[0] == "p"),))
     )

@@ -7,10 +7,11 @@ cannot offer; the real backends are exercised by the subprocess tests in test_sw
 from __future__ import annotations
 
 import hashlib
+import math
 import random
 from collections.abc import Callable
 
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome
+from hydra_plugins.hpo_rs_sweeper._impl import Outcome, Settings
 
 
 def hash_text(text: str) -> str:
@@ -88,3 +89,30 @@ class FunctionBackend:
 
     def run_batch(self, batch):
         raise NotImplementedError
+
+
+def make_settings(**changes) -> Settings:
+    """Loop settings for tests and benchmarks; keyword arguments override the defaults."""
+    base = dict(
+        direction="minimize",
+        seeds=(1, 2),
+        seed_key="seed",
+        seed_mode="per_seed",
+        fidelity_key="budget",
+        n_workers=3,
+        max_trials=None,
+        max_env_steps=None,
+        max_wall_s=None,
+        on_exhaustion="drain",
+        max_retries=1,
+        failed_value="worst",
+        max_failure_rate=0.5,
+        min_trials_for_abort=4,
+        failed_fitness=math.inf,
+        poll_interval_s=0.0,
+        sweep_seed=0,
+        random_weights={},
+        max_batch_size=None,
+    )
+    base.update(changes)
+    return Settings(**base)

@@ -8,41 +8,14 @@ jobs finish, and these tests need it. The real backends run in test_sweeps.py.
 from __future__ import annotations
 
 import json
-import math
 
 import pytest
-from helpers_backend import FunctionBackend
+from helpers_backend import FunctionBackend, make_settings
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome, Settings, SweepLoop
+from hydra_plugins.hpo_rs_sweeper._impl import Outcome, SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from omegaconf import OmegaConf
-
-
-def _settings(**changes):
-    base = dict(
-        direction="minimize",
-        seeds=(1, 2),
-        seed_key="seed",
-        seed_mode="per_seed",
-        fidelity_key="budget",
-        n_workers=3,
-        max_trials=None,
-        max_env_steps=None,
-        max_wall_s=None,
-        on_exhaustion="drain",
-        max_retries=1,
-        failed_value="worst",
-        max_failure_rate=0.5,
-        min_trials_for_abort=4,
-        failed_fitness=math.inf,
-        poll_interval_s=0.0,
-        sweep_seed=0,
-        random_weights={},
-        max_batch_size=None,
-    )
-    base.update(changes)
-    return Settings(**base)
 
 
 def _value(p):
@@ -58,7 +31,7 @@ def _loop(tmp_path, fn=ok, brackets=3, order_seed=0, backend_options=None, **set
     schedule = make_schedule(90, None, 3, 1)
     opt = DEHB(space, schedule, 0, max_brackets=brackets)
     backend = FunctionBackend(fn, order_seed=order_seed, **(backend_options or {}))
-    loop = SweepLoop(opt, backend, _settings(**settings), tmp_path, schedule, lambda o: None)
+    loop = SweepLoop(opt, backend, make_settings(**settings), tmp_path, schedule, lambda o: None)
     return loop, backend
 
 
@@ -204,7 +177,7 @@ def test_replay_refuses_a_changed_configuration(tmp_path):
     other = SweepLoop(
         DEHB(space, schedule, 0, max_brackets=1),
         FunctionBackend(ok),
-        _settings(),
+        make_settings(),
         tmp_path,
         schedule,
         lambda o: None,
