@@ -120,3 +120,28 @@ def test_sweeper_plugin_namespace_is_discoverable_from_a_subprocess(tmp_path):
         [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True
     )
     assert "hpo_rs_sweeper" in out.stdout
+
+
+EXPERIMENTS = sorted(
+    str(p.relative_to(CONF / "experiment").with_suffix(""))
+    for p in (CONF / "experiment").rglob("*.yaml")
+)
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_every_experiment_preset_composes_and_validates(compose_config, experiment):
+    spec = build_run_spec(compose_config(f"experiment={experiment}"))
+    assert experiment.endswith(f"{spec.env.name}_{spec.algo.name}")
+
+
+def test_paper_best_presets_hold_the_papers_values(compose_config):
+    sac = build_run_spec(compose_config("experiment=paper_best/lunarlander_sac"))
+    assert sac.algo.gamma == pytest.approx(0.98862) and sac.algo.hyperparameters.tau == 0.077154
+    assert dict(sac.env.reward.weights) == {
+        "distance": 5.9019,
+        "velocity": 2.6915,
+        "tilt": 1.1028,
+        "legs": 5.4652,
+    }
+    ppo = build_run_spec(compose_config("experiment=paper_best/lunarlander_ppo"))
+    assert ppo.algo.hyperparameters.n_envs == 16 and ppo.env.reward.weights["distance"] == 3.0786
