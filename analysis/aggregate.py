@@ -30,7 +30,7 @@ def with_baselines_per_objective(df: pd.DataFrame) -> pd.DataFrame:
         donor = group[is_base.loc[group.index] & (group["objective"] == sorted(present)[-1])]
         for objective in sorted(set(group["objective"]) - present):
             parts.append(donor.assign(objective=objective))
-    return pd.concat(parts, ignore_index=True)
+    return df if len(parts) == 1 else pd.concat(parts, ignore_index=True)
 
 
 def run_label(df: pd.DataFrame) -> pd.Series:

@@ -79,8 +79,8 @@ def column_tests(
     if grouping not in GROUPINGS:
         raise ValueError(f"unknown grouping {grouping!r}; allowed: {', '.join(GROUPINGS)}")
     mean_col = METRICS[metric][0]
-    cells = summarise_cells(df, metric)
     rows = with_baselines_per_objective(df)
+    cells = summarise_cells(rows, metric)  # idempotent on rows that already have their baselines
     perf_parts, lme_rows = [], []
     for (env, algo, objective), column in cells.groupby(
         ["environment", "algorithm", "objective"], sort=False

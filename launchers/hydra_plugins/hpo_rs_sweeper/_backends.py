@@ -9,7 +9,6 @@ configured from that launcher's own config keys; it only replaces the launcher's
 from __future__ import annotations
 
 import logging
-from pathlib import Path
 from typing import Any
 
 from hydra.core.singleton import Singleton
@@ -160,8 +159,3 @@ class LauncherBackend:
     def attach(self, job_id: str) -> bool:
         """Batch jobs never outlive their driver: always resubmit."""
         return False
-
-
-def sweep_dir_of(config: Any) -> Path:
-    """The sweep dir of the composed config."""
-    return Path(str(config.hydra.sweep.dir))

@@ -40,16 +40,6 @@ class Schedule:
         """Bracket type of the `index`-th bracket: cycles s_max, ..., 0."""
         return self.s_max - index % (self.s_max + 1)
 
-    def bracket_cost(self, s: int) -> float:
-        """Cost of bracket `s` in full-budget equivalents (one seed)."""
-        return (
-            sum(
-                n * self.budgets[r]
-                for n, r in zip(self.bracket_sizes(s), self.bracket_rungs(s), strict=True)
-            )
-            / self.budgets[-1]
-        )
-
     def total_full_budget_equivalents(self, n_brackets: int) -> float:
         """Full-budget equivalents of the first `n_brackets` brackets, on the nominal rungs."""
         nominal = [self.budgets[-1] / self.eta ** (self.s_max - r) for r in range(self.s_max + 1)]

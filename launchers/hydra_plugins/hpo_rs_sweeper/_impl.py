@@ -574,12 +574,7 @@ class SweepLoop:
             raw = self._failure_value()
             status = "failed"
         else:
-            raw = float(np.mean(values))
-            self.worst_raw = (
-                raw
-                if self.worst_raw is None
-                else (max(self.worst_raw, raw) if self.s.sign > 0 else min(self.worst_raw, raw))
-            )
+            raw = float(np.mean(values))  # _apply_tell updates the worst value seen
             status = "ok"
         fitness = self.s.sign * raw if raw is not None else self.s.failed_fitness
         event = {

@@ -86,6 +86,35 @@ def schedule_record(
     return record
 
 
+def make_optimizer(
+    algorithm: str, conf: DictConfig, space: Any, schedule: Schedule
+) -> tuple[DEHB | RandomSearch, int | None]:
+    """The optimizer of `algorithm` and its trial limit.
+
+    Random search without a trial limit gets as many full-budget trials as the bracket
+    limit would cost DEHB.
+    """
+    n_brackets = conf.limits.brackets
+    n_trials = conf.limits.n_trials
+    if algorithm == "dehb":
+        if conf.de.strategy != "rand1_bin":  # the protocol's; the only one implemented
+            raise ValueError(
+                f"`hydra.sweeper.de.strategy` is {conf.de.strategy!r}; allowed: rand1_bin"
+            )
+        dehb = DEHB(
+            space,
+            schedule,
+            int(conf.seed),
+            mutation_factor=float(conf.de.mutation_factor),
+            crossover_prob=float(conf.de.crossover_prob),
+            max_brackets=n_brackets,
+        )
+        return dehb, n_trials
+    if n_trials is None and n_brackets is not None:
+        n_trials = round(schedule.total_full_budget_equivalents(int(n_brackets)))
+    return RandomSearch(space, schedule, int(conf.seed), max_trials=n_trials), n_trials
+
+
 def run_sweep(
     algorithm: str,
     conf: DictConfig,
@@ -119,23 +148,7 @@ def run_sweep(
         int(conf.fidelity.quantum),
     )
     n_brackets = conf.limits.brackets
-    if algorithm == "dehb":
-        optimizer: DEHB | RandomSearch = DEHB(
-            space,
-            schedule,
-            int(conf.seed),
-            mutation_factor=float(conf.de.mutation_factor),
-            crossover_prob=float(conf.de.crossover_prob),
-            max_brackets=n_brackets,
-        )
-        n_trials = conf.limits.n_trials
-    else:
-        n_trials = conf.limits.n_trials
-        if (
-            n_trials is None and n_brackets is not None
-        ):  # the same budget as that many DEHB brackets
-            n_trials = round(schedule.total_full_budget_equivalents(int(n_brackets)))
-        optimizer = RandomSearch(space, schedule, int(conf.seed), max_trials=n_trials)
+    optimizer, n_trials = make_optimizer(algorithm, conf, space, schedule)
     if (
         n_brackets is None
         and n_trials is None
