@@ -70,6 +70,7 @@ report: tables figures  ## One-page Markdown report (report.md) with tables and 
 bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/run.py $(BENCH_ARGS)
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/sweeper.py
+	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/wipe.py
 	$(PY) tests/benchmarks/dehb_compare.py
 
 clean:  ## Remove caches and run outputs (keeps .venv)

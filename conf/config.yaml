@@ -4,6 +4,8 @@ defaults:
   - env: lunarlander
   - algo: sac
   - baseline: paper
+  # Where the authors' code searched other reward ranges: conf/env_variant/<env>_<baseline>.yaml.
+  - optional env_variant@env: ${env}_${baseline}
   # The baseline hyperparameters of the chosen (env, algo): conf/hparams/<env>_<algo>.yaml
   # (protocol.md section 3, the paper's values) ...
   - hparams@algo: ${env}_${algo}

@@ -8,8 +8,8 @@ observation as padding, so the batch shape (and with it the jitted policy) never
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -18,6 +18,8 @@ import numpy.typing as npt
 
 O_GOAL_INFO_KEY = "o_goal"
 """Info key the env's task-objective wrapper sets on the last step of every episode."""
+O_GOAL_DETAILS_INFO_KEY = "o_goal_details"
+"""Optional info key beside it: named raw counts behind o_goal (e.g. Wipe's wiped pegs)."""
 
 PolicyFn = Callable[[npt.NDArray[Any]], npt.NDArray[Any]]
 """Batch of observations, shape (P, *obs_shape) -> batch of actions, shape (P, *act_shape)."""
@@ -30,6 +32,7 @@ class EpisodeBatch:
     o_goal: npt.NDArray[np.float64]  # shape (n,), task objective of each episode
     default_return: npt.NDArray[np.float64]  # shape (n,), undiscounted default-shaped return
     length: npt.NDArray[np.int64]  # shape (n,), env steps of each episode
+    details: Mapping[str, npt.NDArray[np.float64]] = field(default_factory=dict)  # each (n,)
 
     @property
     def n_episodes(self) -> int:
@@ -59,6 +62,7 @@ def evaluate_episodes(
     o_goal = np.full(n, np.nan)
     returns = np.zeros(n)
     lengths = np.zeros(n, dtype=np.int64)
+    details: dict[str, npt.NDArray[np.float64]] = {}
     # Episodes go to whichever env frees up first; an episode's outcome depends only on its
     # reset seed (and the deterministic policy), not on the env object that runs it.
     current = list(range(len(pool)))
@@ -78,6 +82,8 @@ def evaluate_episodes(
                 if O_GOAL_INFO_KEY not in info:
                     raise KeyError(f"{env} did not report info[{O_GOAL_INFO_KEY!r}] at episode end")
                 o_goal[episode] = float(info[O_GOAL_INFO_KEY])
+                for name, value in info.get(O_GOAL_DETAILS_INFO_KEY, {}).items():
+                    details.setdefault(name, np.full(n, np.nan))[episode] = float(value)
                 if next_episode < n:
                     current[j] = next_episode
                     next_obs, _ = env.reset(seed=int(seeds[next_episode]))
@@ -86,4 +92,4 @@ def evaluate_episodes(
                     active[j] = False
                     continue  # keep the last observation as padding
             obs[j] = next_obs
-    return EpisodeBatch(o_goal=o_goal, default_return=returns, length=lengths)
+    return EpisodeBatch(o_goal=o_goal, default_return=returns, length=lengths, details=details)

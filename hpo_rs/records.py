@@ -103,6 +103,8 @@ def _point(point: EvalPoint, objective: Objective) -> dict[str, Any]:
         "o_goal": episodes.o_goal.tolist(),
         "default_return": episodes.default_return.tolist(),
         "length": episodes.length.tolist(),
+        **{f"{name}_mean": float(v.mean()) for name, v in episodes.details.items()},
+        **{name: v.tolist() for name, v in episodes.details.items()},
         "direction": objective.direction.value,
     }
 
@@ -114,8 +116,13 @@ def build_record(
     result: TrainResult,
     overrides: list[str],
     wall_s: float,
+    reward_facts: Mapping[str, float],
 ) -> dict[str, Any]:
-    """The run record of a finished training (o_goal and returns from the fresh re-evaluation)."""
+    """The run record of a finished training (o_goal and returns from the fresh re-evaluation).
+
+    `reward_facts` are the env's derived reward values (normalisation factors, normalised
+    weights), recorded beside the weights as configured.
+    """
     final = _point(result.final, objective)
     return {
         "schema_version": SCHEMA_VERSION,
@@ -152,6 +159,27 @@ def build_record(
         "config": to_jsonable(config),
         "spec": to_jsonable(spec),
         "gamma": spec.algo.gamma,
+        "reward": {
+            "weights": dict(spec.env.reward.weights),
+            "scale": spec.env.reward.scale,
+            "normalization": spec.env.reward.normalization,
+            **reward_facts,
+        },
+        "versions": package_versions(),
+        "git_revision": git_revision(),
+    }
+
+
+def build_infeasible_record(
+    config: Mapping[str, Any], reason: str, overrides: list[str]
+) -> dict[str, Any]:
+    """The record of a configuration refused before training (a defined, recorded failure)."""
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "status": "infeasible",
+        "reason": reason,
+        "overrides": overrides,
+        "config": to_jsonable(config),
         "versions": package_versions(),
         "git_revision": git_revision(),
     }

@@ -13,9 +13,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from hpo_rs import resolvers
 from hpo_rs.algos.registry import make_trainer
+from hpo_rs.envs import env_adapter
 from hpo_rs.objectives import Objective
-from hpo_rs.records import RECORD_NAME, build_record, write_record
-from hpo_rs.spec import RunSpec, build_run_spec
+from hpo_rs.records import RECORD_NAME, build_infeasible_record, build_record, write_record
+from hpo_rs.spec import InfeasibleConfig, RunSpec, build_run_spec
 
 log = logging.getLogger(__name__)
 resolvers.register()  # before Hydra composes: the sweeper's inputs are derived from the config
@@ -48,19 +49,39 @@ def use_compilation_cache(directory: str | None) -> None:
     config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
+def prepare(config: dict[str, Any]) -> RunSpec:
+    """The validated run spec, env-specific checks included; nothing is built or trained.
+
+    Raises:
+        ConfigError: for invalid configuration, naming the key and the allowed values.
+        InfeasibleConfig: for valid values the environment cannot run together.
+    """
+    spec = build_run_spec(config)
+    env_adapter(spec.env).validate(spec.env)
+    return spec
+
+
 def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[str, Any]:
     """Validate, train, evaluate and write the run record; returns the record.
 
     Raises:
         ConfigError: before anything is trained or written, for invalid configuration.
+        InfeasibleConfig: before anything is trained, after writing an `infeasible` record.
     """
     start = time.perf_counter()
-    spec = build_run_spec(config)
+    try:
+        spec = prepare(config)
+    except InfeasibleConfig as err:
+        write_record(output_dir / RECORD_NAME, build_infeasible_record(config, str(err), overrides))
+        raise
     use_compilation_cache(config.get("compilation_cache_dir"))
     objective = make_objective(spec)
     trainer = make_trainer(spec.env.trainer)
     result = trainer.train(spec, objective)
-    record = build_record(config, spec, objective, result, overrides, time.perf_counter() - start)
+    facts = env_adapter(spec.env).reward_facts(spec.env)
+    record = build_record(
+        config, spec, objective, result, overrides, time.perf_counter() - start, facts
+    )
     write_record(output_dir / RECORD_NAME, record)
     return record
 
@@ -99,8 +120,8 @@ def main(cfg: DictConfig) -> float | list[float]:
         record = run(config, output_dir, overrides)
         log.info(summary(record, output_dir / RECORD_NAME))
         return float(record["objective_value"])
-    for seed in seeds:  # validate every seed's spec before training any
-        build_run_spec({**config, "seed": seed})
+    for seed in seeds[1:]:  # validate every seed's spec before training any (the first: in run)
+        prepare({**config, "seed": seed})
     values = []
     for seed in seeds:
         seed_dir = output_dir / f"seed_{seed}"

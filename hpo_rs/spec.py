@@ -26,6 +26,16 @@ class ConfigError(ValueError):
     """A configuration value is invalid; the message names the key and what is allowed."""
 
 
+class InfeasibleConfig(ConfigError):
+    """Valid values whose combination the environment cannot run (e.g. robosuite's assertions).
+
+    A defined failure, decided before any training: the same configuration always fails, so a
+    sweeper should record it without retrying (`retryable` is the generic signal it reads).
+    """
+
+    retryable = False
+
+
 # --------------------------------------------------------------------------------------------
 # Generic mapping -> frozen dataclass conversion (one place for unknown-key and type errors).
 # --------------------------------------------------------------------------------------------
@@ -174,6 +184,7 @@ class RewardSpec:
     weights: Mapping[str, float]
     ranges: Mapping[str, tuple[float, ...]]
     scale: float = 1.0  # alpha; multiplies the whole shaped reward
+    normalization: str = "none"  # env-specific weight normalisation (the env validates it)
 
 
 @dataclass(frozen=True)
@@ -195,6 +206,11 @@ class EnvSpec:
     max_episode_steps: int
     reward: RewardSpec
     task_objective: TaskObjectiveSpec
+    options: Mapping[str, bool | int | float | str] = field(default_factory=dict)  # env-specific
+    evaluation_envs: int = 32  # parallel evaluation envs unless `evaluation.n_envs` says
+
+
+VecEnvKind = Literal["dummy", "subproc"]  # training envs in this process or one process each
 
 
 @dataclass(frozen=True)
@@ -216,6 +232,7 @@ class PpoHyperparameters:
     net_arch: tuple[int, ...] = (64, 64)
     training_steps: int = 1_000_000  # the baseline's (= paper budget's maximum) steps
     eval_every_steps: int = 80_000
+    vec_env: VecEnvKind = "dummy"
 
     @property
     def rollout_steps(self) -> int:
@@ -240,6 +257,7 @@ class SacHyperparameters:
     net_arch: tuple[int, ...] = (256, 256)
     training_steps: int = 500_000
     eval_every_steps: int = 25_000
+    vec_env: VecEnvKind = "dummy"
 
     @property
     def rollout_steps(self) -> int:
@@ -295,8 +313,10 @@ class BudgetConfig:
 
     name: str
     step_scale: Mapping[str, float] = field(default_factory=lambda: {"default": 1.0})
-    eval_episodes: int = 128
-    final_eval_episodes: int = 128
+    # Episodes per periodic / final evaluation: a number, or per `<env>_<algo>`, `<env>`,
+    # `<algo>`, `default` (the paper: 128, but 20 during Wipe trainings).
+    eval_episodes: int | Mapping[str, int] = 128
+    final_eval_episodes: int | Mapping[str, int] = 128
     brackets: Mapping[str, int] = field(
         default_factory=dict
     )  # DEHB brackets per algorithm (sweeps)
@@ -308,7 +328,7 @@ class EvaluationConfig:
     """The `evaluation` config section as written."""
 
     select: Literal["best", "last"] = "best"
-    n_envs: int = 32
+    n_envs: int | None = None  # None: the env's `evaluation_envs`
 
 
 @dataclass(frozen=True)
@@ -386,21 +406,42 @@ def _validate_hyperparameters(hp: Hyperparameters) -> None:
         _check(hp.buffer_size >= hp.batch_size, "`algo.buffer_size` must be >= `algo.batch_size`")
 
 
+def most_specific(values: Mapping[str, T], name: str, env: str, algo: str) -> tuple[str, T]:
+    """The entry of a per-(env, algo) budget mapping: `<env>_<algo>`, `<env>`, `<algo>`, `default`.
+
+    Raises:
+        ConfigError: if no key applies, naming the keys it may have.
+    """
+    keys = (f"{env}_{algo}", env, algo, "default")
+    for key in keys:
+        if key in values:
+            return key, values[key]
+    raise ConfigError(
+        f"`{name}` has no entry for {env}_{algo}; give one of "
+        f"{', '.join(f'`{k}`' for k in keys)} (has: {', '.join(values)})"
+    )
+
+
 def resolve_step_scale(step_scale: Mapping[str, float], env: str, algo: str, budget: str) -> float:
-    """The budget's scale for (env, algo): the most specific of `<env>_<algo>`, `<algo>`, `default`.
+    """The budget's scale for (env, algo) (see `most_specific`).
 
     Raises:
         ConfigError: if no key applies or the scale is not in (0, 1].
     """
-    for key in (f"{env}_{algo}", algo, "default"):
-        if key in step_scale:
-            scale = step_scale[key]
-            _check(0 < scale <= 1, f"`budget.step_scale.{key}` ({scale}) must be in (0, 1]")
-            return scale
-    raise ConfigError(
-        f"budget `{budget}` has no `budget.step_scale` for {env}_{algo}; "
-        f"give one of `{env}_{algo}`, `{algo}` or `default` (has: {', '.join(step_scale)})"
-    )
+    key, scale = most_specific(step_scale, f"budget.step_scale` of budget `{budget}", env, algo)
+    _check(0 < scale <= 1, f"`budget.step_scale.{key}` ({scale}) must be in (0, 1]")
+    return scale
+
+
+def resolve_episodes(value: int | Mapping[str, int], name: str, env: str, algo: str) -> int:
+    """Evaluation episodes of (env, algo): a number or a per-(env, algo) mapping.
+
+    Raises:
+        ConfigError: if no key applies or the number is below 1.
+    """
+    key, n = (name, value) if isinstance(value, int) else most_specific(value, name, env, algo)
+    _check(n >= 1, f"`{key if key == name else f'{name}.{key}'}` ({n}) must be >= 1")
+    return n
 
 
 def scaled_steps(steps: int, scale: float) -> int:
@@ -496,28 +537,30 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         f"`budget_steps` ({budget_steps}) is below one evaluation interval "
         f"`algo.eval_every_steps` ({hp.eval_every_steps} at the `{budget.name}` budget)",
     )
-    for key, n in (
-        ("eval_episodes", budget.eval_episodes),
-        ("final_eval_episodes", budget.final_eval_episodes),
-    ):
-        _check(n >= 1, f"`budget.{key}` ({n}) must be >= 1 (episodes per evaluation)")
+    eval_episodes = resolve_episodes(
+        budget.eval_episodes, "budget.eval_episodes", env.name, algo_name
+    )
+    final_episodes = resolve_episodes(
+        budget.final_eval_episodes, "budget.final_eval_episodes", env.name, algo_name
+    )
 
     objective = from_mapping(ObjectiveSpec, cfg["objective"], "objective")
     _check(objective.mean_weight > 0, "`objective.mean_weight` must be > 0")
     _check(objective.std_weight >= 0, "`objective.std_weight` must be >= 0")
 
     eval_cfg = from_mapping(EvaluationConfig, cfg.get("evaluation", {}), "evaluation")
-    _check(eval_cfg.n_envs >= 1, f"`evaluation.n_envs` ({eval_cfg.n_envs}) must be >= 1")
+    n_eval_envs = env.evaluation_envs if eval_cfg.n_envs is None else eval_cfg.n_envs
+    _check(n_eval_envs >= 1, f"`evaluation.n_envs` ({n_eval_envs}) must be >= 1")
     seed = _coerce(cfg["seed"], int, "seed")
     _check(seed >= 0, f"`seed` ({seed}) must be >= 0")
     evaluation = EvaluationSpec(
         every_steps=hp.eval_every_steps,
-        n_episodes=budget.eval_episodes,
-        final_n_episodes=budget.final_eval_episodes,
+        n_episodes=eval_episodes,
+        final_n_episodes=final_episodes,
         select=eval_cfg.select,
-        n_envs=eval_cfg.n_envs,
-        eval_seeds=derive_seeds(seed, EVAL_SEED_STREAM, budget.eval_episodes),
-        final_seeds=derive_seeds(seed, FINAL_SEED_STREAM, budget.final_eval_episodes),
+        n_envs=n_eval_envs,
+        eval_seeds=derive_seeds(seed, EVAL_SEED_STREAM, eval_episodes),
+        final_seeds=derive_seeds(seed, FINAL_SEED_STREAM, final_episodes),
     )
     baseline = cfg["baseline"]["name"] if isinstance(cfg.get("baseline"), Mapping) else "paper"
     return RunSpec(

@@ -5,7 +5,8 @@ name: smoke
 step_scale:
   ppo: 0.09  # LunarLander: 1e6 -> 90k steps, eval every 7.2k
   sac: 0.012  # LunarLander: 5e5 -> 6k steps (rungs 667/2k/6k), learning starts 120, eval every 300
-eval_episodes: 8
-final_eval_episodes: 16
+  wipe_sac: 0.0008  # 1.25e6 -> 1,000 steps (~40 steps/s), learning starts 1, eval every 100
+eval_episodes: {default: 8, wipe: 2}  # a Wipe episode is up to 500 slow steps
+final_eval_episodes: {default: 16, wipe: 4}
 seeds: [5]  # one seed and one bracket: the demo sweep finishes in minutes
 brackets: {ppo: 1, sac: 1}

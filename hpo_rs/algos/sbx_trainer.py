@@ -5,15 +5,17 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+from collections.abc import Callable
 from functools import partial
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 import sbx
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from hpo_rs.algos.base import EvalPoint, TrainResult, select_checkpoint
 from hpo_rs.envs import make_env
@@ -27,8 +29,12 @@ SBX_ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"ppo": sbx.PPO, "sac": sbx.SAC
 
 # Our fields that are no SBX constructor argument (mapped or used by the harness instead).
 _HARNESS_FIELDS = frozenset(
-    {"one_minus_gamma", "n_envs", "net_arch", "training_steps", "eval_every_steps"}
+    {"one_minus_gamma", "n_envs", "net_arch", "training_steps", "eval_every_steps", "vec_env"}
 )
+VEC_ENVS: dict[str, type[DummyVecEnv] | type[SubprocVecEnv]] = {
+    "dummy": DummyVecEnv,
+    "subproc": SubprocVecEnv,  # forkserver: safe beside JAX's threads
+}
 
 
 def to_sbx_kwargs(algo: AlgoSpec) -> dict[str, Any]:
@@ -94,7 +100,10 @@ class SbxTrainer:
             )
         start = time.perf_counter()
         hp = spec.algo.hyperparameters
-        train_env = DummyVecEnv([partial(make_env, spec.env, reward="shaped")] * hp.n_envs)
+        env_fns: list[Callable[[], gym.Env[Any, Any]]] = [
+            partial(make_env, spec.env, reward="shaped")
+        ] * hp.n_envs
+        train_env = VEC_ENVS[hp.vec_env](env_fns)
         pool_size = min(
             spec.evaluation.n_envs,
             max(spec.evaluation.n_episodes, spec.evaluation.final_n_episodes),

@@ -1,18 +1,43 @@
-"""The one place that maps `env.name` to a factory (config option name = registry key)."""
+"""The one place that maps `env.name` to its adapter (config option name = registry key)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import gymnasium as gym
 from gymnasium.wrappers import TransformReward
 
+from hpo_rs.envs import wipe
 from hpo_rs.envs.lunarlander import make_lunarlander
-from hpo_rs.spec import EnvSpec
+from hpo_rs.spec import ConfigError, EnvSpec
 
 EnvFactory = Callable[[EnvSpec, Mapping[str, float] | None], gym.Env[Any, Any]]
 """(spec, reward weights or None for the upstream reward) -> env reporting o_goal."""
+
+
+def _no_checks(spec: EnvSpec) -> None:
+    if spec.options:
+        raise ConfigError(f"env `{spec.name}` takes no `env.options`, got {sorted(spec.options)}")
+    if spec.reward.normalization != "none":
+        raise ConfigError(
+            f"`env.reward.normalization` is {spec.reward.normalization!r} for env "
+            f"`{spec.name}`; allowed: none"
+        )
+
+
+def _no_facts(spec: EnvSpec) -> dict[str, float]:
+    return {}
+
+
+@dataclass(frozen=True)
+class EnvAdapter:
+    """How to build one environment family, check its config, and report derived reward values."""
+
+    factory: EnvFactory
+    validate: Callable[[EnvSpec], None] = _no_checks  # env-specific checks, before any training
+    reward_facts: Callable[[EnvSpec], dict[str, float]] = _no_facts  # for the run record
 
 
 def _lunarlander(spec: EnvSpec, weights: Mapping[str, float] | None) -> gym.Env[Any, Any]:
@@ -21,7 +46,21 @@ def _lunarlander(spec: EnvSpec, weights: Mapping[str, float] | None) -> gym.Env[
     )
 
 
-ENV_FACTORIES: dict[str, EnvFactory] = {"lunarlander": _lunarlander}
+ENVS: dict[str, EnvAdapter] = {
+    "lunarlander": EnvAdapter(_lunarlander),
+    "wipe": EnvAdapter(wipe.make_wipe, validate=wipe.validate, reward_facts=wipe.reward_facts),
+}
+
+
+def env_adapter(spec: EnvSpec) -> EnvAdapter:
+    """The adapter of `spec.env.name`.
+
+    Raises:
+        ConfigError: for an env name without an adapter, listing the known ones.
+    """
+    if spec.name not in ENVS:
+        raise ConfigError(f"`env.name` is {spec.name!r}; known: {', '.join(ENVS)}")
+    return ENVS[spec.name]
 
 
 def make_env(spec: EnvSpec, *, reward: Literal["shaped", "canonical"]) -> gym.Env[Any, Any]:
@@ -31,15 +70,8 @@ def make_env(spec: EnvSpec, *, reward: Literal["shaped", "canonical"]) -> gym.En
         spec: the environment spec.
         reward: `shaped` (training: the spec's weights times alpha) or `canonical` (evaluation:
             the upstream default reward, so the episode return is the default-shaped return).
-
-    Raises:
-        KeyError: for an env name without a factory, listing the known ones.
     """
-    if spec.name not in ENV_FACTORIES:
-        raise KeyError(
-            f"no env factory for `env.name={spec.name}`; known: {', '.join(ENV_FACTORIES)}"
-        )
-    factory = ENV_FACTORIES[spec.name]
+    factory = env_adapter(spec).factory
     if reward == "canonical":
         return factory(spec, None)
     env = factory(spec, spec.reward.weights)

@@ -22,7 +22,7 @@ def _options(group: str) -> list[str]:
 
 
 def test_groups_have_the_promised_options():
-    assert _options("env") == ["lunarlander"]
+    assert _options("env") == ["lunarlander", "wipe"]
     assert _options("algo") == ["ppo", "sac"]
     assert _options("objective") == ["multi", "single"]
     assert _options("budget") == ["paper", "small", "smoke"]
@@ -30,15 +30,21 @@ def test_groups_have_the_promised_options():
     assert (CONF / "hydra" / "launcher" / "local.yaml").is_file()
 
 
-COMBINATIONS = list(
-    itertools.product(
-        _options("env"),
-        _options("algo"),
-        _options("objective"),
-        _options("budget"),
-        _options("baseline"),
+# The study's (env, algo) pairs: those with a baseline file, conf/hparams/<env>_<algo>.yaml.
+PAIRS = [tuple(stem.split("_", 1)) for stem in _options("hparams")]
+COMBINATIONS = [
+    (env, algo, *rest)
+    for (env, algo), rest in itertools.product(
+        PAIRS, itertools.product(_options("objective"), _options("budget"), _options("baseline"))
     )
-)
+]
+
+
+def test_every_env_and_algo_has_a_baseline_and_only_those_pairs_compose(compose_config):
+    assert {e for e, _ in PAIRS} == set(_options("env"))
+    assert {a for _, a in PAIRS} <= set(_options("algo"))
+    with pytest.raises(MissingConfigException, match="hparams/wipe_ppo"):
+        compose_config("env=wipe", "algo=ppo")  # the study runs Wipe with SAC only
 
 
 @pytest.mark.parametrize(("env", "algo", "objective", "budget", "baseline"), COMBINATIONS)

@@ -112,6 +112,25 @@ def test_abort_past_the_failure_rate_names_the_failures(tmp_path):
     assert (tmp_path / "trials.jsonl").is_file()
 
 
+def test_infeasible_configurations_are_recorded_once_and_never_abort(tmp_path):
+    # A task that refuses half the space itself (retryable=False): no retries, status
+    # "infeasible", the failure value as fitness, and no abort though far above the rate.
+    def fn(p, job):
+        if p["x"] > 0:
+            return Outcome(False, error="InfeasibleConfig: x > 0", retryable=False)
+        return ok(p, job)
+
+    loop, backend = _loop(tmp_path, fn, brackets=1, max_failure_rate=0.1, max_retries=2)
+    loop.run()
+    trials = _trials(tmp_path)
+    infeasible = [t for t in trials if t["status"] == "infeasible"]
+    assert len(trials) == 13 and infeasible
+    assert all(t["retries"] == 0 and "x > 0" in t["errors"][0] for t in infeasible)
+    assert len(backend.submitted) == 2 * 13  # nothing resubmitted
+    worst = max(t["value"] for t in trials if t["status"] == "ok" and t["rung"] == 0)
+    assert all(t["value"] is None or t["value"] <= worst for t in infeasible)
+
+
 @pytest.mark.parametrize("order_seed", [0, 1, 2])
 def test_env_step_limit_never_overshoots_with_several_workers(tmp_path, order_seed):
     loop, backend = _loop(

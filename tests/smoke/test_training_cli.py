@@ -145,3 +145,53 @@ def test_bad_input_fails_before_training_and_writes_no_record(tmp_path, override
     assert out.returncode != 0
     assert message in out.stderr
     assert not (tmp_path / "run" / "run_record.json").exists()
+
+
+@pytest.mark.slow
+def test_wipe_sac_training_writes_a_valid_run_record(tmp_path):
+    # 5 training envs in subprocesses (the Wipe baseline), 200 steps, evaluations at 100, 200.
+    out = _run(
+        tmp_path,
+        "env=wipe",
+        "algo=sac",
+        "budget=smoke",
+        "budget_steps=200",
+        "budget.final_eval_episodes=2",
+        "env.reward.weights.unit_wiped_reward=80.0",
+        "seed=2",
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    record = json.loads((tmp_path / "run" / "run_record.json").read_text())
+    for name, kind in RECORD_FIELDS.items():
+        assert isinstance(record[name], kind), (name, record[name])
+    assert record["environment"] == "wipe" and record["direction"] == "maximize"
+    assert record["env_steps"] == 200 and record["config"]["algo"]["n_envs"] == 5
+    assert [p["env_steps"] for p in record["evaluations"]] == [100, 200]
+    final = record["final_evaluation"]
+    assert final["n_episodes"] == 2 and len(final["wiped_pegs"]) == 2
+    # o_goal is the amount wiped: 1.408 per peg (+0.718 for all 100), whatever the weights
+    assert all(0.0 <= g <= 141.6 for g in final["o_goal"])
+    assert all(
+        math.isclose(g, 1.40805 * n, rel_tol=1e-4)
+        for g, n in zip(final["o_goal"], final["wiped_pegs"], strict=True)
+    )
+    reward = record["reward"]
+    assert reward["weights"]["unit_wiped_reward"] == 80.0 and reward["normalization"] == "robosuite"
+    assert reward["applied_normalization_factor"] == pytest.approx(500 / (8000 + 500 * 40.81))
+    assert record["versions"]["robosuite"] and record["versions"]["mujoco"]
+
+
+@pytest.mark.slow
+def test_an_infeasible_wipe_configuration_is_a_recorded_failure(tmp_path):
+    out = _run(
+        tmp_path,
+        "env=wipe",
+        "algo=sac",
+        "budget=smoke",
+        "env.reward.weights.unit_wiped_reward=5.0",
+    )
+    assert out.returncode != 0
+    assert "InfeasibleConfig" in out.stderr and "distance_multiplier = 5" in out.stderr
+    record = json.loads((tmp_path / "run" / "run_record.json").read_text())
+    assert record["status"] == "infeasible" and "task_complete_reward" in record["reason"]
+    assert "evaluations" not in record  # nothing was trained

@@ -14,6 +14,7 @@ from hpo_rs.spec import (
     derive_seeds,
     gamma_from_one_minus,
     one_minus_from_gamma,
+    resolve_episodes,
     resolve_step_scale,
 )
 
@@ -64,12 +65,26 @@ def test_smoke_budget_scales_every_step_count(compose_config):
 
 
 def test_step_scale_lookup_order():
-    table = {"default": 0.5, "sac": 0.1, "ant_sac": 0.01}
+    table = {"default": 0.5, "sac": 0.1, "ant_sac": 0.01, "wipe": 0.2}
     assert resolve_step_scale(table, "ant", "sac", "b") == 0.01
+    assert resolve_step_scale(table, "wipe", "sac", "b") == 0.2  # env before algo
     assert resolve_step_scale(table, "lunarlander", "sac", "b") == 0.1
     assert resolve_step_scale(table, "lunarlander", "ppo", "b") == 0.5
-    with pytest.raises(ConfigError, match=r"no `budget\.step_scale` for lunarlander_ppo"):
+    with pytest.raises(ConfigError, match=r"`budget\.step_scale` of budget `b` has no entry"):
         resolve_step_scale({"sac": 0.1}, "lunarlander", "ppo", "b")
+
+
+def test_evaluation_episodes_per_env(compose_config):
+    assert resolve_episodes(20, "budget.eval_episodes", "wipe", "sac") == 20
+    table = {"default": 128, "wipe": 20}
+    assert resolve_episodes(table, "budget.eval_episodes", "wipe", "sac") == 20
+    assert resolve_episodes(table, "budget.eval_episodes", "lunarlander", "sac") == 128
+    with pytest.raises(ConfigError, match=r"`budget\.eval_episodes\.wipe` \(0\) must be >= 1"):
+        resolve_episodes({"wipe": 0}, "budget.eval_episodes", "wipe", "sac")
+    spec = build_run_spec(compose_config("env=wipe", "algo=sac"))  # the paper budget
+    assert (spec.evaluation.n_episodes, spec.evaluation.final_n_episodes) == (20, 128)
+    assert spec.evaluation.n_envs == 4  # the env's `evaluation_envs`
+    assert build_run_spec(compose_config("algo=sac")).evaluation.n_episodes == 128
 
 
 def test_config_is_not_mutated_and_seeds_are_derived(compose_config):

@@ -100,6 +100,9 @@ class Outcome:
     values: tuple[float, ...] = ()
     error: str | None = None
     job_dir: str | None = None
+    # False when the task said the configuration can never run (an exception whose
+    # `retryable` attribute is False): recorded as infeasible, never retried.
+    retryable: bool = True
 
 
 def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
@@ -111,7 +114,12 @@ def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
         job_dir = str(job_return.hydra_cfg.hydra.runtime.output_dir)
     if job_return.status != JobStatus.COMPLETED:
         error = job_return._return_value  # the exception run_job captured
-        return Outcome(False, error=f"{type(error).__name__}: {error}", job_dir=job_dir)
+        return Outcome(
+            False,
+            error=f"{type(error).__name__}: {error}",
+            job_dir=job_dir,
+            retryable=getattr(error, "retryable", True) is not False,
+        )
     raw = job_return.return_value
     values = list(raw) if isinstance(raw, list | tuple) else [raw]
     if len(values) != n_values:
@@ -301,7 +309,11 @@ class SweepLoop:
             elif kind == "result":
                 run = self.pending[event["trial_id"]].runs[event["run"]]
                 run.outcome = Outcome(
-                    event["ok"], tuple(event["values"]), event["error"], event["job_dir"]
+                    event["ok"],
+                    tuple(event["values"]),
+                    event["error"],
+                    event["job_dir"],
+                    event.get("retryable", True),
                 )
                 run.finished = event["time"]
                 run.errors = list(event.get("errors", []))
@@ -524,8 +536,10 @@ class SweepLoop:
         now = time.time()
         if not outcome.ok:
             run.errors.append(outcome.error or "unknown error")
-            if run.attempt < self.s.max_retries and not (
-                self.exhausted and self.s.on_exhaustion == "cancel"
+            if (
+                outcome.retryable
+                and run.attempt < self.s.max_retries
+                and not (self.exhausted and self.s.on_exhaustion == "cancel")
             ):
                 log.warning(
                     "trial %d seed %s failed (attempt %d): %s; retrying",
@@ -557,6 +571,7 @@ class SweepLoop:
                 "error": outcome.error,
                 "job_dir": outcome.job_dir,
                 "errors": run.errors,
+                "retryable": outcome.retryable,
             }
         )
         if state.done:
@@ -569,10 +584,12 @@ class SweepLoop:
             if r.outcome is not None and r.outcome.ok
             for v in r.outcome.values
         ]
-        failed = any(r.outcome is not None and not r.outcome.ok for r in state.runs)
+        failed = [r.outcome for r in state.runs if r.outcome is not None and not r.outcome.ok]
         if failed:
             raw = self._failure_value()
-            status = "failed"
+            # Infeasible: the task refused the configuration itself; it says nothing about
+            # the health of the sweep, so it does not count towards the failure rate.
+            status = "failed" if any(o.retryable for o in failed) else "infeasible"
         else:
             raw = float(np.mean(values))  # _apply_tell updates the worst value seen
             status = "ok"

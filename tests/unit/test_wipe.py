@@ -1,0 +1,148 @@
+"""The Wipe env against robosuite itself (real MuJoCo episodes, robosuite 1.5)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from robosuite.environments.manipulation.wipe import DEFAULT_WIPE_CONFIG
+
+from hpo_rs.envs import make_env
+from hpo_rs.envs.wipe import (
+    REWARD_KEYS,
+    amount_wiped,
+    make_robosuite_wipe,
+    normalization_factor,
+    reward_facts,
+    task_complete_reward,
+    validate,
+)
+from hpo_rs.run import prepare
+from hpo_rs.spec import ConfigError, InfeasibleConfig, build_run_spec
+
+
+@pytest.fixture
+def wipe_spec(compose_config):
+    def _spec(*overrides):
+        return build_run_spec(compose_config("env=wipe", "algo=sac", *overrides)).env
+
+    return _spec
+
+
+def _toward_dirt(suite) -> np.ndarray:
+    """A scripted wiping policy: press down and move towards the centroid of the dirt left."""
+    rel = suite._get_wipe_information()[2]
+    action = np.zeros(6, dtype=np.float32)
+    action[:2] = np.clip(10 * rel[:2], -1, 1)
+    action[2] = -0.3
+    return action
+
+
+def test_config_defaults_and_keys_are_robosuites(compose_config):
+    cfg = compose_config("env=wipe", "algo=sac")
+    weights = cfg["env"]["reward"]["weights"]
+    assert tuple(weights) == REWARD_KEYS
+    assert weights == {k: pytest.approx(DEFAULT_WIPE_CONFIG[k]) for k in REWARD_KEYS}
+    assert set(cfg["env"]["reward"]["ranges"]) == set(REWARD_KEYS)
+    assert cfg["env"]["reward"]["ranges"]["unit_wiped_reward"] == [0.0, 100.0]
+    authors = compose_config("env=wipe", "algo=sac", "baseline=authors")
+    assert authors["env"]["reward"]["ranges"]["unit_wiped_reward"] == [20.0, 100.0]
+
+
+def test_unknown_keys_and_options_are_errors(compose_config, wipe_spec):
+    with pytest.raises(ConfigError, match=r"unknown reward term.*allowed terms: .*unit_wiped"):
+        build_run_spec(compose_config("env=wipe", "+env.reward.weights.wipe_speed=1.0"))
+    with pytest.raises(ConfigError, match=r"unknown Wipe option.*'gripper'.*allowed"):
+        validate(wipe_spec("+env.options.gripper=none"))
+    with pytest.raises(ConfigError, match=r"normalization.*'l1'.*allowed: robosuite, none"):
+        validate(wipe_spec("env.reward.normalization=l1"))
+
+
+def test_weights_map_onto_robosuites_task_config_and_its_normaliser(wipe_spec):
+    spec = wipe_spec(
+        "env.reward.weights.unit_wiped_reward=80.0",
+        "env.reward.weights.wipe_contact_reward=0.3",
+        "env.reward.weights.ee_accel_penalty=0.7",
+    )
+    suite = make_robosuite_wipe(spec, spec.reward.weights)
+    for key in REWARD_KEYS:
+        assert getattr(suite, key) == spec.reward.weights[key], key
+    assert suite.task_complete_reward == task_complete_reward(spec.reward.weights)
+    facts = reward_facts(spec)
+    assert facts["robosuite_normalization_factor"] == pytest.approx(
+        suite.reward_normalization_factor
+    )
+    assert facts["robosuite_normalization_factor"] != pytest.approx(0.028161, abs=1e-4)
+    suite.close()
+
+
+def test_default_weights_reproduce_robosuites_reward_exactly(wipe_spec):
+    spec = wipe_spec()
+    ours = make_env(spec, reward="shaped")
+    raw = make_robosuite_wipe(spec, None)  # robosuite's DEFAULT_WIPE_CONFIG, reward_scale 1
+    ours.reset(seed=7)
+    np.random.seed(7)  # what our reset(seed=7) gives robosuite's draws
+    raw.reset()
+    rng = np.random.default_rng(0)
+    rewards = []
+    for _ in range(150):
+        action = (_toward_dirt(raw) + rng.normal(0, 0.05, 6)).astype(np.float32)
+        _, r_ours, *_ = ours.step(action)
+        _, r_raw, done, _ = raw.step(action)
+        rewards.append((float(r_ours), float(r_raw)))
+        if done:
+            break
+    assert [a for a, _ in rewards] == [b for _, b in rewards]  # bit for bit
+    assert len({a for a, _ in rewards}) > 10  # a non-trivial reward sequence
+    assert len(raw.wiped_markers) > 0
+    ours.close()
+    raw.close()
+
+
+def test_a_seeded_reset_does_not_depend_on_the_global_rng(wipe_spec):
+    env = make_env(wipe_spec(), reward="canonical")
+    first, _ = env.reset(seed=11)
+    np.random.seed(999)
+    np.random.uniform(size=1000)
+    again, _ = env.reset(seed=11)
+    other, _ = env.reset(seed=12)
+    state = np.random.get_state()[1].copy()
+    env.reset()
+    assert np.array_equal(first, again) and not np.array_equal(first, other)
+    assert np.array_equal(state, np.random.get_state()[1])  # the global stream is untouched
+    env.close()
+
+
+def test_amount_wiped_on_a_scripted_episode(wipe_spec):
+    # A 150-step horizon ends the episode by truncation; the script wipes dozens of pegs.
+    spec = dataclasses.replace(wipe_spec(), max_episode_steps=150)
+    env = make_env(spec, reward="canonical")
+    env.reset(seed=3)
+    suite = env.unwrapped.env
+    for _ in range(150):
+        _, _, terminated, truncated, info = env.step(_toward_dirt(suite))
+        if terminated or truncated:
+            break
+    assert truncated and not terminated
+    n = len(suite.wiped_markers)
+    assert info["o_goal_details"]["wiped_pegs"] == n > 10
+    # the paper's units: the default weight per peg times the default normaliser (horizon 500)
+    default_factor = normalization_factor(DEFAULT_WIPE_CONFIG, 500, 100)
+    assert default_factor == pytest.approx(0.028161, abs=1e-6)
+    assert info["o_goal"] == pytest.approx(n * 50.0 * default_factor)
+    assert amount_wiped(100, 100) == pytest.approx(141.5, abs=0.05)  # all pegs and the bonus
+    env.close()
+
+
+def test_a_violating_configuration_is_refused_with_its_reason(compose_config):
+    cfg = compose_config(
+        "env=wipe",
+        "env.reward.weights.unit_wiped_reward=10.0",
+        "env.reward.weights.wipe_contact_reward=0.0",
+        "env.reward.weights.distance_multiplier=8.0",
+    )
+    with pytest.raises(InfeasibleConfig, match=r"= 5 > distance_multiplier = 8") as err:
+        prepare(cfg)
+    assert err.value.retryable is False
+    prepare(compose_config("env=wipe", "env.reward.weights.unit_wiped_reward=20.0"))  # feasible
