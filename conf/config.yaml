@@ -6,6 +6,10 @@ defaults:
   - baseline: paper
   # Where the authors' code searched other reward ranges: conf/env_variant/<env>_<baseline>.yaml.
   - optional env_variant@env: ${env}_${baseline}
+  # SAC on Brax: explicit (default, the paper's main results) or implicit reward scaling,
+  # conf/reward_scaling/<env>_<algo>_<scaling>.yaml; other (env, algo) pairs have none.
+  - scaling: explicit
+  - optional reward_scaling@env.reward: ${env}_${algo}_${scaling}
   # The baseline hyperparameters of the chosen (env, algo): conf/hparams/<env>_<algo>.yaml
   # (protocol.md section 3, the paper's values) ...
   - hparams@algo: ${env}_${algo}

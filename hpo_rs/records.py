@@ -116,7 +116,7 @@ def build_record(
     result: TrainResult,
     overrides: list[str],
     wall_s: float,
-    reward_facts: Mapping[str, float],
+    reward_facts: Mapping[str, Any],
 ) -> dict[str, Any]:
     """The run record of a finished training (o_goal and returns from the fresh re-evaluation).
 

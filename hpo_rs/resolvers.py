@@ -27,8 +27,13 @@ def max_steps(*, _root_: DictConfig) -> int:
 
 
 def rollout_quantum(*, _root_: DictConfig) -> int:
-    """Env steps the algorithm trains in one indivisible unit (PPO: n_steps * n_envs)."""
+    """Env steps the algorithm trains in one indivisible unit.
+
+    SBX PPO: n_steps * n_envs; Brax PPO: batch_size * n_minibatches * n_steps; SAC: n_envs.
+    """
     algo = _root_.algo
+    if algo.get("n_minibatches") is not None:
+        return int(algo.batch_size) * int(algo.n_minibatches) * int(algo.n_steps)
     return int(algo.get("n_steps", 1)) * int(algo.n_envs)
 
 
@@ -52,19 +57,27 @@ def search_params(*, _root_: DictConfig) -> dict[str, Any]:
         assert isinstance(space, dict)
         params.update({f"algo.{k!s}": _render(str(k), v, _root_.algo) for k, v in space.items()})
     if search.reward == "search":
-        for term, (low, high) in _root_.env.reward.ranges.items():
-            params[f"env.reward.weights.{term}"] = f"interval({float(low)}, {float(high)})"
+        for key, (low, high) in reward_ranges(_root_.env.reward).items():
+            params[key] = f"interval({low}, {high})"
     return params
 
 
+def reward_ranges(reward: DictConfig) -> dict[str, tuple[float, float]]:
+    """The searched reward parameters: every weight, and alpha where it has a range."""
+    ranges = {
+        f"env.reward.weights.{t}": (float(lo), float(hi)) for t, (lo, hi) in reward.ranges.items()
+    }
+    if reward.get("scale_range") is not None:
+        low, high = reward.scale_range
+        ranges["env.reward.scale"] = (float(low), float(high))
+    return ranges
+
+
 def random_weights(*, _root_: DictConfig) -> dict[str, list[float]]:
-    """`hydra.sweeper.random_weights`: reward weights drawn per configuration (DEHB/RS)."""
+    """`hydra.sweeper.random_weights`: reward parameters drawn per configuration (DEHB/RS)."""
     if _root_.search.reward != "random":
         return {}
-    return {
-        f"env.reward.weights.{t}": [float(lo), float(hi)]
-        for t, (lo, hi) in _root_.env.reward.ranges.items()
-    }
+    return {k: list(bounds) for k, bounds in reward_ranges(_root_.env.reward).items()}
 
 
 def register() -> None:

@@ -96,6 +96,8 @@ def _coerce_scalar(value: Any, annotation: Any, key: str) -> Any:
 
 def _coerce(value: Any, annotation: Any, key: str) -> Any:
     """Convert a plain config value to `annotation`, or raise ConfigError naming `key`."""
+    if annotation is Any:  # validated by its consumer (e.g. an env's own options)
+        return value
     origin = get_origin(annotation)
     if origin in (typing.Union, types.UnionType):
         return _coerce_union(value, annotation, key)
@@ -184,7 +186,27 @@ class RewardSpec:
     weights: Mapping[str, float]
     ranges: Mapping[str, tuple[float, ...]]
     scale: float = 1.0  # alpha; multiplies the whole shaped reward
-    normalization: str = "none"  # env-specific weight normalisation (the env validates it)
+    scale_range: tuple[float, ...] | None = None  # alpha's search range; None: not searched
+    # none | l1 (weights rescaled to `l1_norm`, the default weights' L1 norm) | env-specific
+    # (robosuite); each env says which it allows
+    normalization: str = "none"
+    l1_norm: float | None = None
+    scaling: str | None = None  # explicit | implicit where the study compared both (Brax SAC)
+
+    @property
+    def effective_weights(self) -> Mapping[str, float]:
+        """The weights the reward uses: as configured, or rescaled to `l1_norm` (explicit).
+
+        A derived value: the configured weights are never overwritten. `build_run_spec`
+        refuses all-zero weights under `l1` before this is ever computed.
+        """
+        if self.normalization != "l1":
+            return self.weights
+        assert self.l1_norm is not None
+        total = sum(abs(w) for w in self.weights.values())
+        return types.MappingProxyType(
+            {k: self.l1_norm * w / total for k, w in self.weights.items()}
+        )
 
 
 @dataclass(frozen=True)
@@ -206,7 +228,7 @@ class EnvSpec:
     max_episode_steps: int
     reward: RewardSpec
     task_objective: TaskObjectiveSpec
-    options: Mapping[str, bool | int | float | str] = field(default_factory=dict)  # env-specific
+    options: Mapping[str, Any] = field(default_factory=dict)  # env-specific; the env validates
     evaluation_envs: int = 32  # parallel evaluation envs unless `evaluation.n_envs` says
 
 
@@ -227,16 +249,24 @@ class PpoHyperparameters:
     n_steps: int
     n_epochs: int
     n_envs: int = 1
-    max_grad_norm: float = 0.5
+    max_grad_norm: float | None = 0.5  # None: no clipping (Brax only)
     normalize_advantage: bool = True
     net_arch: tuple[int, ...] = (64, 64)
     training_steps: int = 1_000_000  # the baseline's (= paper budget's maximum) steps
     eval_every_steps: int = 80_000
     vec_env: VecEnvKind = "dummy"
+    n_minibatches: int | None = None  # Brax: minibatches per update (SB3 derives them)
+    normalize_observations: bool = False  # Brax: running observation normalisation
 
     @property
     def rollout_steps(self) -> int:
-        """Env steps per PPO rollout: the granularity at which PPO can stop."""
+        """Env steps per PPO rollout: the granularity at which PPO can stop.
+
+        SBX: `n_steps * n_envs`. Brax collects `batch_size * n_minibatches` unrolls of
+        `n_steps` per update, whatever `n_envs`.
+        """
+        if self.n_minibatches is not None:
+            return self.batch_size * self.n_minibatches * self.n_steps
         return self.n_steps * self.n_envs
 
 
@@ -258,6 +288,7 @@ class SacHyperparameters:
     training_steps: int = 500_000
     eval_every_steps: int = 25_000
     vec_env: VecEnvKind = "dummy"
+    normalize_observations: bool = False  # Brax: running observation normalisation
 
     @property
     def rollout_steps(self) -> int:
@@ -351,7 +382,7 @@ class RunSpec:
 # Validation and derivation
 # --------------------------------------------------------------------------------------------
 
-_KNOWN_TRAINERS = ("sbx",)
+_KNOWN_TRAINERS = ("sbx", "brax")
 
 
 def _validate_reward(reward: RewardSpec, env: str) -> None:
@@ -373,7 +404,61 @@ def _validate_reward(reward: RewardSpec, env: str) -> None:
             low <= value <= high,
             f"`env.reward.weights.{term}` ({value}) lies outside its range [{low}, {high}]",
         )
-    _check(reward.scale > 0, f"`env.reward.scale` ({reward.scale}) must be > 0")
+    if reward.scale_range is None:
+        _check(reward.scale > 0, f"`env.reward.scale` ({reward.scale}) must be > 0")
+    else:
+        low, high = reward.scale_range
+        _check(
+            low <= reward.scale <= high,
+            f"`env.reward.scale` ({reward.scale}) lies outside `env.reward.scale_range` "
+            f"[{low}, {high}]",
+        )
+    if reward.normalization == "l1":
+        _check(
+            reward.l1_norm is not None and reward.l1_norm > 0,
+            "`env.reward.normalization: l1` needs `env.reward.l1_norm` > 0 (the default "
+            "weights' L1 norm)",
+        )
+        if not any(reward.weights.values()):
+            raise InfeasibleConfig(
+                f"all reward weights of env `{env}` are 0: `env.reward.normalization: l1` "
+                "cannot rescale them to the default L1 norm"
+            )
+
+
+def _validate_for_trainer(hp: Hyperparameters, trainer: str) -> None:
+    """What one trainer family cannot do, refused before anything is compiled."""
+    if trainer == "sbx":
+        _check(
+            not hp.normalize_observations,
+            "`algo.normalize_observations` is a Brax option; SBX trains on raw observations",
+        )
+        if isinstance(hp, PpoHyperparameters):
+            _check(hp.max_grad_norm is not None, "SBX PPO needs a number `algo.max_grad_norm`")
+            _check(
+                hp.n_minibatches is None,
+                "`algo.n_minibatches` is a Brax option; SBX derives minibatches from "
+                "`algo.batch_size`",
+            )
+        return
+    _check(hp.vec_env == "dummy", "`algo.vec_env` is an SBX option; Brax vectorises in JAX")
+    if isinstance(hp, PpoHyperparameters):
+        _check(
+            hp.n_minibatches is not None and hp.n_minibatches >= 1,
+            "Brax PPO needs `algo.n_minibatches` >= 1",
+        )
+        assert hp.n_minibatches is not None
+        _check(
+            hp.batch_size * hp.n_minibatches % hp.n_envs == 0,
+            f"`algo.batch_size * algo.n_minibatches` ({hp.batch_size} * {hp.n_minibatches}) "
+            f"must be a multiple of `algo.n_envs` ({hp.n_envs}) for Brax PPO",
+        )
+    else:
+        _check(
+            hp.train_freq == 1,
+            f"`algo.train_freq` ({hp.train_freq}) must be 1 for Brax SAC: it updates "
+            "`algo.gradient_steps` times after every step of all envs",
+        )
 
 
 def _validate_hyperparameters(hp: Hyperparameters) -> None:
@@ -395,7 +480,7 @@ def _validate_hyperparameters(hp: Hyperparameters) -> None:
         _check(hp.n_epochs >= 1, f"`algo.n_epochs` ({hp.n_epochs}) must be >= 1")
         # SB3 only warns and then trains on a truncated last mini-batch; we refuse instead.
         _check(
-            hp.rollout_steps % hp.batch_size == 0,
+            hp.n_minibatches is not None or hp.rollout_steps % hp.batch_size == 0,
             f"`algo.batch_size` ({hp.batch_size}) must divide the rollout "
             f"`algo.n_steps * algo.n_envs` ({hp.rollout_steps})",
         )
@@ -498,6 +583,7 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         "seed",
         "budget_steps",
         "compilation_cache_dir",  # where JAX keeps compiled programs (execution, not training)
+        "scaling",  # which reward scaling was asked for; checked against env.reward.scaling
     }
     unknown = sorted(set(cfg) - known)
     _check(not unknown, f"unknown top-level key(s) {unknown}; allowed: {', '.join(sorted(known))}")
@@ -510,6 +596,12 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
     )
     _check(env.max_episode_steps >= 1, "`env.max_episode_steps` must be >= 1")
     _validate_reward(env.reward, env.name)
+    asked = cfg.get("scaling", {}).get("name", "explicit")
+    _check(
+        env.reward.scaling == asked or (env.reward.scaling is None and asked == "explicit"),
+        f"`scaling={asked}` does not apply to env `{env.name}` with this algorithm: the study "
+        "compared reward scalings for SAC on Brax (env=ant|humanoid algo=sac) only",
+    )
 
     algo_cfg = dict(cfg["algo"])
     algo_name = algo_cfg.pop("name", None)
@@ -519,6 +611,7 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
     )
     hp = from_mapping(HYPERPARAMETER_TYPES[algo_name], algo_cfg, "algo")
     _validate_hyperparameters(hp)
+    _validate_for_trainer(hp, env.trainer)
 
     budget = from_mapping(BudgetConfig, cfg["budget"], "budget")
     scale = resolve_step_scale(budget.step_scale, env.name, algo_name, budget.name)

@@ -30,3 +30,20 @@ def compose_config() -> Iterator[Any]:
 
         yield _compose
     GlobalHydra.instance().clear()
+
+
+@pytest.fixture
+def compose_sweeper() -> Iterator[Any]:
+    """Compose with overrides in multirun mode; returns the resolved `hydra.sweeper` mapping."""
+    from hpo_rs import resolvers
+
+    resolvers.register()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+
+        def _compose(*overrides: str) -> dict[str, Any]:
+            cfg = compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
+            return OmegaConf.to_container(cfg.hydra.sweeper, resolve=True)  # type: ignore[return-value]
+
+        yield _compose
+    GlobalHydra.instance().clear()

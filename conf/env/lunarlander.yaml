@@ -10,6 +10,7 @@ reward:
   # in multiplier units every term's range is [0, 10]).
   ranges: {distance: [0.0, 10.0], velocity: [0.0, 10.0], tilt: [0.0, 10.0], legs: [0.0, 10.0]}
   scale: 1.0  # alpha; not searched for LunarLander
+  normalization: none  # of the weights: none here
 task_objective:
   name: landing_time  # episode length if the lander came to rest, else time_limit
   direction: minimize

@@ -1,3 +1,4 @@
 # Evaluation on the canonical env: deterministic actions, batched over parallel envs.
 select: best  # best: the best periodic evaluation by the objective (paper); last
-n_envs: 32  # parallel evaluation envs (one batched policy call per step)
+n_envs: null  # parallel evaluation envs (one batched policy call per step); null: the env's
+# `evaluation_envs` (LunarLander 32, Wipe 4; Brax runs every episode in parallel in JAX)

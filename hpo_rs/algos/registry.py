@@ -13,7 +13,13 @@ def _sbx() -> Trainer:
     return SbxTrainer()
 
 
-TRAINERS: dict[str, Callable[[], Trainer]] = {"sbx": _sbx}
+def _brax() -> Trainer:
+    from hpo_rs.algos.brax_trainer import BraxTrainer  # heavy (JAX, Brax); import on demand
+
+    return BraxTrainer()
+
+
+TRAINERS: dict[str, Callable[[], Trainer]] = {"sbx": _sbx, "brax": _brax}
 
 
 def make_trainer(name: str) -> Trainer:

@@ -29,7 +29,16 @@ SBX_ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"ppo": sbx.PPO, "sac": sbx.SAC
 
 # Our fields that are no SBX constructor argument (mapped or used by the harness instead).
 _HARNESS_FIELDS = frozenset(
-    {"one_minus_gamma", "n_envs", "net_arch", "training_steps", "eval_every_steps", "vec_env"}
+    {
+        "one_minus_gamma",
+        "n_envs",
+        "net_arch",
+        "training_steps",
+        "eval_every_steps",
+        "vec_env",
+        "n_minibatches",  # Brax only (validated: unset)
+        "normalize_observations",  # Brax only (validated: false)
+    }
 )
 VEC_ENVS: dict[str, type[DummyVecEnv] | type[SubprocVecEnv]] = {
     "dummy": DummyVecEnv,

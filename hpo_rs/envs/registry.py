@@ -9,12 +9,15 @@ from typing import Any, Literal
 import gymnasium as gym
 from gymnasium.wrappers import TransformReward
 
-from hpo_rs.envs import wipe
+from hpo_rs.envs import brax_envs, wipe
 from hpo_rs.envs.lunarlander import make_lunarlander
 from hpo_rs.spec import ConfigError, EnvSpec
 
-EnvFactory = Callable[[EnvSpec, Mapping[str, float] | None], gym.Env[Any, Any]]
-"""(spec, reward weights or None for the upstream reward) -> env reporting o_goal."""
+EnvFactory = Callable[[EnvSpec, Mapping[str, float] | None], Any]
+"""(spec, reward weights or None for the upstream reward) -> env reporting o_goal.
+
+A Gymnasium env for the SBX trainer; a Brax env (o_goal from its metrics) for the Brax one.
+"""
 
 
 def _no_checks(spec: EnvSpec) -> None:
@@ -27,7 +30,7 @@ def _no_checks(spec: EnvSpec) -> None:
         )
 
 
-def _no_facts(spec: EnvSpec) -> dict[str, float]:
+def _no_facts(spec: EnvSpec) -> dict[str, Any]:
     return {}
 
 
@@ -37,7 +40,7 @@ class EnvAdapter:
 
     factory: EnvFactory
     validate: Callable[[EnvSpec], None] = _no_checks  # env-specific checks, before any training
-    reward_facts: Callable[[EnvSpec], dict[str, float]] = _no_facts  # for the run record
+    reward_facts: Callable[[EnvSpec], dict[str, Any]] = _no_facts  # for the run record
 
 
 def _lunarlander(spec: EnvSpec, weights: Mapping[str, float] | None) -> gym.Env[Any, Any]:
@@ -49,6 +52,14 @@ def _lunarlander(spec: EnvSpec, weights: Mapping[str, float] | None) -> gym.Env[
 ENVS: dict[str, EnvAdapter] = {
     "lunarlander": EnvAdapter(_lunarlander),
     "wipe": EnvAdapter(wipe.make_wipe, validate=wipe.validate, reward_facts=wipe.reward_facts),
+    **{
+        name: EnvAdapter(
+            brax_envs.make_brax_env,
+            validate=brax_envs.validate,
+            reward_facts=brax_envs.reward_facts,
+        )
+        for name in ("ant", "humanoid")
+    },
 }
 
 
@@ -73,8 +84,8 @@ def make_env(spec: EnvSpec, *, reward: Literal["shaped", "canonical"]) -> gym.En
     """
     factory = env_adapter(spec).factory
     if reward == "canonical":
-        return factory(spec, None)
-    env = factory(spec, spec.reward.weights)
+        return factory(spec, None)  # type: ignore[no-any-return]
+    env: gym.Env[Any, Any] = factory(spec, spec.reward.effective_weights)
     if spec.reward.scale != 1.0:
         scale = spec.reward.scale
         env = TransformReward(env, lambda r: scale * float(r))

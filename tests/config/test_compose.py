@@ -22,7 +22,8 @@ def _options(group: str) -> list[str]:
 
 
 def test_groups_have_the_promised_options():
-    assert _options("env") == ["lunarlander", "wipe"]
+    assert _options("env") == ["ant", "humanoid", "lunarlander", "wipe"]
+    assert _options("scaling") == ["explicit", "implicit"]
     assert _options("algo") == ["ppo", "sac"]
     assert _options("objective") == ["multi", "single"]
     assert _options("budget") == ["paper", "small", "smoke"]

@@ -55,8 +55,8 @@ def test_unknown_keys_and_options_are_errors(compose_config, wipe_spec):
         build_run_spec(compose_config("env=wipe", "+env.reward.weights.wipe_speed=1.0"))
     with pytest.raises(ConfigError, match=r"unknown Wipe option.*'gripper'.*allowed"):
         validate(wipe_spec("+env.options.gripper=none"))
-    with pytest.raises(ConfigError, match=r"normalization.*'l1'.*allowed: robosuite, none"):
-        validate(wipe_spec("env.reward.normalization=l1"))
+    with pytest.raises(ConfigError, match=r"normalization.*'shaped'.*allowed: robosuite, none"):
+        validate(wipe_spec("env.reward.normalization=shaped"))
 
 
 def test_weights_map_onto_robosuites_task_config_and_its_normaliser(wipe_spec):

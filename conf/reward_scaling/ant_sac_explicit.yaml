@@ -1,0 +1,6 @@
+# SAC on ant, explicit scaling: weights rescaled to the defaults' L1 norm (2.5), alpha searched.
+scaling: explicit
+normalization: l1
+l1_norm: 2.5
+scale: 5.0  # the SAC baseline's alpha
+scale_range: [0.0, 10.0]

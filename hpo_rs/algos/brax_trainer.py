@@ -1,0 +1,275 @@
+"""One Brax adapter for PPO and SAC: `brax.training.agents.{ppo,sac}.train`, upstream, unmodified.
+
+Both run their own training loop in JAX; we only pass constructor arguments and callbacks.
+Periodic evaluation is ours (all episodes in parallel in one jitted rollout of the canonical
+env, per-episode o_goal and default-shaped return), run on the parameters upstream hands out:
+PPO through `policy_params_fn`; SAC, which has no such callback, through the checkpoint it
+writes before every `progress_fn` call. Brax's own evaluator is switched off (PPO) or reduced
+to one env (SAC, where it cannot be switched off).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import logging
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+from brax.envs.wrappers.training import EvalWrapper, wrap
+from brax.training import acting
+from brax.training.agents.ppo import networks as ppo_networks
+from brax.training.agents.ppo import train as ppo
+from brax.training.agents.sac import checkpoint as sac_checkpoint
+from brax.training.agents.sac import networks as sac_networks
+from brax.training.agents.sac import train as sac
+
+from hpo_rs.algos.base import EvalPoint, TrainResult, select_checkpoint
+from hpo_rs.envs.brax_envs import make_brax_env
+from hpo_rs.evaluation import EpisodeBatch
+from hpo_rs.objectives import Objective
+from hpo_rs.spec import AlgoSpec, RunSpec
+
+log = logging.getLogger(__name__)
+logging.getLogger("absl").setLevel(logging.WARNING)  # Brax logs every update's metrics at INFO
+
+BRAX_NAMES: dict[str, dict[str, str]] = {
+    "ppo": {
+        "learning_rate": "learning_rate",
+        "gae_lambda": "gae_lambda",
+        "clip_range": "clipping_epsilon",
+        "ent_coef": "entropy_cost",
+        "vf_coef": "vf_loss_coefficient",
+        "batch_size": "batch_size",
+        "n_minibatches": "num_minibatches",
+        "n_steps": "unroll_length",
+        "n_epochs": "num_updates_per_batch",
+        "n_envs": "num_envs",
+        "max_grad_norm": "max_grad_norm",
+        "normalize_advantage": "normalize_advantage",
+        "normalize_observations": "normalize_observations",
+    },
+    "sac": {
+        "learning_rate": "learning_rate",
+        "tau": "tau",
+        "batch_size": "batch_size",
+        "n_envs": "num_envs",
+        "gradient_steps": "grad_updates_per_step",
+        "learning_starts": "min_replay_size",
+        "buffer_size": "max_replay_size",
+        "normalize_observations": "normalize_observations",
+    },
+}
+"""Our (SB3) hyperparameter names -> Brax's `train` arguments: the only place names are mapped."""
+
+HARNESS_FIELDS = frozenset(
+    {
+        "one_minus_gamma",  # -> discounting
+        "net_arch",  # -> the network factory
+        "training_steps",
+        "eval_every_steps",
+        "vec_env",  # SBX only (validated: dummy)
+        "train_freq",  # SAC: Brax steps every env once per update round (validated: 1)
+        "ent_coef",  # SAC: Brax always tunes the entropy coefficient ("auto")
+    }
+)
+
+
+def to_brax_kwargs(algo: AlgoSpec) -> dict[str, Any]:
+    """Brax `train` keyword arguments of `algo` (without env, steps, seeds and callbacks)."""
+    names = BRAX_NAMES[algo.name]
+    values = dataclasses.asdict(algo.hyperparameters)
+    kwargs = {names[k]: v for k, v in values.items() if k in names}
+    kwargs["discounting"] = algo.gamma
+    hidden = tuple(algo.hyperparameters.net_arch)
+    if algo.name == "ppo":
+        kwargs["network_factory"] = functools.partial(
+            ppo_networks.make_ppo_networks, policy_hidden_layer_sizes=hidden
+        )
+    else:
+        kwargs["network_factory"] = functools.partial(
+            sac_networks.make_sac_networks, hidden_layer_sizes=hidden
+        )
+    return kwargs
+
+
+def evaluation_count(spec: RunSpec) -> int:
+    """Periodic evaluations of a training: one per `every_steps`, at least one (the end).
+
+    Brax trains in equal epochs of whole updates between evaluations, so there are never more
+    evaluations than updates: otherwise each epoch would round up to one update and the
+    training overshoot its budget.
+    """
+    per_update = spec.algo.hyperparameters.rollout_steps
+    return max(
+        1, min(spec.budget_steps // spec.evaluation.every_steps, spec.budget_steps // per_update)
+    )
+
+
+EpisodeFn = Callable[[Any, Any], tuple[Any, Any, Any]]
+
+
+def make_episode_evaluator(
+    env: Any, make_policy: Callable[..., Any], n_episodes: int, episode_length: int, metric: str
+) -> EpisodeFn:
+    """A jitted (params, key) -> per-episode (o_goal, default return, length) on `env`.
+
+    All episodes run in parallel (Brax's training wrappers and `EvalWrapper`, which sums every
+    logged metric over each episode until it ends); deterministic actions.
+    """
+    eval_env = EvalWrapper(wrap(env, episode_length=episode_length))
+
+    @jax.jit
+    def run(params: Any, key: Any) -> tuple[Any, Any, Any]:
+        state = eval_env.reset(jax.random.split(key, n_episodes))
+        policy = make_policy(params, deterministic=True)
+        state, _ = acting.generate_unroll(eval_env, state, policy, key, episode_length)
+        metrics = state.info["eval_metrics"]
+        return (
+            metrics.episode_metrics[metric],
+            metrics.episode_metrics["reward"],
+            metrics.episode_steps,
+        )
+
+    return run
+
+
+class _Evaluations:
+    """Collects evaluation points and the parameters they were computed from."""
+
+    def __init__(self, spec: RunSpec, objective: Objective, canonical_env: Any) -> None:
+        self._spec = spec
+        self._objective = objective
+        self._env = canonical_env
+        self._runs: dict[int, EpisodeFn] = {}  # one compilation per episode count
+        self.points: list[EvalPoint] = []
+        self.params: list[Any] = []
+        self.wall_s = 0.0
+
+    def evaluate(
+        self, make_policy: Callable[..., Any], params: Any, step: int, n: int, seed: int
+    ) -> EvalPoint:
+        """`n` episodes of the deterministic policy, reset keys from `seed`."""
+        start = time.perf_counter()
+        if n not in self._runs:
+            self._runs[n] = make_episode_evaluator(
+                self._env,
+                make_policy,
+                n,
+                self._spec.env.max_episode_steps,
+                str(self._spec.env.options["o_goal_metric"]),
+            )
+        o_goal, returns, lengths = jax.device_get(self._runs[n](params, jax.random.PRNGKey(seed)))
+        episodes = EpisodeBatch(
+            o_goal=np.asarray(o_goal, dtype=np.float64),
+            default_return=np.asarray(returns, dtype=np.float64),
+            length=np.asarray(lengths).astype(np.int64),
+        )
+        self.wall_s += time.perf_counter() - start
+        return EvalPoint(env_steps=step, episodes=episodes, value=self._objective(episodes.o_goal))
+
+    def record(self, make_policy: Callable[..., Any], params: Any, step: int) -> None:
+        """A periodic evaluation: the same episodes (keys) for every checkpoint."""
+        ev = self._spec.evaluation
+        point = self.evaluate(make_policy, params, step, ev.n_episodes, ev.eval_seeds[0])
+        self.points.append(point)
+        self.params.append(params)
+        log.info(
+            "eval @ %d steps: objective %.4g (o_goal mean %.4g)",
+            step,
+            point.value,
+            float(point.episodes.o_goal.mean()),
+        )
+
+
+class BraxTrainer:
+    """Trains Brax PPO or SAC on the shaped env; evaluates on the canonical env."""
+
+    def train(self, spec: RunSpec, objective: Objective) -> TrainResult:
+        """Train `spec.budget_steps` steps, evaluating periodically; select and re-evaluate.
+
+        Raises:
+            KeyError: for an algorithm without a Brax agent here.
+        """
+        if spec.algo.name not in BRAX_NAMES:
+            raise KeyError(
+                f"Brax has no `algo.name={spec.algo.name}` here; known: {', '.join(BRAX_NAMES)}"
+            )
+        start = time.perf_counter()
+        shaped = make_brax_env(spec.env, spec.env.reward.effective_weights)
+        evaluations = _Evaluations(spec, objective, make_brax_env(spec.env, None))
+        common: dict[str, Any] = {
+            "environment": shaped,
+            "num_timesteps": spec.budget_steps,
+            "episode_length": spec.env.max_episode_steps,
+            "num_evals": evaluation_count(spec) + 1,  # Brax counts the one before training
+            "seed": spec.seed,
+            **to_brax_kwargs(spec.algo),
+        }
+        train = _train_ppo if spec.algo.name == "ppo" else _train_sac
+        make_policy = train(common, evaluations)
+        points = tuple(evaluations.points)
+        index = select_checkpoint(points, objective, spec.evaluation.select)
+        ev = spec.evaluation
+        final = evaluations.evaluate(
+            make_policy,
+            evaluations.params[index],
+            points[index].env_steps,
+            ev.final_n_episodes,
+            ev.final_seeds[0],
+        )
+        return TrainResult(
+            evaluations=points,
+            selected_index=index,
+            final=final,
+            env_steps=points[-1].env_steps,
+            wall_s=time.perf_counter() - start,
+            eval_wall_s=evaluations.wall_s,
+        )
+
+
+def _train_ppo(common: dict[str, Any], evaluations: _Evaluations) -> Callable[..., Any]:
+    def on_params(step: int, make_policy: Callable[..., Any], params: Any) -> None:
+        if step > 0:  # Brax also calls it with the initial parameters
+            evaluations.record(make_policy, params, step)
+
+    make_policy, _, _ = ppo.train(
+        **common, run_evals=False, policy_params_fn=on_params, deterministic_eval=True
+    )
+    return make_policy  # type: ignore[no-any-return]
+
+
+def _train_sac(common: dict[str, Any], evaluations: _Evaluations) -> Callable[..., Any]:
+    # Brax SAC hands out no parameters during training, but it checkpoints them right before
+    # each `progress_fn` call; our network factory keeps the network it builds, so the
+    # policy is made exactly as upstream makes it.
+    built: list[Any] = []
+    factory = common.pop("network_factory")
+
+    def network_factory(*args: Any, **kwargs: Any) -> Any:
+        built.append(factory(*args, **kwargs))
+        return built[-1]
+
+    with tempfile.TemporaryDirectory(prefix="brax_sac_") as folder:
+
+        def on_progress(step: int, metrics: Any) -> None:
+            if step == 0:
+                return
+            make_policy = sac_networks.make_inference_fn(built[-1])
+            params = sac_checkpoint.load(Path(folder) / f"{step:012d}")
+            evaluations.record(make_policy, tuple(params), step)
+
+        sac.train(
+            **common,
+            network_factory=network_factory,
+            checkpoint_logdir=folder,
+            progress_fn=on_progress,
+            num_eval_envs=1,  # upstream's own evaluation cannot be switched off
+            deterministic_eval=True,
+        )
+    return sac_networks.make_inference_fn(built[-1])  # type: ignore[no-any-return]

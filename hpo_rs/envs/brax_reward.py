@@ -1,0 +1,34 @@
+"""The Brax reward-recomposition wrapper (a module of its own: importing it imports Brax)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from brax.envs.base import Wrapper
+
+
+class ReweightedReward(Wrapper):  # type: ignore[misc]
+    """Replaces the reward by `scale * sum_k weights[k] * state.metrics[terms[k]]`.
+
+    Terms are summed in the weights' order; with the config's order (forward, healthy,
+    control) and the upstream weights this is the upstream reward's own arithmetic.
+    """
+
+    def __init__(
+        self, env: Any, terms: Mapping[str, str], weights: Mapping[str, float], scale: float
+    ) -> None:
+        super().__init__(env)
+        self._terms = tuple((terms[k], float(w)) for k, w in weights.items())
+        self._scale = float(scale)
+
+    def step(self, state: Any, action: Any) -> Any:
+        """Step upstream, then recompose its reward from the logged terms."""
+        state = self.env.step(state, action)
+        metric, weight = self._terms[0]
+        reward = weight * state.metrics[metric]
+        for metric, weight in self._terms[1:]:
+            reward = reward + weight * state.metrics[metric]
+        if self._scale != 1.0:
+            reward = self._scale * reward
+        return state.replace(reward=reward)

@@ -1,0 +1,162 @@
+"""The Brax reward recomposition and scaling against upstream Brax (real jitted rollouts, CPU)."""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+import pytest
+from brax import envs
+
+from hpo_rs.envs.brax_envs import make_brax_env, validate
+from hpo_rs.run import prepare
+from hpo_rs.spec import ConfigError, InfeasibleConfig, build_run_spec
+
+
+def _rollout(env, n_steps: int, seed: int):
+    """Rewards and metrics of a jitted rollout with seeded random actions (no resets)."""
+    reset, step = jax.jit(env.reset), jax.jit(env.step)
+    state = reset(jax.random.PRNGKey(seed))
+    key = jax.random.PRNGKey(seed + 1)
+    rewards, metrics = [], []
+    for _ in range(n_steps):
+        key, sub = jax.random.split(key)
+        state = step(state, jax.random.uniform(sub, (env.action_size,), minval=-1, maxval=1))
+        rewards.append(float(state.reward))
+        metrics.append({k: float(v) for k, v in state.metrics.items()})
+    return np.array(rewards), metrics
+
+
+@pytest.fixture
+def spec_of(compose_config):
+    def _spec(*overrides):
+        return build_run_spec(compose_config(*overrides))
+
+    return _spec
+
+
+@pytest.mark.parametrize("name", ["ant", "humanoid"])
+def test_default_weights_reproduce_the_upstream_reward(spec_of, name):
+    spec = spec_of(f"env={name}", "algo=ppo", "env.options.backend=positional").env
+    ours = make_brax_env(spec, spec.reward.effective_weights)
+    upstream = envs.get_environment(name, backend="positional")
+    r_ours, _ = _rollout(ours, 30, 0)
+    r_up, _ = _rollout(upstream, 30, 0)
+    np.testing.assert_allclose(r_ours, r_up, rtol=1e-6, atol=1e-6)
+    assert np.ptp(r_up) > 0  # the rewards vary: the test can tell terms apart
+
+
+def test_reweighting_uses_the_raw_terms(spec_of):
+    spec = spec_of(
+        "env=ant",
+        "algo=ppo",
+        "env.options.backend=positional",
+        "env.reward.weights.forward=3.0",
+        "env.reward.weights.healthy=0.0",
+        "env.reward.weights.ctrl=0.9",
+    ).env
+    rewards, _ = _rollout(make_brax_env(spec, spec.reward.effective_weights), 20, 1)
+    _, metrics = _rollout(envs.get_environment("ant", backend="positional"), 20, 1)
+    expected = [3.0 * m["x_velocity"] + 0.9 * (m["reward_ctrl"] / 0.5) for m in metrics]
+    np.testing.assert_allclose(rewards, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_explicit_scaling_normalises_to_the_default_l1_norm(spec_of, compose_sweeper):
+    spec = spec_of(
+        "env=ant", "algo=sac", "env.reward.weights.forward=4.0", "env.reward.weights.ctrl=1.0"
+    )
+    reward = spec.env.reward
+    assert reward.scaling == "explicit" and reward.scale == 5.0
+    assert dict(reward.weights) == {"forward": 4.0, "healthy": 1.0, "ctrl": 1.0}  # as configured
+    effective = dict(reward.effective_weights)
+    assert sum(effective.values()) == pytest.approx(2.5)
+    assert effective["forward"] / effective["ctrl"] == pytest.approx(4.0)
+    humanoid = spec_of("env=humanoid", "algo=sac").env.reward
+    assert sum(humanoid.effective_weights.values()) == pytest.approx(6.35)
+    assert dict(humanoid.effective_weights) == pytest.approx(dict(humanoid.weights))  # defaults
+    # alpha is searched with the weights; the PPO reward is neither normalised nor scaled
+    sweeper = compose_sweeper("env=ant", "algo=sac", "search=rpo")
+    assert sweeper["params"]["env.reward.scale"] == "interval(0.0, 10.0)"
+    assert compose_sweeper("env=ant", "algo=sac", "search=combined_rs")["random_weights"][
+        "env.reward.scale"
+    ] == [0.0, 10.0]
+    ppo = spec_of("env=ant", "algo=ppo").env.reward
+    assert (ppo.normalization, ppo.scale, ppo.scale_range) == ("none", 1.0, None)
+
+
+def test_implicit_scaling_widens_the_ranges(spec_of, compose_sweeper):
+    reward = spec_of("env=ant", "algo=sac", "scaling=implicit").env.reward
+    assert (reward.scaling, reward.normalization, reward.scale) == ("implicit", "none", 1.0)
+    assert dict(reward.ranges) == {"forward": (0, 25), "healthy": (0, 25), "ctrl": (0, 2.5)}
+    humanoid = spec_of("env=humanoid", "algo=sac", "scaling=implicit").env.reward
+    assert humanoid.ranges["forward"] == (0, 63.5) and humanoid.ranges["ctrl"] == (0, 6.35)
+    params = compose_sweeper("env=ant", "algo=sac", "scaling=implicit", "search=rpo")["params"]
+    assert "env.reward.scale" not in params
+    assert params["env.reward.weights.forward"] == "interval(0.0, 25.0)"
+    with pytest.raises(ConfigError, match=r"`scaling=implicit` does not apply to env `ant`"):
+        spec_of("env=ant", "algo=ppo", "scaling=implicit")
+
+
+def test_all_zero_weights_are_a_defined_failure(compose_config):
+    cfg = compose_config(
+        "env=ant",
+        "algo=sac",
+        "env.reward.weights.forward=0.0",
+        "env.reward.weights.healthy=0.0",
+        "env.reward.weights.ctrl=0.0",
+    )
+    with pytest.raises(InfeasibleConfig, match="all reward weights of env `ant` are 0"):
+        build_run_spec(cfg)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (("env.options.backend=bullet",), r"`env.options.backend` is 'bullet'; allowed: gen"),
+        (("env.reward.weights.ctrl=-0.5",), r"`env.reward.weights.ctrl` \(-0.5\) lies outside"),
+        (("algo.n_envs=100",), r"must be a multiple of `algo.n_envs` \(100\) for Brax PPO"),
+        (("+algo.vec_env=subproc",), r"`algo.vec_env` is an SBX option"),
+        (("env.reward.normalization=robosuite",), r"allowed: none, l1"),
+    ],
+)
+def test_bad_input_is_refused_before_compilation(compose_config, overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        prepare(compose_config("env=ant", "algo=ppo", *overrides))
+
+
+def test_sac_on_brax_refuses_a_train_frequency(compose_config):
+    with pytest.raises(ConfigError, match=r"`algo.train_freq` \(4\) must be 1 for Brax SAC"):
+        prepare(compose_config("env=humanoid", "algo=sac", "algo.train_freq=4"))
+
+
+def test_unknown_options_are_errors(spec_of):
+    spec = spec_of("env=ant", "algo=ppo", "+env.options.gravity=1")
+    with pytest.raises(ConfigError, match=r"unknown \['gravity'\]"):
+        validate(spec.env)
+
+
+@pytest.mark.parametrize(("env", "algo"), [("ant", "ppo"), ("humanoid", "sac")])
+def test_brax_kwargs_map_every_field_once_onto_upstream_arguments(spec_of, env, algo):
+    import dataclasses
+    import inspect
+
+    from brax.training.agents.ppo import train as ppo
+    from brax.training.agents.sac import train as sac
+
+    from hpo_rs.algos.brax_trainer import BRAX_NAMES, HARNESS_FIELDS, to_brax_kwargs
+
+    spec = spec_of(f"env={env}", f"algo={algo}")
+    fields = {f.name for f in dataclasses.fields(spec.algo.hyperparameters)}
+    assert fields == set(BRAX_NAMES[algo]) | (HARNESS_FIELDS & fields)  # nothing left unmapped
+    kwargs = to_brax_kwargs(spec.algo)
+    upstream = inspect.signature((ppo if algo == "ppo" else sac).train).parameters
+    assert set(kwargs) <= set(upstream)
+    assert kwargs["discounting"] == pytest.approx(spec.algo.gamma)
+    if algo == "ppo":  # the paper's Ant PPO baseline, under Brax's names
+        assert (kwargs["unroll_length"], kwargs["num_minibatches"], kwargs["batch_size"]) == (
+            5,
+            32,
+            2048,
+        )
+        assert kwargs["vf_loss_coefficient"] == 0.5 and kwargs["num_updates_per_batch"] == 4
+    else:
+        assert (kwargs["grad_updates_per_step"], kwargs["min_replay_size"]) == (8, 8192)
