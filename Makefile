@@ -2,9 +2,12 @@
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
-# The CPU wheel on this kind of machine; with a GPU: make install TORCH_SPEC='torch==2.13.0'
-# from your CUDA index, or JAX_EXTRA=cuda (see README).
+# The CPU wheel on this kind of machine (SB3 needs torch; SBX trains with JAX).
 TORCH_SPEC ?= torch==2.13.0
+# Optional dependency groups; on a GPU machine add cuda: make install EXTRAS=brax,robosuite,dev,cuda
+EXTRAS ?= brax,robosuite,dev
+comma := ,
+STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
 PYTEST_ARGS ?=
 # The campaign's output folder; when it is absent, the study's published data (if present).
 RESULTS ?= outputs/campaign
@@ -14,26 +17,34 @@ TABLES ?= tables
 FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-fast lint type format bench tables figures report clean results
+.PHONY: help install demo test test-fast lint type format bench tables figures report clean results campaign campaign-smoke
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
 
-$(VENV)/.installed: pyproject.toml requirements.lock
+$(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade 'pip>=24'
 	$(PY) -m pip install --quiet '$(TORCH_SPEC)'
-	$(PY) -m pip install --quiet -c requirements.lock -e '.[brax,robosuite,dev]' \
+	$(PY) -m pip install --quiet -c requirements.lock -e '.[$(EXTRAS)]' \
 		--config-settings editable_mode=compat
 	# compat mode puts only the repo root on sys.path; the hydra_plugins namespace package
 	# lives under launchers/, so add that root too (keeps plugin discovery in subprocesses).
 	echo "$(CURDIR)/launchers" > "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/hpo_rs_launchers.pth"
 	touch $@
 
-install: $(VENV)/.installed  ## Create .venv with the pinned dependency set (idempotent)
+install: $(STAMP)  ## Create .venv with the pinned dependency set (idempotent)
 
 demo: install  ## The main job: a DEHB sweep of LunarLander SAC (combined search, multi objective, smoke budget)
 	$(PY) -m hpo_rs env=lunarlander algo=sac search=combined objective=multi budget=smoke -m
+
+CAMPAIGN ?= smoke
+campaign: install  ## The experiment campaign CAMPAIGN (conf/campaign/<name>.yaml) into RESULTS; resumable
+	$(PY) -m launchers.campaign --preset $(CAMPAIGN) --out $(RESULTS) $(CAMPAIGN_ARGS)
+
+campaign-smoke: install  ## The miniature campaign, then its tables and figures (about 15 min on 2 cores)
+	$(PY) -m launchers.campaign --preset smoke --out outputs/campaign-smoke
+	$(MAKE) tables figures RESULTS=outputs/campaign-smoke TABLES=outputs/campaign-smoke/tables FIGURES=outputs/campaign-smoke/figures
 
 test: install lint type  ## Lint, type-check and run every CPU test
 	$(PY) -m pytest -m "not gpu" -rs $(PYTEST_ARGS)
@@ -71,6 +82,7 @@ bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/run.py $(BENCH_ARGS)
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/sweeper.py
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/wipe.py
+	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/brax.py
 	$(PY) tests/benchmarks/dehb_compare.py
 
 clean:  ## Remove caches and run outputs (keeps .venv)

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers_brax import BRAX_TINY
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -195,3 +196,42 @@ def test_an_infeasible_wipe_configuration_is_a_recorded_failure(tmp_path):
     record = json.loads((tmp_path / "run" / "run_record.json").read_text())
     assert record["status"] == "infeasible" and "task_complete_reward" in record["reason"]
     assert "evaluations" not in record  # nothing was trained
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("env", "algo"), [("ant", "ppo"), ("humanoid", "ppo"), ("ant", "sac"), ("humanoid", "sac")]
+)
+def test_brax_training_writes_a_valid_run_record(tmp_path, env, algo):
+    out = _run(
+        tmp_path,
+        f"env={env}",
+        f"algo={algo}",
+        "budget=smoke",
+        "env.max_episode_steps=100",
+        "budget.eval_episodes=4",
+        "budget.final_eval_episodes=6",
+        *BRAX_TINY[algo],
+        "budget_steps=1280" if algo == "ppo" else "budget_steps=1024",
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    record = json.loads((tmp_path / "run" / "run_record.json").read_text())
+    for name, kind in RECORD_FIELDS.items():
+        assert isinstance(record[name], kind), (name, record[name])
+    assert record["environment"] == env and record["direction"] == "maximize"
+    evaluations = record["evaluations"]
+    steps = [p["env_steps"] for p in evaluations]
+    assert steps == sorted(steps) and steps[-1] == record["env_steps"] >= record["budget_steps"]
+    assert len(evaluations) == 2
+    assert all(len(p["o_goal"]) == 4 for p in evaluations)
+    final = record["final_evaluation"]
+    assert final["n_episodes"] == 6 and all(1 <= n <= 100 for n in final["length"])
+    best = max(p["objective_value"] for p in evaluations)
+    assert record["selected_checkpoint"]["objective_value"] == best
+    reward = record["reward"]
+    if algo == "sac":  # explicit scaling: weights rescaled to the defaults' L1 norm, alpha 5
+        assert reward["normalization"] == "l1" and reward["scale"] == 5.0
+        assert sum(reward["effective_weights"].values()) == pytest.approx(
+            sum(reward["weights"].values())
+        )
+    assert record["versions"]["brax"] and record["versions"]["jax"]

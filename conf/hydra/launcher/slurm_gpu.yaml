@@ -1,0 +1,17 @@
+# SLURM with one GPU per job, for Brax (JAX on CUDA: `make install EXTRAS=brax,robosuite,dev,cuda`).
+# Partition, account and the like are cluster facts: put them in conf/local/default.yaml
+# (git-ignored; see conf/local/example.yaml.txt), e.g. hydra.launcher.partition: gpu.
+# `hydra/launcher=slurm_gpu` also needs `hydra.sweeper.n_workers`: jobs in flight at once.
+defaults:
+  - submitit_slurm
+
+submitit_folder: ${hydra.sweep.dir}/.submitit/%j
+timeout_min: 720  # Brax PPO at the paper's 5.2M steps: minutes on a V100, plus compilation
+gpus_per_node: 1
+tasks_per_node: 1
+nodes: 1
+cpus_per_task: 8  # host work: compilation, evaluation bookkeeping
+mem_gb: 32
+setup:
+  # JAX must not grab 75% of GPU memory in each of the jobs sharing a node.
+  - export XLA_PYTHON_CLIENT_PREALLOCATE=false

@@ -1,0 +1,474 @@
+"""The experiment campaign: optimisation runs per experiment cell, then evaluation trainings.
+
+`python -m launchers.campaign --preset smoke` runs, for every selected cell (environment x
+algorithm x objective x experiment), one DEHB sweep per optimisation seed through
+`python -m hpo_rs ... -m`, retrains each sweep's final incumbent on every evaluation seed at the
+full budget, trains the baseline (base/base) on the evaluation seeds, and writes the tidy
+evaluation table `evaluations.csv` (one row per training; design.md's schema) that
+`make tables RESULTS=<out>` reads. It knows no RL: it composes command lines, reads the JSON and
+YAML files the task and the sweeper write, and never imports `hpo_rs` or `analysis`.
+
+Resumable: a finished sweep (its `campaign_done.json` marker) is skipped, an unfinished one is
+resumed (`hydra.sweeper.resume=true`), a training with a record is not rerun, and the table is
+rebuilt from all records each time, atomically. A failed training is logged in
+`failures.jsonl` with its command and error, never dropped silently; the campaign goes on and
+exits non-zero.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import csv
+import dataclasses
+import fnmatch
+import io
+import itertools
+import json
+import logging
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+log = logging.getLogger("campaign")
+
+ROOT = Path(__file__).resolve().parent.parent
+CONF = ROOT / "conf"
+PRESETS = CONF / "campaign"
+RECORD = "run_record.json"
+DONE = "campaign_done.json"
+
+EXPERIMENTS: dict[str, str] = {
+    "base/base": "none",
+    "base/dehb": "rpo",
+    "dehb/base": "hpo",
+    "dehb/rs": "combined_rs",
+    "dehb/dehb": "combined",
+}
+"""Experiment (hpo/rpo, the paper's labels) -> the `search` option of its sweeps."""
+
+COLUMNS = (
+    "environment",
+    "algorithm",
+    "objective",
+    "hpo",
+    "rpo",
+    "direction",
+    "optimisation_seed",
+    "evaluation_seed",
+    "o_goal_mean",
+    "o_goal_std",
+    "default_return_mean",
+    "default_return_std",
+    "budget",
+    "n_episodes",
+    "env_steps",
+    "wall_s",
+    "config_json",
+    "code_version",
+)
+"""The tidy evaluation table's columns (design.md; `analysis.schema` validates them)."""
+
+
+class CampaignError(ValueError):
+    """A campaign preset or selection is invalid; the message names the key."""
+
+
+@dataclass(frozen=True)
+class Preset:
+    """What a campaign runs (conf/campaign/<name>.yaml)."""
+
+    name: str
+    environments: tuple[str, ...]
+    algorithms: tuple[str, ...]
+    objectives: tuple[str, ...]
+    experiments: tuple[str, ...]
+    optimisation_seeds: tuple[int, ...]
+    evaluation_seeds: tuple[int, ...]
+    budget: str
+    overrides: tuple[str, ...] = ()  # for every job (sweeps and trainings)
+    sweep_overrides: tuple[str, ...] = ()  # for the sweeps only (limits, workers, launcher)
+    training_overrides: tuple[str, ...] = ()  # for the evaluation trainings only
+    workers: int = 0  # evaluation trainings at once; 0: one per core
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One experiment cell."""
+
+    env: str
+    algo: str
+    objective: str
+    experiment: str
+
+    @property
+    def hpo(self) -> str:
+        """The paper's hpo label (base | dehb)."""
+        return self.experiment.split("/")[0]
+
+    @property
+    def rpo(self) -> str:
+        """The paper's rpo label (base | dehb | rs)."""
+        return self.experiment.split("/")[1]
+
+    @property
+    def label(self) -> str:
+        """`env/algo/objective/hpo/rpo`, what `--only` globs match."""
+        return f"{self.env}/{self.algo}/{self.objective}/{self.experiment}"
+
+    @property
+    def folder(self) -> str:
+        """A folder name for the cell."""
+        return f"{self.env}_{self.algo}_{self.objective}_{self.hpo}-{self.rpo}"
+
+    def overrides(self, budget: str) -> list[str]:
+        """The task overrides every job of this cell shares."""
+        return [
+            f"env={self.env}",
+            f"algo={self.algo}",
+            f"objective={self.objective}",
+            f"search={EXPERIMENTS[self.experiment]}",
+            f"budget={budget}",
+        ]
+
+
+@dataclass
+class Training:
+    """One evaluation training: its command, where it writes, and its table keys."""
+
+    cell: Cell
+    optimisation_seed: int | None  # None: the baseline
+    evaluation_seed: int
+    overrides: list[str]
+    run_dir: Path
+
+    @property
+    def record(self) -> Path:
+        """The run record the training writes."""
+        return self.run_dir / RECORD
+
+
+@dataclass
+class Outcome:
+    """What the campaign did, for the summary and the exit code."""
+
+    sweeps_run: int = 0
+    sweeps_skipped: int = 0
+    trainings_run: int = 0
+    trainings_skipped: int = 0
+    failures: list[dict[str, Any]] = field(default_factory=list)
+
+
+def load_preset(name_or_path: str, overrides: Sequence[str] = ()) -> Preset:
+    """A preset by name (conf/campaign/<name>.yaml) or path, with `key=value` overrides.
+
+    Raises:
+        CampaignError: for an unknown preset, key or value.
+    """
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = PRESETS / f"{name_or_path}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in PRESETS.glob("*.yaml"))
+        raise CampaignError(f"no campaign preset {name_or_path!r}; known: {', '.join(known)}")
+    conf = OmegaConf.merge(OmegaConf.load(path), OmegaConf.from_dotlist(list(overrides)))
+    raw = OmegaConf.to_container(conf, resolve=True)
+    assert isinstance(raw, dict)
+    fields = {f.name: f for f in dataclasses.fields(Preset)}
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        raise CampaignError(f"unknown campaign key(s) {unknown}; allowed: {sorted(fields)}")
+    values: dict[str, Any] = {}
+    for name, value in raw.items():
+        values[str(name)] = tuple(value) if isinstance(value, list) else value
+    try:
+        preset = Preset(**values)
+    except TypeError as err:
+        raise CampaignError(f"campaign preset {path}: {err}") from err
+    bad = sorted(set(preset.experiments) - set(EXPERIMENTS))
+    if bad:
+        raise CampaignError(
+            f"unknown experiment(s) {bad} in `experiments`; allowed: {', '.join(EXPERIMENTS)}"
+        )
+    for key in ("environments", "algorithms", "objectives", "evaluation_seeds"):
+        if not getattr(preset, key):
+            raise CampaignError(f"`{key}` is empty")
+    if any(e != "base/base" for e in preset.experiments) and not preset.optimisation_seeds:
+        raise CampaignError("`optimisation_seeds` is empty but the preset has optimisations")
+    return preset
+
+
+def cells(preset: Preset, only: Sequence[str] = ()) -> list[Cell]:
+    """The preset's cells that the study runs (an (env, algo) baseline exists), `--only` applied."""
+    out = []
+    for env, algo, objective, experiment in itertools.product(
+        preset.environments, preset.algorithms, preset.objectives, preset.experiments
+    ):
+        if not (CONF / "hparams" / f"{env}_{algo}.yaml").is_file():
+            continue  # e.g. Wipe with PPO: not part of the study
+        cell = Cell(env, algo, objective, experiment)
+        if only and not any(fnmatch.fnmatch(cell.label, pattern) for pattern in only):
+            continue
+        out.append(cell)
+    if not out:
+        raise CampaignError(f"no experiment cell selected (--only {list(only)})")
+    return out
+
+
+def _task_command(overrides: Iterable[str], multirun: bool = False) -> list[str]:
+    return [sys.executable, "-m", "hpo_rs", *overrides, *(["-m"] if multirun else [])]
+
+
+def _run(command: list[str], log_path: Path) -> subprocess.CompletedProcess[str]:
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    env = {**os.environ, "HYDRA_FULL_ERROR": "1"}
+    with log_path.open("w") as handle:
+        return subprocess.run(
+            command, cwd=ROOT, stdout=handle, stderr=subprocess.STDOUT, text=True, env=env
+        )
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+    Path(tmp).replace(path)
+
+
+def _tail(path: Path, n: int = 20) -> str:
+    return "\n".join(path.read_text(errors="replace").splitlines()[-n:]) if path.is_file() else ""
+
+
+class Campaign:
+    """Runs a preset's cells into `out`, resumably."""
+
+    def __init__(self, preset: Preset, out: Path, selected: list[Cell]) -> None:
+        self.preset = preset
+        self.out = out
+        self.cells = selected
+        self.outcome = Outcome()
+
+    def sweep_dir(self, cell: Cell, seed: int) -> Path:
+        """Where the optimisation run with `seed` of `cell` lives."""
+        return self.out / "sweeps" / cell.folder / f"run_{seed}"
+
+    def sweep(self, cell: Cell, seed: int) -> Path | None:
+        """Run (or resume, or skip) one optimisation run; its sweep dir, None if it failed."""
+        folder = self.sweep_dir(cell, seed)
+        if (folder / DONE).is_file():
+            self.outcome.sweeps_skipped += 1
+            return folder
+        resume = (folder / "sweeper_events.jsonl").is_file()
+        command = _task_command(
+            [
+                *cell.overrides(self.preset.budget),
+                *self.preset.overrides,
+                *self.preset.sweep_overrides,
+                f"hydra.sweeper.seed={seed}",
+                f"hydra.sweep.dir={folder}",
+                *(["hydra.sweeper.resume=true"] if resume else []),
+            ],
+            multirun=True,
+        )
+        log.info(
+            "%s sweep %s run %d: %s", "resuming" if resume else "starting", cell.label, seed, folder
+        )
+        start = time.time()
+        done = _run(command, folder.parent / f"run_{seed}.log")
+        self.outcome.sweeps_run += 1
+        results = folder / "optimization_results.yaml"
+        if done.returncode != 0 or not results.is_file():
+            self._fail("sweep", cell, seed, None, command, folder.parent / f"run_{seed}.log")
+            return None
+        _write_atomic(
+            folder / DONE,
+            json.dumps({"finished_at": time.time(), "wall_s": time.time() - start}),
+        )
+        return folder
+
+    def incumbent_overrides(self, sweep_dir: Path) -> list[str]:
+        """The final incumbent's overrides (its searched and random values), at the full budget."""
+        results = OmegaConf.to_container(OmegaConf.load(sweep_dir / "optimization_results.yaml"))
+        assert isinstance(results, dict)
+        fidelity = OmegaConf.load(sweep_dir / "multirun.yaml").hydra.sweeper.fidelity.key
+        return [
+            o
+            for o in results["overrides"]
+            if o.split("=", 1)[0] != fidelity and o.split("=", 1)[0] not in ("seed",)
+        ]
+
+    def trainings(self) -> list[Training]:
+        """Every evaluation training of the selected cells (sweeps run first, as needed)."""
+        out: list[Training] = []
+        for cell in self.cells:
+            base = [*cell.overrides(self.preset.budget), *self.preset.overrides]
+            base += list(self.preset.training_overrides)
+            if cell.experiment == "base/base":
+                runs: list[tuple[int | None, list[str]]] = [(None, [])]
+            else:
+                runs = []
+                for seed in self.preset.optimisation_seeds:
+                    folder = self.sweep(cell, seed)
+                    if folder is not None:
+                        runs.append((seed, self.incumbent_overrides(folder)))
+            for opt_seed, incumbent in runs:
+                run = "baseline" if opt_seed is None else f"run_{opt_seed}"
+                for eval_seed in self.preset.evaluation_seeds:
+                    run_dir = self.out / "evaluations" / cell.folder / run / f"seed_{eval_seed}"
+                    overrides = [
+                        *[o for o in base if not o.startswith("search=")],
+                        *incumbent,
+                        f"seed={eval_seed}",
+                        f"hydra.run.dir={run_dir}",
+                    ]
+                    out.append(Training(cell, opt_seed, eval_seed, overrides, run_dir))
+        return out
+
+    def train(self, training: Training) -> None:
+        """One evaluation training (skipped when its record exists)."""
+        if training.record.is_file():
+            self.outcome.trainings_skipped += 1
+            return
+        command = _task_command(training.overrides)
+        done = _run(command, training.run_dir / "training.log")
+        self.outcome.trainings_run += 1
+        if done.returncode != 0 or not training.record.is_file():
+            self._fail(
+                "training",
+                training.cell,
+                training.optimisation_seed,
+                training.evaluation_seed,
+                command,
+                training.run_dir / "training.log",
+            )
+
+    def _fail(
+        self,
+        kind: str,
+        cell: Cell,
+        opt_seed: int | None,
+        eval_seed: int | None,
+        command: list[str],
+        log_path: Path,
+    ) -> None:
+        failure = {
+            "time": time.time(),
+            "kind": kind,
+            "cell": cell.label,
+            "optimisation_seed": opt_seed,
+            "evaluation_seed": eval_seed,
+            "command": command,
+            "log": str(log_path),
+            "log_tail": _tail(log_path),
+        }
+        self.outcome.failures.append(failure)
+        with (self.out / "failures.jsonl").open("a") as handle:
+            handle.write(json.dumps(failure) + "\n")
+        log.error("%s failed: %s (see %s)", kind, cell.label, log_path)
+
+    def run(self) -> Outcome:
+        """Sweeps, then the evaluation trainings (in parallel), then the table."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        _write_atomic(
+            self.out / "campaign.yaml", OmegaConf.to_yaml(OmegaConf.structured(self.preset))
+        )
+        trainings = self.trainings()
+        workers = self.preset.workers or os.cpu_count() or 1
+        with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(self.train, trainings))
+        write_table(self.out / "evaluations.csv", trainings)
+        return self.outcome
+
+
+def table_row(training: Training, record: dict[str, Any]) -> dict[str, Any]:
+    """One tidy row from a run record."""
+    cell = training.cell
+    return {
+        "environment": cell.env,
+        "algorithm": cell.algo,
+        "objective": cell.objective,
+        "hpo": cell.hpo,
+        "rpo": cell.rpo,
+        "direction": record["direction"],
+        "optimisation_seed": ""
+        if training.optimisation_seed is None
+        else training.optimisation_seed,
+        "evaluation_seed": training.evaluation_seed,
+        "o_goal_mean": record["o_goal_mean"],
+        "o_goal_std": record["o_goal_std"],
+        "default_return_mean": record["default_return_mean"],
+        "default_return_std": record["default_return_std"],
+        "budget": record["budget_steps"],
+        "n_episodes": record["n_episodes"],
+        "env_steps": record["env_steps"],
+        "wall_s": record["wall_s"],
+        "config_json": json.dumps(record["config"], sort_keys=True),
+        "code_version": record.get("git_revision") or "",
+    }
+
+
+def write_table(path: Path, trainings: Sequence[Training]) -> int:
+    """Write the tidy table of every finished training atomically; returns its row count."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=COLUMNS)
+    writer.writeheader()
+    rows = 0
+    for training in trainings:
+        if training.record.is_file():
+            record = json.loads(training.record.read_text())
+            if record.get("status", "ok") == "ok":
+                writer.writerow(table_row(training, record))
+                rows += 1
+    _write_atomic(path, buffer.getvalue())
+    return rows
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse the command line, run the campaign, print a summary; non-zero on failures."""
+    parser = argparse.ArgumentParser(prog="python -m launchers.campaign", description=__doc__)
+    parser.add_argument("--preset", default="smoke", help="conf/campaign/<name>.yaml or a path")
+    parser.add_argument("--out", type=Path, default=Path("outputs/campaign"))
+    parser.add_argument(
+        "--only", action="append", default=[], help="glob over env/algo/objective/hpo/rpo"
+    )
+    parser.add_argument("--dry-run", action="store_true", help="list the cells and stop")
+    parser.add_argument("set", nargs="*", help="preset overrides, key=value (OmegaConf dotlist)")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s] %(message)s")
+    try:
+        preset = load_preset(args.preset, args.set)
+        selected = cells(preset, args.only)
+    except CampaignError as err:
+        parser.error(str(err))
+    n_opt = sum(c.experiment != "base/base" for c in selected) * len(preset.optimisation_seeds)
+    n_train = sum(
+        (1 if c.experiment == "base/base" else len(preset.optimisation_seeds)) for c in selected
+    ) * len(preset.evaluation_seeds)
+    lines = [f"campaign {preset.name}: {len(selected)} cells, {n_opt} sweeps, {n_train} trainings"]
+    lines += [f"  {cell.label}" for cell in selected]
+    sys.stdout.write("\n".join(lines) + "\n")
+    if args.dry_run:
+        return 0
+    outcome = Campaign(preset, args.out, selected).run()
+    sys.stdout.write(
+        f"campaign {preset.name} in {args.out}: sweeps {outcome.sweeps_run} run, "
+        f"{outcome.sweeps_skipped} already done; trainings {outcome.trainings_run} run, "
+        f"{outcome.trainings_skipped} already done; {len(outcome.failures)} failed "
+        f"(failures.jsonl); table {args.out / 'evaluations.csv'}\n"
+    )
+    return 1 if outcome.failures else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
