@@ -152,3 +152,15 @@ def test_paper_best_presets_hold_the_papers_values(compose_config):
     }
     ppo = build_run_spec(compose_config("experiment=paper_best/lunarlander_ppo"))
     assert ppo.algo.hyperparameters.n_envs == 16 and ppo.env.reward.weights["distance"] == 3.0786
+
+
+def test_paper_best_presets_of_brax_and_wipe(compose_config):
+    ant = build_run_spec(compose_config("experiment=paper_best/ant_sac"))
+    assert ant.env.reward.scale == 7.4478 and ant.algo.gamma == pytest.approx(0.98297)
+    assert sum(ant.env.reward.effective_weights.values()) == pytest.approx(2.5)
+    humanoid = build_run_spec(compose_config("experiment=paper_best/humanoid_ppo"))
+    assert humanoid.objective.name == "multi" and humanoid.env.reward.weights["forward"] == 9.2875
+    assert humanoid.algo.hyperparameters.batch_size == 512
+    wipe = build_run_spec(compose_config("experiment=paper_best/wipe_sac"))
+    assert wipe.algo.gamma == pytest.approx(0.83018)
+    assert wipe.env.reward.weights["arm_limit_collision_penalty"] == -83.086
