@@ -61,12 +61,13 @@ def _check_record(path: Path, *, algo: str, n_evals_min: int) -> dict:
         assert (
             len(point["o_goal"])
             == point["n_episodes"]
-            == record["config"]["budget"]["eval_episodes"]
+            == record["spec"]["evaluation"]["n_episodes"]
+            == 8  # the smoke budget's default
         )
     selected = record["selected_checkpoint"]
     best = min(p["objective_value"] for p in record["evaluations"])
     assert selected["objective_value"] == best  # paper protocol: best periodic evaluation
-    assert record["n_episodes"] == record["config"]["budget"]["final_eval_episodes"]
+    assert record["n_episodes"] == record["spec"]["evaluation"]["final_n_episodes"] == 16
     assert math.isclose(record["objective_value"], record["o_goal_mean"])  # single objective
     assert record["versions"]["sbx-rl"] and record["versions"]["gymnasium"]
     assert record["config"]["algo"]["name"] == algo
