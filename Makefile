@@ -82,7 +82,7 @@ bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/run.py $(BENCH_ARGS)
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/sweeper.py
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/wipe.py
-	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/brax.py
+	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/brax_adapter.py
 	$(PY) tests/benchmarks/dehb_compare.py
 
 clean:  ## Remove caches and run outputs (keeps .venv)

@@ -33,23 +33,33 @@ def _spec(*overrides: str) -> RunSpec:
     return build_run_spec(OmegaConf.to_container(cfg, resolve=True))  # type: ignore[arg-type]
 
 
+# Episode k resets with seed k on both sides (ours: reset(seed=k); raw: np.random.seed(k), as
+# our reset lends robosuite that stream), so both step through identical states (the identity
+# test checks the rewards bit for bit) and pay for the same number of resets.
+
+
 def _run_ours(env, actions) -> float:  # type: ignore[no-untyped-def]
-    env.reset(seed=0)
+    episode = 0
+    env.reset(seed=episode)
     start = time.perf_counter()
     for action in actions:
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
-            env.reset()
+            episode += 1
+            env.reset(seed=episode)
     return len(actions) / (time.perf_counter() - start)
 
 
 def _run_raw(env, actions) -> float:  # type: ignore[no-untyped-def]
-    np.random.seed(0)
+    episode = 0
+    np.random.seed(episode)
     env.reset()
     start = time.perf_counter()
     for action in actions:
         _, _, done, _ = env.step(action)
         if done:
+            episode += 1
+            np.random.seed(episode)
             env.reset()
     return len(actions) / (time.perf_counter() - start)
 
@@ -92,7 +102,7 @@ def bench_training(steps: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--env-steps", type=int, default=2_000)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--train-steps", type=int, default=2_000)
     args = parser.parse_args()
     bench_env(args.env_steps, args.repeats)
