@@ -29,13 +29,13 @@ import logging
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hydra_plugins.hpo_rs_sweeper._impl import write_atomic  # the sweeper's own
 from omegaconf import OmegaConf
 
 log = logging.getLogger("campaign")
@@ -236,16 +236,6 @@ def _run(command: list[str], log_path: Path) -> subprocess.CompletedProcess[str]
         )
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as handle:
-        handle.write(text)
-        handle.flush()
-        os.fsync(handle.fileno())
-    Path(tmp).replace(path)
-
-
 def _tail(path: Path, n: int = 20) -> str:
     return "\n".join(path.read_text(errors="replace").splitlines()[-n:]) if path.is_file() else ""
 
@@ -291,7 +281,7 @@ class Campaign:
         if done.returncode != 0 or not results.is_file():
             self._fail("sweep", cell, seed, None, command, folder.parent / f"run_{seed}.log")
             return None
-        _write_atomic(
+        write_atomic(
             folder / DONE,
             json.dumps({"finished_at": time.time(), "wall_s": time.time() - start}),
         )
@@ -302,11 +292,7 @@ class Campaign:
         results = OmegaConf.to_container(OmegaConf.load(sweep_dir / "optimization_results.yaml"))
         assert isinstance(results, dict)
         fidelity = OmegaConf.load(sweep_dir / "multirun.yaml").hydra.sweeper.fidelity.key
-        return [
-            o
-            for o in results["overrides"]
-            if o.split("=", 1)[0] != fidelity and o.split("=", 1)[0] not in ("seed",)
-        ]
+        return [o for o in results["overrides"] if o.split("=", 1)[0] not in (fidelity, "seed")]
 
     def trainings(self) -> list[Training]:
         """Every evaluation training of the selected cells (sweeps run first, as needed)."""
@@ -380,7 +366,7 @@ class Campaign:
     def run(self) -> Outcome:
         """Sweeps, then the evaluation trainings (in parallel), then the table."""
         self.out.mkdir(parents=True, exist_ok=True)
-        _write_atomic(
+        write_atomic(
             self.out / "campaign.yaml", OmegaConf.to_yaml(OmegaConf.structured(self.preset))
         )
         trainings = self.trainings()
@@ -430,7 +416,7 @@ def write_table(path: Path, trainings: Sequence[Training]) -> int:
             if record.get("status", "ok") == "ok":
                 writer.writerow(table_row(training, record))
                 rows += 1
-    _write_atomic(path, buffer.getvalue())
+    write_atomic(path, buffer.getvalue())
     return rows
 
 
