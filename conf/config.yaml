@@ -21,30 +21,37 @@ defaults:
   - search: none
   - search_space/hpo@search_space.hpo: ${algo}
   - evaluation: default
+  # The sweeper and what it needs from the task: DEHB (conf/sweeper_inputs/hpo_rs.yaml; also
+  # hydra/sweeper=random); `sweeper_inputs=none` leaves Hydra's basic sweeper, with no inputs.
+  - sweeper_inputs: hpo_rs
   - experiment: null
   - optional local: default
   - override hydra/launcher: local
-  - override hydra/sweeper: dehb
 
 seed: 0  # training seed; evaluation reset seeds are derived from it
 budget_steps: null  # training env steps of this run (the sweeper's fidelity); null: the budget's max
 compilation_cache_dir: .cache/jax  # JAX's persistent compilation cache, shared by all jobs; null: off
 
+# What one training job asks a cluster for (hydra/launcher=slurm and slurm_gpu read it).
+# Time limit = start-up and compilation + safety_factor x (its steps / steps_per_s), for the
+# job's longest training (the sweep's full budget; all seeds where seeds.mode=all). Keys:
+# `<env>_<algo>`, `<env>`, `<algo>`, `default`. steps_per_s is what the paper's wall-clock
+# implies per training (protocol.md section 4: run hours x workers / (full-budget equivalents
+# x 3 seeds); LunarLander on 1 CPU core, Brax on 1 V100); Wipe from our own 2-core runs.
+job_resources:
+  startup_min: 10
+  safety_factor: 2.0
+  steps_per_s:
+    lunarlander_ppo: 1100  # 4 h x 25 cores / 399 trainings of 1e6 steps
+    lunarlander_sac: 22  # 60 h x 25 cores / 240 trainings of 5e5
+    ant_ppo: 8000  # 12 h x 6 GPUs / 399 trainings of 5.2e6
+    ant_sac: 3900  # 15 h x 6 GPUs / 240
+    humanoid_ppo: 2700  # 36 h x 6 GPUs / 399
+    humanoid_sac: 970  # 60 h x 6 GPUs / 240
+    wipe_sac: 30  # measured here: 5 subprocess envs, SBX SAC, 2 gradient steps per step
+  cpus: {default: 1, wipe: 6, ant: 8, humanoid: 8}  # Wipe: 5 env processes + the learner
+
 hydra:
-  sweeper:
-    # The sweeper knows no RL: everything it needs is derived here from the groups above.
-    params: ${hpo_rs.search_params:}
-    random_weights: ${hpo_rs.random_weights:}
-    direction: ${env.task_objective.direction}
-    fidelity:
-      key: budget_steps
-      max: ${hpo_rs.max_steps:}
-      quantum: ${hpo_rs.rollout_quantum:}
-    seeds:
-      key: seed
-      values: ${budget.seeds}
-    limits:
-      brackets: ${budget.brackets.${algo.name}}
   job:
     chdir: false
   run:

@@ -8,12 +8,15 @@ functions the run spec uses, so the two can never disagree. Registered on import
 
 from __future__ import annotations
 
+import math
+import os
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from hpo_rs.spec import resolve_step_scale, scaled_steps
+from hpo_rs.spec import most_specific, resolve_step_scale, scaled_steps
 
 SEARCH_MODES = ("search", "random", "fixed")
 
@@ -80,6 +83,67 @@ def random_weights(*, _root_: DictConfig) -> dict[str, list[float]]:
     return {k: list(bounds) for k, bounds in reward_ranges(_root_.env.reward).items()}
 
 
+def job_minutes(*, _root_: DictConfig) -> int:
+    """A cluster job's time limit: start-up plus the expected training time, with a margin.
+
+    The job's longest training is the sweep's full budget, times the seeds it trains in one
+    job when `hydra.sweeper.seeds.mode` is `all`.
+    """
+    resources = _root_.job_resources
+    env, algo = str(_root_.env.name), str(_root_.algo.name)
+    _, steps_per_s = most_specific(resources.steps_per_s, "job_resources.steps_per_s", env, algo)
+    trainings = 1
+    if OmegaConf.select(_root_, "hydra.sweeper.seeds.mode", default="per_seed") == "all":
+        trainings = len(OmegaConf.select(_root_, "hydra.sweeper.seeds.values", default=[0]))
+    seconds = float(resources.safety_factor) * trainings * max_steps(_root_=_root_)
+    seconds /= float(steps_per_s)
+    return math.ceil(float(resources.startup_min) + seconds / 60)
+
+
+def job_cpus(*, _root_: DictConfig) -> int:
+    """CPUs of a cluster job for (env, algo): env processes, learner, compilation."""
+    env, algo = str(_root_.env.name), str(_root_.algo.name)
+    return int(most_specific(_root_.job_resources.cpus, "job_resources.cpus", env, algo)[1])
+
+
+GRID_SPACINGS = ("linear", "geometric")
+
+
+def grid(low: float, high: float, points: int, spacing: str) -> list[float]:
+    """An axis of a landscape grid: `points` values from low to high, linear or geometric."""
+    if spacing not in GRID_SPACINGS:
+        raise ValueError(f"grid spacing {spacing!r}; allowed: {', '.join(GRID_SPACINGS)}")
+    if points < 1:
+        raise ValueError(f"`landscape.points` is {points}; it must be at least 1")
+    spaced = np.linspace if spacing == "linear" else np.geomspace
+    values = spaced(low, high, points)
+    return [float(v) for v in values]
+
+
+def landscape_axis(name: str, *, _root_: DictConfig) -> str:
+    """One axis of the landscape grid in the basic sweeper's grammar (`a,b,c`), or its seeds.
+
+    The experiment file names the config key of each axis; `landscape.axes.<name>` its range
+    and spacing, `landscape.points` the grid size (conf/landscape/default.yaml).
+    """
+    landscape = _root_.landscape
+    if name == "seeds":
+        return ",".join(str(int(s)) for s in landscape.seeds)
+    if name not in landscape.axes:
+        raise ValueError(
+            f"no landscape axis {name!r}; allowed: {', '.join(map(str, landscape.axes))}"
+        )
+    for role in ("hyperparameter", "weight"):
+        if str(landscape[role]) not in landscape.axes:
+            raise ValueError(
+                f"`landscape.{role}` is {landscape[role]!r}; allowed: "
+                f"{', '.join(map(str, landscape.axes))}"
+            )
+    axis = landscape.axes[name]
+    values = grid(float(axis.low), float(axis.high), int(landscape.points), str(axis.spacing))
+    return ",".join(repr(v) for v in values)
+
+
 def register() -> None:
     """Register the resolvers once (idempotent)."""
     for name, fn in (
@@ -87,6 +151,10 @@ def register() -> None:
         ("hpo_rs.rollout_quantum", rollout_quantum),
         ("hpo_rs.search_params", search_params),
         ("hpo_rs.random_weights", random_weights),
+        ("hpo_rs.job_minutes", job_minutes),
+        ("hpo_rs.job_cpus", job_cpus),
+        ("hpo_rs.landscape_axis", landscape_axis),
+        ("hpo_rs.cpu_count", lambda: os.cpu_count() or 1),
     ):
         if not OmegaConf.has_resolver(name):
             OmegaConf.register_new_resolver(name, fn)

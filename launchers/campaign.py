@@ -97,7 +97,8 @@ class Preset:
     overrides: tuple[str, ...] = ()  # for every job (sweeps and trainings)
     sweep_overrides: tuple[str, ...] = ()  # for the sweeps only (limits, workers, launcher)
     training_overrides: tuple[str, ...] = ()  # for the evaluation trainings only
-    workers: int = 0  # evaluation trainings at once; 0: one per core
+    workers: int = 0  # evaluation trainings at once; 0: one per core (local launcher only)
+    launcher: str = "local"  # conf/hydra/launcher/<name>: local, slurm, slurm_gpu, ...
 
 
 @dataclass(frozen=True)
@@ -142,13 +143,18 @@ class Cell:
 
 @dataclass
 class Training:
-    """One evaluation training: its command, where it writes, and its table keys."""
+    """One evaluation training: its overrides, where it writes, and its table keys."""
 
     cell: Cell
     optimisation_seed: int | None  # None: the baseline
     evaluation_seed: int
-    overrides: list[str]
-    run_dir: Path
+    overrides: list[str]  # all but the seed and the output folder
+    group_dir: Path  # the optimisation run's (or the baseline's) folder of trainings
+
+    @property
+    def run_dir(self) -> Path:
+        """Where the training writes (one folder per evaluation seed)."""
+        return self.group_dir / f"seed_{self.evaluation_seed}"
 
     @property
     def record(self) -> Path:
@@ -197,6 +203,14 @@ def load_preset(name_or_path: str, overrides: Sequence[str] = ()) -> Preset:
     if bad:
         raise CampaignError(
             f"unknown experiment(s) {bad} in `experiments`; allowed: {', '.join(EXPERIMENTS)}"
+        )
+    launchers = sorted(
+        {p.stem for p in (CONF / "hydra" / "launcher").glob("*.yaml")}
+        | {"submitit_local", "submitit_slurm"}
+    )
+    if preset.launcher not in launchers:
+        raise CampaignError(
+            f"unknown `launcher` {preset.launcher!r}; allowed: {', '.join(launchers)}"
         )
     for key in ("environments", "algorithms", "objectives", "evaluation_seeds"):
         if not getattr(preset, key):
@@ -264,6 +278,7 @@ class Campaign:
             [
                 *cell.overrides(self.preset.budget),
                 *self.preset.overrides,
+                f"hydra/launcher={self.preset.launcher}",
                 *self.preset.sweep_overrides,
                 f"hydra.sweeper.seed={seed}",
                 f"hydra.sweep.dir={folder}",
@@ -310,34 +325,62 @@ class Campaign:
                         runs.append((seed, self.incumbent_overrides(folder)))
             for opt_seed, incumbent in runs:
                 run = "baseline" if opt_seed is None else f"run_{opt_seed}"
+                group_dir = self.out / "evaluations" / cell.folder / run
+                overrides = [*[o for o in base if not o.startswith("search=")], *incumbent]
                 for eval_seed in self.preset.evaluation_seeds:
-                    run_dir = self.out / "evaluations" / cell.folder / run / f"seed_{eval_seed}"
-                    overrides = [
-                        *[o for o in base if not o.startswith("search=")],
-                        *incumbent,
-                        f"seed={eval_seed}",
-                        f"hydra.run.dir={run_dir}",
-                    ]
-                    out.append(Training(cell, opt_seed, eval_seed, overrides, run_dir))
+                    out.append(Training(cell, opt_seed, eval_seed, overrides, group_dir))
         return out
 
     def train(self, training: Training) -> None:
-        """One evaluation training (skipped when its record exists)."""
-        if training.record.is_file():
-            self.outcome.trainings_skipped += 1
-            return
-        command = _task_command(training.overrides)
+        """One evaluation training in a subprocess of this machine."""
+        command = _task_command(
+            [
+                *training.overrides,
+                f"seed={training.evaluation_seed}",
+                f"hydra.run.dir={training.run_dir}",
+            ]
+        )
         done = _run(command, training.run_dir / "training.log")
         self.outcome.trainings_run += 1
         if done.returncode != 0 or not training.record.is_file():
-            self._fail(
-                "training",
-                training.cell,
-                training.optimisation_seed,
-                training.evaluation_seed,
-                command,
-                training.run_dir / "training.log",
-            )
+            self._fail_training(training, command, training.run_dir / "training.log")
+
+    def train_array(self, group: list[Training]) -> None:
+        """An optimisation run's evaluation trainings as one job array of the launcher.
+
+        One Hydra multirun over the evaluation seeds (the basic sweeper), so the launcher
+        (hydra-submitit-launcher) submits them as one SLURM array with its time limit and
+        resources; each seed writes into its own `seed_<s>` folder, as locally.
+        """
+        first = group[0]
+        command = _task_command(
+            [
+                *first.overrides,
+                "seed=" + ",".join(str(t.evaluation_seed) for t in group),
+                "hydra/sweeper=basic",
+                "sweeper_inputs=none",
+                f"hydra/launcher={self.preset.launcher}",
+                f"hydra.sweep.dir={first.group_dir}",
+                "hydra.sweep.subdir=seed_${seed}",
+            ],
+            multirun=True,
+        )
+        log_path = first.group_dir / f"array_{int(time.time())}.log"
+        _run(command, log_path)
+        self.outcome.trainings_run += len(group)
+        for training in group:
+            if not training.record.is_file():
+                self._fail_training(training, command, log_path)
+
+    def _fail_training(self, training: Training, command: list[str], log_path: Path) -> None:
+        self._fail(
+            "training",
+            training.cell,
+            training.optimisation_seed,
+            training.evaluation_seed,
+            command,
+            log_path,
+        )
 
     def _fail(
         self,
@@ -370,9 +413,19 @@ class Campaign:
             self.out / "campaign.yaml", OmegaConf.to_yaml(OmegaConf.structured(self.preset))
         )
         trainings = self.trainings()
-        workers = self.preset.workers or os.cpu_count() or 1
-        with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
-            list(pool.map(self.train, trainings))
+        pending = [t for t in trainings if not t.record.is_file()]  # resume: records are final
+        self.outcome.trainings_skipped += len(trainings) - len(pending)
+        if self.preset.launcher == "local":
+            workers = self.preset.workers or os.cpu_count() or 1
+            with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
+                list(pool.map(self.train, pending))
+        else:  # every optimisation run's array in flight at once; the scheduler queues them
+            groups: dict[Path, list[Training]] = {}
+            for training in pending:
+                groups.setdefault(training.group_dir, []).append(training)
+            if groups:
+                with concurrent.futures.ThreadPoolExecutor(max_workers=len(groups)) as pool:
+                    list(pool.map(self.train_array, groups.values()))
         write_table(self.out / "evaluations.csv", trainings)
         return self.outcome
 

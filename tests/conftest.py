@@ -32,9 +32,7 @@ def compose_config() -> Iterator[Any]:
     GlobalHydra.instance().clear()
 
 
-@pytest.fixture
-def compose_sweeper() -> Iterator[Any]:
-    """Compose with overrides in multirun mode; returns the resolved `hydra.sweeper` mapping."""
+def _compose_hydra_node(node: str) -> Iterator[Any]:
     from hpo_rs import resolvers
 
     resolvers.register()
@@ -43,7 +41,19 @@ def compose_sweeper() -> Iterator[Any]:
 
         def _compose(*overrides: str) -> dict[str, Any]:
             cfg = compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
-            return OmegaConf.to_container(cfg.hydra.sweeper, resolve=True)  # type: ignore[return-value]
+            return OmegaConf.to_container(cfg.hydra[node], resolve=True)  # type: ignore[return-value]
 
         yield _compose
     GlobalHydra.instance().clear()
+
+
+@pytest.fixture
+def compose_sweeper() -> Iterator[Any]:
+    """Compose with overrides; returns the resolved `hydra.sweeper` mapping."""
+    yield from _compose_hydra_node("sweeper")
+
+
+@pytest.fixture
+def compose_launcher() -> Iterator[Any]:
+    """Compose with overrides; returns the resolved `hydra.launcher` mapping."""
+    yield from _compose_hydra_node("launcher")

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import itertools
+import math
 import re
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
 
@@ -133,12 +135,77 @@ EXPERIMENTS = sorted(
     str(p.relative_to(CONF / "experiment").with_suffix(""))
     for p in (CONF / "experiment").rglob("*.yaml")
 )
+PAPER_BEST = [e for e in EXPERIMENTS if e.startswith("paper_best/")]
+LANDSCAPES = [e for e in EXPERIMENTS if e.startswith("landscape/")]
 
 
-@pytest.mark.parametrize("experiment", EXPERIMENTS)
-def test_every_experiment_preset_composes_and_validates(compose_config, experiment):
+@pytest.mark.parametrize("experiment", PAPER_BEST)
+def test_every_paper_best_preset_composes_and_validates(compose_config, experiment):
     spec = build_run_spec(compose_config(f"experiment={experiment}"))
     assert experiment.endswith(f"{spec.env.name}_{spec.algo.name}")
+
+
+def test_the_landscapes_are_the_protocols_nine_grids():
+    assert LANDSCAPES == [
+        f"landscape/{hp}_{w}"
+        for hp in ("gae_lambda", "gamma", "learning_rate")
+        for w in ("distance", "tilt", "velocity")
+    ]
+
+
+@pytest.mark.parametrize("experiment", LANDSCAPES)
+def test_every_landscape_sweeps_its_grid_with_the_basic_sweeper(compose_sweeper, experiment):
+    sweeper = compose_sweeper(f"experiment={experiment}")
+    assert sweeper["_target_"] == "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
+    hp, weight = experiment.removeprefix("landscape/").rsplit("_", 1)
+    key = {"gamma": "algo.one_minus_gamma"}.get(hp, f"algo.{hp}")
+    params = sweeper["params"]
+    assert list(params) == [key, f"env.reward.weights.{weight}", "seed"]
+    hp_values = [float(v) for v in params[key].split(",")]
+    weights = [float(v) for v in params[f"env.reward.weights.{weight}"].split(",")]
+    assert len(hp_values) == len(weights) == 100 and params["seed"] == "0,1,2,3,4,5,6,7,8,9"
+    assert weights[0] == 0.0 and weights[-1] == 10.0 and weights[1] == pytest.approx(10 / 99)
+    ratios = np.diff(np.log(hp_values)) if hp != "gae_lambda" else np.diff(hp_values)
+    assert np.allclose(ratios, ratios[0])  # geometric for gamma and lr, linear for lambda
+    # the published grids (1 - gamma in 1e-4..0.2; lr 1e-5..1e-2; lambda 0.8..1)
+    bounds = {"gamma": (1e-4, 0.2), "learning_rate": (1e-5, 1e-2), "gae_lambda": (0.8, 1.0)}
+    assert (hp_values[0], hp_values[-1]) == pytest.approx(bounds[hp])
+
+
+def test_a_landscape_grid_is_sized_by_its_config(compose_sweeper, compose_config):
+    sweeper = compose_sweeper(
+        "experiment=landscape/gamma_tilt", "landscape.points=3", "landscape.seeds=[4,5]"
+    )
+    assert sweeper["params"]["algo.one_minus_gamma"].split(",") == [
+        repr(float(v)) for v in np.geomspace(1e-4, 0.2, 3)
+    ]
+    assert sweeper["params"]["seed"] == "4,5"
+    with pytest.raises(Exception, match=r"`landscape.hyperparameter` is .tau.; allowed: gamma"):
+        compose_sweeper("experiment=landscape/gamma_tilt", "landscape.hyperparameter=tau")
+    # a training of the grid is a plain LunarLander PPO run spec
+    spec = build_run_spec(compose_config("experiment=landscape/gamma_tilt"))
+    assert (spec.env.name, spec.algo.name) == ("lunarlander", "ppo")
+
+
+@pytest.mark.parametrize(
+    ("overrides", "minutes", "cpus"),
+    [
+        # 10 min start-up + 2 x 1e6 steps / 1,100 steps/s
+        (("env=lunarlander", "algo=ppo"), 10 + math.ceil(2 * 1e6 / 1100 / 60), 1),
+        # smoke budget: 1,000 Wipe steps at 30 steps/s, 6 CPUs for 5 env processes
+        (("env=wipe", "algo=sac", "budget=smoke"), math.ceil(10 + 2 * 1000 / 30 / 60), 6),
+        # one job trains all 3 seeds
+        (
+            ("env=ant", "algo=ppo", "hydra.sweeper.seeds.mode=all"),
+            math.ceil(10 + 3 * 2 * 5242880 / 8000 / 60),
+            8,
+        ),
+    ],
+)
+def test_slurm_profiles_size_jobs_from_the_budget(compose_launcher, overrides, minutes, cpus):
+    for profile in ("slurm", "slurm_gpu"):
+        launcher = compose_launcher(f"hydra/launcher={profile}", *overrides)
+        assert (launcher["timeout_min"], launcher["cpus_per_task"]) == (minutes, cpus)
 
 
 def test_paper_best_presets_hold_the_papers_values(compose_config):

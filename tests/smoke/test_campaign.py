@@ -44,6 +44,7 @@ def test_presets_load_and_the_paper_preset_is_the_whole_study():
         (["experiments=[dehb/hpo]"], r"unknown experiment\(s\) \['dehb/hpo'\]"),
         (["cores=4"], r"unknown campaign key\(s\) \['cores'\]"),
         (["evaluation_seeds=[]"], r"`evaluation_seeds` is empty"),
+        (["launcher=pbs"], r"unknown `launcher` 'pbs'; allowed: local, slurm, slurm_gpu, "),
     ],
 )
 def test_bad_presets_are_refused_with_the_key(overrides, message):

@@ -6,11 +6,11 @@ defaults:
   - submitit_slurm
 
 submitit_folder: ${hydra.sweep.dir}/.submitit/%j
-timeout_min: 720  # Brax PPO at the paper's 5.2M steps: minutes on a V100, plus compilation
+timeout_min: ${hpo_rs.job_minutes:}  # start-up, compilation and training at the budget
 gpus_per_node: 1
 tasks_per_node: 1
 nodes: 1
-cpus_per_task: 8  # host work: compilation, evaluation bookkeeping
+cpus_per_task: ${hpo_rs.job_cpus:}  # host work: compilation, evaluation bookkeeping
 mem_gb: 32
 setup:
   # JAX must not grab 75% of GPU memory in each of the jobs sharing a node.

@@ -8,7 +8,10 @@ configured from that launcher's own config keys; it only replaces the launcher's
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
+from collections.abc import Iterator
 from typing import Any
 
 from hydra.core.singleton import Singleton
@@ -29,6 +32,26 @@ def is_submitit_launcher(launcher: Launcher) -> bool:
     )
 
     return isinstance(launcher, BaseSubmititLauncher)
+
+
+@contextlib.contextmanager
+def _outside_the_drivers_job() -> Iterator[None]:
+    """Submit as if from a login node when the driver itself runs in a SLURM job.
+
+    A job inherits the submitting job's SLURM_* variables (CPUs, memory, task counts), which
+    make its `srun` fail or mis-size; submitit's `clean_env` hides them during submission.
+    SLURM_CONF names the cluster itself, not the job, so it stays.
+    """
+    from submitit.helpers import clean_env
+
+    cluster_conf = os.environ.get("SLURM_CONF")
+    with clean_env():
+        if cluster_conf is not None:
+            os.environ["SLURM_CONF"] = cluster_conf
+        try:
+            yield
+        finally:
+            os.environ.pop("SLURM_CONF", None)  # clean_env restores the original on exit
 
 
 class SubmititBackend:
@@ -63,14 +86,15 @@ class SubmititBackend:
 
     def submit(self, overrides: list[str], job_num: int) -> str:
         """Submit one Hydra job; returns its scheduler job id."""
-        job = self.executor.submit(
-            self.launcher,
-            overrides,
-            "hydra.sweep.dir",
-            job_num,
-            f"job_id_for_{job_num}",
-            Singleton.get_state(),
-        )
+        with _outside_the_drivers_job():
+            job = self.executor.submit(
+                self.launcher,
+                overrides,
+                "hydra.sweep.dir",
+                job_num,
+                f"job_id_for_{job_num}",
+                Singleton.get_state(),
+            )
         self.jobs[str(job.job_id)] = job
         log.info("\t#%d (%s job %s): %s", job_num, self.kind, job.job_id, " ".join(overrides))
         return str(job.job_id)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
 import random
 import time
+from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -27,6 +29,10 @@ def main(cfg: DictConfig) -> float:
         raise RuntimeError(f"injected failure in job {job}")
     if cfg.fail_above is not None and cfg.x > cfg.fail_above:
         raise ValueError(f"x={cfg.x} above {cfg.fail_above}")
+    if job in cfg.hang_jobs:  # a job that never finishes: for cancel and time-limit tests
+        marker = Path(cfg.hang_marker_dir) / f"hang_{job}.id"
+        marker.write_text(os.environ.get("SLURM_JOB_ID", str(os.getpid())))
+        time.sleep(3600)
     if job in cfg.nan_jobs:
         return float("nan")
     # budget-proportional duration with seeded lognormal noise (a straggler workload)

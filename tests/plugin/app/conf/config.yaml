@@ -10,6 +10,8 @@ maximize: false
 fail_jobs: []
 fail_above: null
 nan_jobs: []
+hang_jobs: []
+hang_marker_dir: ${hydra:sweep.dir}
 sleep_per_budget: 0.0
 sleep_noise: 0.0
 

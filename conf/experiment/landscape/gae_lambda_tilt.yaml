@@ -1,0 +1,21 @@
+# @package _global_
+# The gae_lambda x tilt-weight landscape of LunarLander PPO (grid, seeds, table:
+# conf/landscape/default.yaml): Hydra's basic sweeper over every point and seed.
+defaults:
+  - /landscape: default
+  - override /env: lunarlander
+  - override /algo: ppo
+  - override /sweeper_inputs: none
+  - override /hydra/sweeper: basic
+  - override /hydra/callbacks: landscape
+
+landscape:
+  hyperparameter: gae_lambda
+  weight: tilt
+hydra:
+  sweeper:
+    params:
+      algo.gae_lambda: ${hpo_rs.landscape_axis:gae_lambda}
+      env.reward.weights.tilt: ${hpo_rs.landscape_axis:tilt}
+      seed: ${hpo_rs.landscape_axis:seeds}
+    max_batch_size: ${landscape.batch_size}

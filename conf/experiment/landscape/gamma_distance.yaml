@@ -1,0 +1,21 @@
+# @package _global_
+# The gamma x distance-weight landscape of LunarLander PPO (grid, seeds, table:
+# conf/landscape/default.yaml): Hydra's basic sweeper over every point and seed.
+defaults:
+  - /landscape: default
+  - override /env: lunarlander
+  - override /algo: ppo
+  - override /sweeper_inputs: none
+  - override /hydra/sweeper: basic
+  - override /hydra/callbacks: landscape
+
+landscape:
+  hyperparameter: gamma
+  weight: distance
+hydra:
+  sweeper:
+    params:
+      algo.one_minus_gamma: ${hpo_rs.landscape_axis:gamma}
+      env.reward.weights.distance: ${hpo_rs.landscape_axis:distance}
+      seed: ${hpo_rs.landscape_axis:seeds}
+    max_batch_size: ${landscape.batch_size}

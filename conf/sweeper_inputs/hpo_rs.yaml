@@ -1,0 +1,21 @@
+# @package _global_
+# The inputs of hpo-rs's sweepers (hydra/sweeper=dehb and random, the default). Another
+# sweeper (Hydra's basic one: landscapes, evaluation arrays) takes `sweeper_inputs=none`.
+# The sweeper knows no RL: everything it needs is derived here from the task's groups.
+defaults:
+  - override /hydra/sweeper: dehb
+
+hydra:
+  sweeper:
+    params: ${hpo_rs.search_params:}
+    random_weights: ${hpo_rs.random_weights:}
+    direction: ${env.task_objective.direction}
+    fidelity:
+      key: budget_steps
+      max: ${hpo_rs.max_steps:}
+      quantum: ${hpo_rs.rollout_quantum:}
+    seeds:
+      key: seed
+      values: ${budget.seeds}
+    limits:
+      brackets: ${budget.brackets.${algo.name}}

@@ -1,0 +1,54 @@
+"""The `slurm` tests need a reachable SLURM cluster; `launchers/slurm_cluster.sh start` makes one.
+
+They find it through SLURM_CONF, or the script's default state folder, and skip (saying why)
+when neither answers: `.ci/run` starts the cluster before `make test`.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "launchers" / "slurm_cluster.sh"
+
+
+def _cluster_conf() -> str:
+    if os.environ.get("SLURM_CONF"):
+        return os.environ["SLURM_CONF"]
+    out = subprocess.run([str(SCRIPT), "conf"], capture_output=True, text=True, check=True)
+    return out.stdout.strip()
+
+
+@pytest.fixture(scope="session")
+def slurm_env() -> dict[str, str]:
+    """The environment (SLURM_CONF set) under which `sbatch` reaches a live cluster."""
+    if shutil.which("sbatch") is None:
+        pytest.skip("no SLURM client (sbatch); `launchers/slurm_cluster.sh start` installs one")
+    conf = _cluster_conf()
+    if not Path(conf).is_file():
+        pytest.skip(f"no SLURM cluster: {conf} is missing; run `launchers/slurm_cluster.sh start`")
+    env = {**os.environ, "SLURM_CONF": conf}
+    probe = subprocess.run(
+        ["sinfo", "-h", "-o", "%t"], env=env, capture_output=True, text=True, timeout=30
+    )
+    states = probe.stdout.split()
+    if probe.returncode != 0 or not any(s in ("idle", "mix", "alloc") for s in states):
+        pytest.skip(f"the SLURM cluster of {conf} does not answer: {probe.stderr.strip()[:200]}")
+    return env
+
+
+def sacct_states(env: dict[str, str], job_ids: list[str]) -> dict[str, str]:
+    """SLURM's accounting state of each job (the allocation, not its steps)."""
+    out = subprocess.run(
+        ["sacct", "-n", "-P", "-X", "-o", "JobID,State", "-j", ",".join(job_ids)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return dict(line.split("|", 1) for line in out.stdout.splitlines() if line)

@@ -1,0 +1,90 @@
+"""A miniature campaign on a real SLURM cluster, the driver itself in a SLURM job.
+
+LunarLander SAC at a tiny budget, two experiment cells (the baseline and random-search HPO),
+2 optimisation runs x 2 evaluation seeds: every sweep trial and every evaluation training is
+a SLURM job (the trainings one array per optimisation run), then `make tables figures`.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from analysis.io import read_evaluations
+from tests.slurm.conftest import sacct_states
+
+pytestmark = [pytest.mark.slurm, pytest.mark.slow]
+
+ROOT = Path(__file__).resolve().parents[2]
+
+TINY_ON_SLURM = [
+    "experiments=[base/base,dehb/base]",
+    "optimisation_seeds=[1,2]",
+    "evaluation_seeds=[11,12]",
+    "launcher=slurm",
+    "overrides=[budget.step_scale.sac=0.002,algo.eval_every_steps=250000,"
+    "budget.eval_episodes=2,budget.final_eval_episodes=2,hydra.launcher.mem_gb=3]",
+    "sweep_overrides=[hydra/sweeper=random,hydra.sweeper.limits.n_trials=2]",
+]
+
+
+def test_a_miniature_campaign_runs_on_slurm_and_feeds_the_tables(slurm_env, tmp_path):
+    out = tmp_path / "campaign"
+    driver = " ".join(
+        [sys.executable, "-m", "launchers.campaign", "--preset", "smoke", "--out", str(out)]
+        + [f"'{o}'" for o in TINY_ON_SLURM]
+    )
+    submitted = subprocess.run(
+        [
+            "sbatch",
+            "--wait",
+            "--parsable",
+            "--cpus-per-task=1",
+            "--mem=2G",
+            "--time=30",
+            f"--chdir={ROOT}",
+            f"--output={tmp_path}/driver.log",
+            f"--wrap={driver}",
+        ],
+        env=slurm_env,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    driver_log = (tmp_path / "driver.log").read_text() if (tmp_path / "driver.log").exists() else ""
+    assert submitted.returncode == 0, submitted.stderr[-2000:] + driver_log[-4000:]
+    assert "trainings 6 run, 0 already done; 0 failed" in driver_log, driver_log[-3000:]
+
+    table = read_evaluations(out)  # analysis validates the schema
+    assert len(table) == 6
+    assert set(table[table["hpo"] == "dehb"]["optimisation_seed"]) == {1, 2}
+    # the evaluation trainings were SLURM array tasks, the sweeps' trials SLURM jobs
+    arrays = sorted((out / "evaluations").glob("*/*/.submitit/*_*"))
+    assert len(arrays) == 6, arrays
+    array_ids = sorted({p.name.split("_")[0] for p in arrays})
+    assert len(array_ids) == 3  # one array per optimisation run and one for the baseline
+    trials = sorted((out / "sweeps").glob("*/run_*/.submitit/*"))
+    assert len(trials) == 4
+    states = sacct_states(slurm_env, [*array_ids, *(p.name for p in trials)])
+    assert set(states.values()) == {"COMPLETED"}, states
+
+    made = subprocess.run(
+        [
+            "make",
+            "tables",
+            "figures",
+            f"RESULTS={out}",
+            f"TABLES={tmp_path}/tables",
+            f"FIGURES={tmp_path}/figures",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert made.returncode == 0, made.stdout[-2000:] + made.stderr[-2000:]
+    assert (tmp_path / "tables" / "task_performance.csv").is_file()
+    assert any((tmp_path / "figures").glob("*.png"))

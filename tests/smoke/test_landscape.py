@@ -1,0 +1,84 @@
+"""A real landscape grid in miniature: LunarLander PPO, 2 x 2 points x 2 seeds, tiny budget.
+
+The basic sweeper trains every point, the callback writes the published layout that
+`analysis` reads and draws, and a training without a record is listed, not dropped.
+"""
+
+from __future__ import annotations
+
+import ast
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+
+from analysis.figures import landscape_figures
+from analysis.io import read_landscape
+from launchers.landscape import LandscapeTable
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.slow
+def test_a_miniature_landscape_writes_the_table_analysis_plots(tmp_path):
+    sweep, table = tmp_path / "grid", tmp_path / "landscapes" / "gae_lambda_velocity.csv"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hpo_rs",
+            "experiment=landscape/gae_lambda_velocity",
+            "landscape.points=2",
+            "landscape.seeds=[0,1]",
+            "budget=smoke",
+            "budget.step_scale.ppo=0.002",
+            "hydra/launcher=basic",  # in-process: the 8 trainings share compiled programs
+            f"hydra.sweep.dir={sweep}",
+            f"landscape.table={table}",
+            "-m",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = list(csv.reader(table.read_text().splitlines()))
+    assert rows[0] == ["gae_lambda", "velocity", "final_mean_return"]
+    records = [json.loads(p.read_text()) for p in sorted(sweep.glob("*/run_record.json"))]
+    assert len(records) == 8
+    expected = {}
+    for r in records:
+        key = (
+            r["config"]["algo"]["gae_lambda"],
+            r["config"]["env"]["reward"]["weights"]["velocity"],
+        )
+        expected.setdefault(key, {})[r["config"]["seed"]] = r["o_goal_mean"]
+    assert {(0.8, 0.0), (0.8, 10.0), (1.0, 0.0), (1.0, 10.0)} == set(expected)
+    for hp, weight, values in rows[1:]:
+        by_seed = expected[(float(hp), float(weight))]
+        assert ast.literal_eval(values) == [by_seed[0], by_seed[1]]
+    grid = read_landscape(table)  # analysis reads it as it reads the published grids
+    assert len(grid) == 8 and set(grid["weight"]) == {"velocity"}
+    (tmp_path / "figures").mkdir()
+    assert landscape_figures({"gae_lambda_velocity": grid}, tmp_path / "figures")
+
+    # one training lost: its point keeps the other seed and the loss is listed
+    (sweep / "3" / "run_record.json").unlink()
+    lost = records[3]["config"]
+    LandscapeTable(str(table), "gae_lambda", "velocity").on_multirun_end(
+        OmegaConf.load(sweep / "multirun.yaml")
+    )
+    missing = list(csv.reader(table.with_suffix(".missing.csv").read_text().splitlines()))
+    assert missing[1:] == [
+        [
+            str(lost["algo"]["gae_lambda"]),
+            str(lost["env"]["reward"]["weights"]["velocity"]),
+            str(lost["seed"]),
+        ]
+    ]
+    assert len(read_landscape(table)) == 7
