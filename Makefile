@@ -17,7 +17,7 @@ TABLES ?= tables
 FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-fast lint type format bench tables figures report clean results campaign campaign-smoke
+.PHONY: help install demo test test-fast lint type format bench bench-paper-best tables figures report clean results campaign campaign-smoke
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
@@ -84,6 +84,9 @@ bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/wipe.py
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/brax_adapter.py
 	$(PY) tests/benchmarks/dehb_compare.py
+
+bench-paper-best: install  ## LunarLander PPO: the paper's best configuration vs the baseline, 3 seeds each, full budget (~25 min)
+	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/paper_best.py $(BENCH_ARGS)
 
 clean:  ## Remove caches and run outputs (keeps .venv)
 	rm -rf .pytest_cache .mypy_cache .ruff_cache outputs multirun .results

@@ -21,6 +21,7 @@ from analysis.io import (
     PUBLISHED_LANDSCAPES,
     published_root,
     read_evaluations,
+    read_incumbent_table,
     read_incumbents,
     read_landscape,
 )
@@ -89,12 +90,20 @@ def write_figures(evaluations: Path, out: Path) -> list[Path]:
     df = read_evaluations(evaluations)
     paths = boxplot_figures(df, out)
     root = published_root(evaluations)
-    incumbents = (root / PUBLISHED_INCUMBENTS) if root else (evaluations.parent / "incumbents.csv")
-    if incumbents.is_file():
-        paths += incumbent_figures(read_incumbents(incumbents), out)
-    landscape_dir = (root / PUBLISHED_LANDSCAPES) if root else (evaluations.parent / "landscapes")
+    # a campaign's folder holds incumbents.csv and landscapes/ beside evaluations.csv
+    folder = evaluations if evaluations.is_dir() else evaluations.parent
+    if root:
+        published = root / PUBLISHED_INCUMBENTS
+        incumbents = read_incumbents(published) if published.is_file() else None
+    else:
+        ours = folder / "incumbents.csv"
+        incumbents = read_incumbent_table(ours) if ours.is_file() else None
+    if incumbents is not None and len(incumbents):
+        paths += incumbent_figures(incumbents, out)
+    landscape_dir = (root / PUBLISHED_LANDSCAPES) if root else (folder / "landscapes")
     if landscape_dir.is_dir():
-        grids = {p.stem: read_landscape(p) for p in sorted(landscape_dir.glob("*.csv"))}
+        tables = [p for p in sorted(landscape_dir.glob("*.csv")) if ".missing" not in p.suffixes]
+        grids = {p.stem: read_landscape(p) for p in tables}
         paths += landscape_figures(grids, out)
     return paths
 

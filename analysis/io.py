@@ -205,6 +205,33 @@ def read_incumbents(path: Path, directions: dict[str, str] | None = None) -> pd.
     return pd.DataFrame(rows)
 
 
+INCUMBENT_COLUMNS = (
+    "environment",
+    "algorithm",
+    "objective",
+    "hpo",
+    "rpo",
+    "optimisation_seed",
+    "step",
+    "incumbent_value",
+)
+
+
+def read_incumbent_table(path: Path) -> pd.DataFrame:
+    """Our campaign's tidy incumbent table (`incumbents.csv`): already in the objective's sign.
+
+    Raises:
+        InputTableError: naming the first missing column.
+    """
+    df = pd.read_csv(path)
+    missing = [c for c in INCUMBENT_COLUMNS if c not in df.columns]
+    if missing:
+        raise InputTableError(
+            f"{path}, column `{missing[0]}`: missing; expected {', '.join(INCUMBENT_COLUMNS)}"
+        )
+    return df
+
+
 def read_landscape(path: Path) -> pd.DataFrame:
     """A landscape grid, one row per (hyperparameter value, weight value, seed).
 

@@ -262,6 +262,7 @@ class Campaign:
         self.out = out
         self.cells = selected
         self.outcome = Outcome()
+        self.finished_sweeps: list[tuple[Cell, int, Path]] = []
 
     def sweep_dir(self, cell: Cell, seed: int) -> Path:
         """Where the optimisation run with `seed` of `cell` lives."""
@@ -323,6 +324,7 @@ class Campaign:
                     folder = self.sweep(cell, seed)
                     if folder is not None:
                         runs.append((seed, self.incumbent_overrides(folder)))
+                        self.finished_sweeps.append((cell, seed, folder))
             for opt_seed, incumbent in runs:
                 run = "baseline" if opt_seed is None else f"run_{opt_seed}"
                 group_dir = self.out / "evaluations" / cell.folder / run
@@ -427,6 +429,7 @@ class Campaign:
                 with concurrent.futures.ThreadPoolExecutor(max_workers=len(groups)) as pool:
                     list(pool.map(self.train_array, groups.values()))
         write_table(self.out / "evaluations.csv", trainings)
+        write_incumbents(self.out / "incumbents.csv", self.finished_sweeps)
         return self.outcome
 
 
@@ -469,6 +472,49 @@ def write_table(path: Path, trainings: Sequence[Training]) -> int:
             if record.get("status", "ok") == "ok":
                 writer.writerow(table_row(training, record))
                 rows += 1
+    write_atomic(path, buffer.getvalue())
+    return rows
+
+
+INCUMBENT_COLUMNS = (
+    "environment",
+    "algorithm",
+    "objective",
+    "hpo",
+    "rpo",
+    "optimisation_seed",
+    "step",
+    "incumbent_value",
+)
+"""The tidy incumbent table (one row per optimisation step; `analysis` draws the curves)."""
+
+
+def incumbent_curve(sweep_dir: Path) -> list[float]:
+    """The incumbent's value (task units) after each finished trial, from its first incumbent."""
+    n_trials = len((sweep_dir / "trials.jsonl").read_text().splitlines())
+    changes = [
+        json.loads(line) for line in (sweep_dir / "incumbent.jsonl").read_text().splitlines()
+    ]
+    curve: list[float] = []
+    for step in range(1, n_trials + 1):
+        current = [c for c in changes if c["n_trials"] <= step]
+        if current:
+            curve.append(float(current[-1]["value"]))
+    return curve
+
+
+def write_incumbents(path: Path, sweeps: Sequence[tuple[Cell, int, Path]]) -> int:
+    """Write every finished sweep's incumbent curve atomically; returns its row count."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(INCUMBENT_COLUMNS)
+    rows = 0
+    for cell, seed, folder in sweeps:
+        for step, value in enumerate(incumbent_curve(folder)):
+            writer.writerow(
+                (cell.env, cell.algo, cell.objective, cell.hpo, cell.rpo, seed, step, value)
+            )
+            rows += 1
     write_atomic(path, buffer.getvalue())
     return rows
 

@@ -8,10 +8,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+import pytest
 from helpers_tidy import tidy_rows
 
 from analysis.cli import main
+from analysis.io import read_incumbent_table
 from analysis.plots import cell_boxplot, incumbent_curves, landscape_heatmap
+from analysis.schema import InputTableError
 
 PERF_COLUMNS = (
     "environment,algorithm,objective,hpo,rpo,n_runs,n_evaluations,median,median_std,"
@@ -116,6 +119,44 @@ def test_figures_and_report_commands(tmp_path):
     )
     text = report.read_text()
     assert "## Task performance" in text and "![ppo_boxplots_runs](f/ppo_boxplots_runs.png)" in text
+
+
+def test_a_campaign_folder_draws_its_incumbents_and_landscapes(tmp_path):
+    _campaign_table(tmp_path)
+    curves = [
+        {
+            "environment": "lunar",
+            "algorithm": "ppo",
+            "objective": objective,
+            "hpo": "dehb",
+            "rpo": "dehb",
+            "optimisation_seed": seed,
+            "step": step,
+            "incumbent_value": 300.0 - 10 * step - seed,
+        }
+        for objective in ("single", "multi")
+        for seed in (1, 2, 3)
+        for step in range(5)
+    ]
+    pd.DataFrame(curves).to_csv(tmp_path / "incumbents.csv", index=False)
+    (tmp_path / "landscapes").mkdir()
+    grid = "gamma,distance,final_mean_return\n" + "".join(
+        f'{g},{w},"[{200 + g * 100 + w}, {210 + w}]"\n' for g in (1e-4, 1e-2) for w in (0.0, 5.0)
+    )
+    (tmp_path / "landscapes" / "gamma_distance.csv").write_text(grid)
+    # the landscape's list of missing trainings sits beside it and is not a grid
+    (tmp_path / "landscapes" / "gamma_distance.missing.csv").write_text("hp_value\n0.1\n")
+    assert main(["figures", "--input", str(tmp_path), "--out", str(tmp_path / "f")]) == 0
+    names = {p.name for p in (tmp_path / "f").iterdir()}
+    assert {"ppo_incumbent_performance.png", "landscape_gamma_distance.png"} <= names
+    assert not any("missing" in n for n in names)
+
+
+def test_an_incumbent_table_without_its_columns_is_refused(tmp_path):
+    path = tmp_path / "incumbents.csv"
+    pd.DataFrame({"environment": ["lunar"], "step": [0]}).to_csv(path, index=False)
+    with pytest.raises(InputTableError, match=r"incumbents.csv, column `algorithm`: missing"):
+        read_incumbent_table(path)
 
 
 def test_plot_functions_draw_the_expected_artists():

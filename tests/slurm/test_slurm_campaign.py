@@ -62,11 +62,11 @@ def test_a_miniature_campaign_runs_on_slurm_and_feeds_the_tables(slurm_env, tmp_
     assert len(table) == 6
     assert set(table[table["hpo"] == "dehb"]["optimisation_seed"]) == {1, 2}
     # the evaluation trainings were SLURM array tasks, the sweeps' trials SLURM jobs
-    arrays = sorted((out / "evaluations").glob("*/*/.submitit/*_*"))
+    arrays = sorted((out / "evaluations").glob("*/*/.submitit/[0-9]*_[0-9]*"))
     assert len(arrays) == 6, arrays
     array_ids = sorted({p.name.split("_")[0] for p in arrays})
     assert len(array_ids) == 3  # one array per optimisation run and one for the baseline
-    trials = sorted((out / "sweeps").glob("*/run_*/.submitit/*"))
+    trials = sorted((out / "sweeps").glob("*/run_*/.submitit/[0-9]*"))
     assert len(trials) == 4
     states = sacct_states(slurm_env, [*array_ids, *(p.name for p in trials)])
     assert set(states.values()) == {"COMPLETED"}, states
@@ -87,4 +87,4 @@ def test_a_miniature_campaign_runs_on_slurm_and_feeds_the_tables(slurm_env, tmp_
     )
     assert made.returncode == 0, made.stdout[-2000:] + made.stderr[-2000:]
     assert (tmp_path / "tables" / "task_performance.csv").is_file()
-    assert any((tmp_path / "figures").glob("*.png"))
+    assert (tmp_path / "figures" / "sac_incumbent_performance.png").is_file()  # incumbents.csv

@@ -10,7 +10,10 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
-from analysis.io import read_evaluations
+from analysis import io as analysis_io
+from analysis import schema
+from analysis.io import read_evaluations, read_incumbent_table
+from launchers import campaign
 from launchers.campaign import (
     CampaignError,
     cells,
@@ -18,6 +21,12 @@ from launchers.campaign import (
 )
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_campaigns_tables_have_the_columns_analysis_reads():
+    # the driver imports nothing from analysis (layering), so the two copies are checked here
+    assert set(campaign.COLUMNS) == set(schema.ALL_COLUMNS)
+    assert campaign.INCUMBENT_COLUMNS == analysis_io.INCUMBENT_COLUMNS
 
 
 def test_presets_load_and_the_paper_preset_is_the_whole_study():
@@ -90,6 +99,13 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
     config = json.loads(optimised["config_json"].iloc[0])
     assert config["algo"]["tau"] == pytest.approx(best["best_params"]["algo.tau"])
     assert config["budget_steps"] is None  # the full budget
+    # the sweep's incumbent curve: one value per trial from the first incumbent, never worse
+    curves = read_incumbent_table(out / "incumbents.csv")
+    trials = (sweep / "trials.jsonl").read_text().splitlines()
+    assert set(curves["optimisation_seed"]) == {1} and len(curves) == len(trials)
+    values = curves.sort_values("step")["incumbent_value"].to_numpy()
+    assert (values[1:] <= values[:-1]).all()  # LunarLander: landing time, minimised
+    assert values[-1] == pytest.approx(best["best_value"])
 
     # rerun: nothing is redone; lose one record: only that training reruns
     again = subprocess.run([*command, *TINY], cwd=ROOT, capture_output=True, text=True)
