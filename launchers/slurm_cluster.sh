@@ -177,7 +177,7 @@ node_idle() {
 }
 
 start() {
-  command -v slurmctld >/dev/null || install_packages
+  install_packages  # idempotent: installs only what is missing
   local running=0
   for daemon in "${DAEMONS[@]}"; do pid_alive "$daemon" && running=$((running + 1)); done
   if ((running == ${#DAEMONS[@]})); then

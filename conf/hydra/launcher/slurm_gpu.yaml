@@ -1,9 +1,12 @@
 # SLURM with one GPU per job, for Brax (JAX on CUDA: `make install EXTRAS=brax,robosuite,dev,cuda`).
-# Partition, account and the like are cluster facts: put them in conf/local/default.yaml
-# (git-ignored; see conf/local/example.yaml.txt), e.g. hydra.launcher.partition: gpu.
+# Partition, account and the like are cluster facts: conf/local/slurm_gpu.yaml (git-ignored;
+# see conf/local/example.yaml.txt), e.g. `partition: gpu`.
 # `hydra/launcher=slurm_gpu` also needs `hydra.sweeper.n_workers`: jobs in flight at once.
 defaults:
   - submitit_slurm
+  - _self_
+  # this cluster's facts (partition, account, qos, ...): conf/local/slurm_gpu.yaml, git-ignored
+  - optional /local@_here_: slurm_gpu
 
 submitit_folder: ${hydra.sweep.dir}/.submitit/%j
 timeout_min: ${hpo_rs.job_minutes:}  # start-up, compilation and training at the budget
