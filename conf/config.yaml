@@ -31,6 +31,9 @@ defaults:
 seed: 0  # training seed; evaluation reset seeds are derived from it
 budget_steps: null  # training env steps of this run (the sweeper's fidelity); null: the budget's max
 compilation_cache_dir: .cache/jax  # JAX's persistent compilation cache, shared by all jobs; null: off
+# A job whose output folder already holds a finished record of exactly this resolved config
+# returns it instead of training again (landscapes: rerun the same command to resume).
+reuse_records: false
 
 # What one training job asks a cluster for (hydra/launcher=slurm and slurm_gpu read it).
 # Time limit = start-up and compilation + safety_factor x (its steps / steps_per_s), for the

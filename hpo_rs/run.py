@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from pathlib import Path
@@ -15,7 +16,13 @@ from hpo_rs import resolvers
 from hpo_rs.algos.registry import make_trainer
 from hpo_rs.envs import env_adapter
 from hpo_rs.objectives import Objective
-from hpo_rs.records import RECORD_NAME, build_infeasible_record, build_record, write_record
+from hpo_rs.records import (
+    RECORD_NAME,
+    build_infeasible_record,
+    build_record,
+    to_jsonable,
+    write_record,
+)
 from hpo_rs.spec import InfeasibleConfig, RunSpec, build_run_spec
 
 log = logging.getLogger(__name__)
@@ -69,6 +76,11 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[
         InfeasibleConfig: before anything is trained, after writing an `infeasible` record.
     """
     start = time.perf_counter()
+    if config.get("reuse_records"):
+        done = _finished_record(output_dir / RECORD_NAME, config)
+        if done is not None:
+            log.info("reusing the finished record of this exact configuration in %s", output_dir)
+            return done
     try:
         spec = prepare(config)
     except InfeasibleConfig as err:
@@ -84,6 +96,19 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[
     )
     write_record(output_dir / RECORD_NAME, record)
     return record
+
+
+def _finished_record(path: Path, config: dict[str, Any]) -> dict[str, Any] | None:
+    """The record at `path` if it finished (`ok`) with exactly this resolved config."""
+    if not path.is_file():
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None  # written atomically, so only a foreign file can be torn: retrain
+    if record.get("status", "ok") != "ok" or record.get("config") != to_jsonable(config):
+        return None
+    return cast(dict[str, Any], record)
 
 
 def summary(record: dict[str, Any], path: Path) -> str:

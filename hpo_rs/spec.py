@@ -586,6 +586,7 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         "scaling",  # which reward scaling was asked for; checked against env.reward.scaling
         "job_resources",  # what a cluster job asks for (the SLURM profiles; not training)
         "landscape",  # a landscape grid's definition (the sweeper's and its callback's data)
+        "reuse_records",  # rerun: return a finished record of the same config (execution)
     }
     unknown = sorted(set(cfg) - known)
     _check(not unknown, f"unknown top-level key(s) {unknown}; allowed: {', '.join(sorted(known))}")

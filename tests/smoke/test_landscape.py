@@ -26,26 +26,21 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.mark.slow
 def test_a_miniature_landscape_writes_the_table_analysis_plots(tmp_path):
     sweep, table = tmp_path / "grid", tmp_path / "landscapes" / "gae_lambda_velocity.csv"
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "hpo_rs",
-            "experiment=landscape/gae_lambda_velocity",
-            "landscape.points=2",
-            "landscape.seeds=[0,1]",
-            "budget=smoke",
-            "budget.step_scale.ppo=0.002",
-            "hydra/launcher=basic",  # in-process: the 8 trainings share compiled programs
-            f"hydra.sweep.dir={sweep}",
-            f"landscape.table={table}",
-            "-m",
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
+    command = [
+        sys.executable,
+        "-m",
+        "hpo_rs",
+        "experiment=landscape/gae_lambda_velocity",
+        "landscape.points=2",
+        "landscape.seeds=[0,1]",
+        "budget=smoke",
+        "budget.step_scale.ppo=0.002",
+        "hydra/launcher=basic",  # in-process: the 8 trainings share compiled programs
+        f"hydra.sweep.dir={sweep}",
+        f"landscape.table={table}",
+        "-m",
+    ]
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
     rows = list(csv.reader(table.read_text().splitlines()))
     assert rows[0] == ["gae_lambda", "velocity", "final_mean_return"]
@@ -82,3 +77,12 @@ def test_a_miniature_landscape_writes_the_table_analysis_plots(tmp_path):
         ]
     ]
     assert len(read_landscape(table)) == 7
+
+    # the same command again resumes: 7 records reused as they are, the lost one retrained
+    before = {p: p.stat().st_mtime_ns for p in sweep.glob("*/run_record.json")}
+    again = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert (again.stdout + again.stderr).count("reusing the finished record") == 7
+    assert all(p.stat().st_mtime_ns == t for p, t in before.items())
+    assert (sweep / "3" / "run_record.json").is_file()
+    assert len(read_landscape(table)) == 8 and not table.with_suffix(".missing.csv").exists()

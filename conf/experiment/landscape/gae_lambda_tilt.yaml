@@ -12,7 +12,10 @@ defaults:
 landscape:
   hyperparameter: gae_lambda
   weight: tilt
+reuse_records: true  # rerun the same command to resume: finished points are not retrained
 hydra:
+  sweep:  # fixed, so a rerun finds its records
+    dir: multirun/landscape/${landscape.hyperparameter}_${landscape.weight}
   sweeper:
     params:
       algo.gae_lambda: ${hpo_rs.landscape_axis:gae_lambda}

@@ -12,7 +12,10 @@ defaults:
 landscape:
   hyperparameter: learning_rate
   weight: distance
+reuse_records: true  # rerun the same command to resume: finished points are not retrained
 hydra:
+  sweep:  # fixed, so a rerun finds its records
+    dir: multirun/landscape/${landscape.hyperparameter}_${landscape.weight}
   sweeper:
     params:
       algo.learning_rate: ${hpo_rs.landscape_axis:learning_rate}

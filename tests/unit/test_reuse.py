@@ -1,0 +1,24 @@
+"""`reuse_records`: only a finished record of exactly the same resolved config is reused."""
+
+from __future__ import annotations
+
+import json
+
+from hpo_rs.run import _finished_record
+
+
+def test_only_a_finished_record_of_the_same_config_is_reused(tmp_path):
+    config = {"seed": 3, "algo": {"learning_rate": 3e-4, "net_arch": (64, 64)}}
+    path = tmp_path / "run_record.json"
+    assert _finished_record(path, config) is None  # nothing there
+    record = {
+        "status": "ok",
+        "config": {"seed": 3, "algo": {"learning_rate": 3e-4, "net_arch": [64, 64]}},
+    }
+    path.write_text(json.dumps(record))
+    assert _finished_record(path, config) == record  # tuples are lists in JSON
+    assert _finished_record(path, {**config, "seed": 4}) is None
+    path.write_text(json.dumps({**record, "status": "infeasible"}))
+    assert _finished_record(path, config) is None
+    path.write_text('{"status": "ok", "conf')
+    assert _finished_record(path, config) is None
