@@ -85,7 +85,7 @@ bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/brax_adapter.py
 	$(PY) tests/benchmarks/dehb_compare.py
 
-bench-paper-best: install  ## LunarLander PPO: the paper's best configuration vs the baseline, 3 seeds each, full budget (~25 min)
+bench-paper-best: install  ## LunarLander PPO: the paper's best configuration vs the baseline, 3 seeds each, full budget (~1 h)
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/paper_best.py $(BENCH_ARGS)
 
 clean:  ## Remove caches and run outputs (keeps .venv)
