@@ -1,9 +1,10 @@
-# A miniature of the study (`make campaign-smoke`): LunarLander SAC, single objective, the
+# A miniature of the study (`make campaign-smoke`): LunarLander PPO, single objective, the
 # baseline and the combined search, 2 optimisation runs x 2 evaluation seeds, smoke budget
-# (each sweep one DEHB bracket of 13 trials; about 15 minutes on 2 CPU cores).
+# (90k steps; each sweep one DEHB bracket of 13 trials). PPO rather than SAC: SBX SAC is
+# update-bound on a CPU (one smoke sweep 8.5 min, the whole campaign about 25 min on 2 cores).
 name: smoke
 environments: [lunarlander]
-algorithms: [sac]
+algorithms: [ppo]
 objectives: [single]
 experiments: [base/base, dehb/dehb]
 optimisation_seeds: [1, 2]

@@ -21,6 +21,7 @@ pytestmark = [pytest.mark.slurm, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[2]
 
 TINY_ON_SLURM = [
+    "algorithms=[sac]",
     "experiments=[base/base,dehb/base]",
     "optimisation_seeds=[1,2]",
     "evaluation_seeds=[11,12]",

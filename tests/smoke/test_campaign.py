@@ -69,6 +69,7 @@ def test_bad_presets_are_refused_with_the_key(overrides, message):
 # over hyperparameters (2 trials at the full, tiny budget), 1 optimisation run, 2 evaluation
 # seeds. Every number is scaled down so the whole campaign takes a minute or two.
 TINY = [
+    "algorithms=[sac]",
     "experiments=[base/base,dehb/base]",
     "optimisation_seeds=[1]",
     "evaluation_seeds=[11,12]",
