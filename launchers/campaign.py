@@ -30,7 +30,7 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -460,20 +460,31 @@ def table_row(training: Training, record: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _write_csv(path: Path, columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> int:
+    """Write a CSV table atomically (the sweeper's write_atomic); returns its row count."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(columns)
+    count = 0
+    for row in rows:
+        writer.writerow(row)
+        count += 1
+    write_atomic(path, buffer.getvalue())
+    return count
+
+
 def write_table(path: Path, trainings: Sequence[Training]) -> int:
     """Write the tidy table of every finished training atomically; returns its row count."""
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=COLUMNS)
-    writer.writeheader()
-    rows = 0
-    for training in trainings:
-        if training.record.is_file():
-            record = json.loads(training.record.read_text())
-            if record.get("status", "ok") == "ok":
-                writer.writerow(table_row(training, record))
-                rows += 1
-    write_atomic(path, buffer.getvalue())
-    return rows
+
+    def rows() -> Iterator[list[Any]]:
+        for training in trainings:
+            if training.record.is_file():
+                record = json.loads(training.record.read_text())
+                if record.get("status", "ok") == "ok":
+                    row = table_row(training, record)
+                    yield [row[c] for c in COLUMNS]
+
+    return _write_csv(path, COLUMNS, rows())
 
 
 INCUMBENT_COLUMNS = (
@@ -496,27 +507,26 @@ def incumbent_curve(sweep_dir: Path) -> list[float]:
         json.loads(line) for line in (sweep_dir / "incumbent.jsonl").read_text().splitlines()
     ]
     curve: list[float] = []
+    current: float | None = None
+    pending = iter(changes)  # in the order the sweeper found them: n_trials increases
+    change = next(pending, None)
     for step in range(1, n_trials + 1):
-        current = [c for c in changes if c["n_trials"] <= step]
-        if current:
-            curve.append(float(current[-1]["value"]))
+        while change is not None and change["n_trials"] <= step:
+            current = float(change["value"])
+            change = next(pending, None)
+        if current is not None:
+            curve.append(current)
     return curve
 
 
 def write_incumbents(path: Path, sweeps: Sequence[tuple[Cell, int, Path]]) -> int:
     """Write every finished sweep's incumbent curve atomically; returns its row count."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer)
-    writer.writerow(INCUMBENT_COLUMNS)
-    rows = 0
-    for cell, seed, folder in sweeps:
-        for step, value in enumerate(incumbent_curve(folder)):
-            writer.writerow(
-                (cell.env, cell.algo, cell.objective, cell.hpo, cell.rpo, seed, step, value)
-            )
-            rows += 1
-    write_atomic(path, buffer.getvalue())
-    return rows
+    rows = (
+        (cell.env, cell.algo, cell.objective, cell.hpo, cell.rpo, seed, step, value)
+        for cell, seed, folder in sweeps
+        for step, value in enumerate(incumbent_curve(folder))
+    )
+    return _write_csv(path, INCUMBENT_COLUMNS, rows)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -45,13 +45,10 @@ def _outside_the_drivers_job() -> Iterator[None]:
     from submitit.helpers import clean_env
 
     cluster_conf = os.environ.get("SLURM_CONF")
-    with clean_env():
+    with clean_env():  # on exit it restores every variable it hid, SLURM_CONF included
         if cluster_conf is not None:
             os.environ["SLURM_CONF"] = cluster_conf
-        try:
-            yield
-        finally:
-            os.environ.pop("SLURM_CONF", None)  # clean_env restores the original on exit
+        yield
 
 
 class SubmititBackend:
