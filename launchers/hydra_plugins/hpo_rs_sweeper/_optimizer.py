@@ -1,17 +1,36 @@
 """Our DEHB core (and random search) behind ask/tell.
 
-DEHB (Awad et al., 2021): differential evolution inside Hyperband brackets. Each rung keeps
-a population. Until a rung's population is full, a bracket's first rung samples at random
-and its later rungs promote the best configurations of the rung below (successive halving).
-Once it is full, every new trial is a DE (rand1_bin) mutant competing with one population
-member (its target) and replacing it when at least as good; the mutation parents are the
-best of the next lower rung's population (the rung's own at the lowest budget), topped up
-from all rungs' populations when fewer than three, as the reference implementation does.
-Fitness is minimised.
+DEHB (Awad, Mallik, Hutter, IJCAI 2021): differential evolution inside Hyperband brackets.
+Each rung (fidelity) keeps a population. Selection follows the reference implementation
+(`dehb` 0.0.5 / 0.1.2, `DEHB._acquire_config`):
+- a bracket's first rung evolves from its own fidelity's population; a higher rung of a
+  bracket from the best members of the next lower fidelity's population, as many as the rung
+  has configurations (the ones successive halving would promote);
+- the target (the population slot the new trial competes for, taken in turn) is not one of
+  its own parents; a parent pool of fewer than three is filled with fresh random vectors;
+- rand1 mutation, binomial crossover (one component forced from the mutant only when none
+  crossed), then each component outside [0, 1] resampled uniformly (boundary fix "random");
+- the trial replaces its target when at least as good (fitness is minimised).
+
+Differences from the reference, each measured by `make bench-dehb` (README, Performance):
+- Until a rung's population is full, a bracket's first rung samples uniformly and its higher
+  rungs promote the best of the rung below (successive halving). The reference starts every
+  population as random vectors of fitness inf and evolves against them; a mutant of random
+  vectors crossed with a random vector is itself a random vector, so both begin with random
+  search, and ours never spends a training on a vector that only fills a slot.
+- A filler parent is a fresh random vector; the reference fills with mutants of the global
+  population (close to existing members), which collapsed the three-member full-budget
+  population in a fifth of the runs on the misleading-fidelity problems.
+- No wasted trainings: a (configuration, budget) pair that was asked before (finished,
+  failed or in flight) is never asked again. A duplicate mutant is redrawn up to
+  `MAX_REDRAWS` times (origin `mutation_redrawn`), then replaced by fresh random vectors
+  (origin `random_fallback`); a promotion candidate already run at the higher budget is
+  skipped for the next best. Only a finite space with no unasked configuration left gives a
+  duplicate (origin `exhausted`). The reference re-evaluates such pairs.
 
 Every random choice is drawn from one seeded generator inside `ask`, and `tell` draws
 nothing, so replaying the same sequence of asks and tells rebuilds the exact state (resume).
-Trials are keyed by id; nothing is matched by configuration.
+Trials are keyed by id; configurations are compared only to avoid duplicates.
 """
 
 from __future__ import annotations
@@ -73,6 +92,15 @@ def derive_seed(values: dict[str, Any], sweep_seed: int) -> int:
     return int.from_bytes(digest[:8], "little") % 2**32
 
 
+MAX_REDRAWS = 10  # mutant redraws, then fresh random vectors, before a duplicate is accepted
+MIN_PARENTS = 3  # rand1 needs three distinct parents
+
+
+def config_key(config: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
+    """A hashable identity of a typed configuration (what a training actually receives)."""
+    return tuple(sorted(config.items()))
+
+
 @dataclass
 class _Bracket:
     index: int
@@ -80,7 +108,8 @@ class _Bracket:
     rungs: tuple[int, ...]
     sizes: tuple[int, ...]
     asked: list[list[int]] = field(default_factory=list)  # trial ids per bracket rung
-    promoted: list[list[tuple[float, ...]]] = field(default_factory=list)
+    # promotion candidates per bracket rung, best first; taken from the front as asked
+    candidates: list[list[tuple[float, ...]] | None] = field(default_factory=list)
 
 
 class DEHB:
@@ -116,6 +145,7 @@ class DEHB:
         self.brackets: list[_Bracket] = []
         self.trials: dict[int, Trial] = {}
         self.fitness: dict[int, float] = {}
+        self._asked: set[tuple[int, tuple[tuple[str, Any], ...]]] = set()  # (rung, config)
 
     # ---- public API ------------------------------------------------------------------------
 
@@ -134,7 +164,7 @@ class DEHB:
             self.schedule.bracket_rungs(s),
             self.schedule.bracket_sizes(s),
             asked=[[] for _ in range(s + 1)],
-            promoted=[[] for _ in range(s + 1)],
+            candidates=[None] * (s + 1),
         )
         self.brackets.append(bracket)
         return self._ask_in(bracket)
@@ -165,7 +195,7 @@ class DEHB:
         ) == len(self.trials)
 
     def incumbent(self, any_fidelity: bool = False) -> tuple[Trial, float] | None:
-        """Best trial at the maximum fidelity (or, as a diagnostic, at any fidelity)."""
+        """Best trial at the maximum fidelity, or at any fidelity (the study's rule)."""
         told = [
             (self.trials[t], f)
             for t, f in self.fitness.items()
@@ -201,10 +231,6 @@ class DEHB:
         k = self._ready_rung(bracket)
         if k is None:
             return None
-        if k > 0 and not bracket.promoted[k]:
-            bracket.promoted[k] = self._promote(
-                bracket, k
-            )  # promotions wait for the whole rung below
         return self._new_trial(bracket, k, bracket.rungs[k])
 
     def _rung_complete(self, bracket: _Bracket, k: int) -> bool:
@@ -212,41 +238,53 @@ class DEHB:
             t in self.fitness for t in bracket.asked[k]
         )
 
-    def _promote(self, bracket: _Bracket, k: int) -> list[tuple[float, ...]]:
-        """The best of the rung below, for promotion to rung k of the bracket.
+    def _is_new(self, rung: int, vector: npt.NDArray[np.float64]) -> bool:
+        return (rung, config_key(vector_to_config(self.space, vector))) not in self._asked
 
-        Configurations the higher rung's population already holds go last (diversity, as in
-        the reference implementation).
+    def _promotion(self, bracket: _Bracket, k: int, rung: int) -> npt.NDArray[np.float64] | None:
+        """The best configuration of the rung below not yet asked at this rung's budget.
+
+        Successive halving: the candidates, ranked once the whole rung below has finished,
+        are taken best first; one another bracket already ran at this budget is skipped for
+        the next best (the reference skips those in the higher rung's population).
         """
-        below = [
-            self.trials[t].vector
-            for t in sorted(bracket.asked[k - 1], key=lambda t: (self.fitness[t], t))
-        ]
-        present = {v for v, _ in self.population[bracket.rungs[k]]}
-        ordered = [v for v in below if v not in present] + [v for v in below if v in present]
-        return ordered[: bracket.sizes[k]]
+        if bracket.candidates[k] is None:
+            bracket.candidates[k] = [
+                self.trials[t].vector
+                for t in sorted(bracket.asked[k - 1], key=lambda t: (self.fitness[t], t))
+            ]
+        queue = bracket.candidates[k]
+        assert queue is not None
+        while queue:
+            vector = np.asarray(queue.pop(0))
+            if self._is_new(rung, vector):
+                return vector
+        return None
 
     def _new_trial(self, bracket: _Bracket, k: int, rung: int) -> Trial:
-        position = len(bracket.asked[k])
         pop = self.population[rung]
         target: int | None = None
+        vector: npt.NDArray[np.float64] | None = None
         if len(pop) < self.capacity[rung]:
             if k == 0:
-                vector, origin = self.rng.random(self.dim), "random"
+                vector, origin = self._fresh_random(rung, "random")
             else:
-                vector, origin = np.asarray(bracket.promoted[k][position]), "promotion"
+                vector, origin = self._promotion(bracket, k, rung), "promotion"
+                if vector is None:
+                    vector, origin = self._fresh_random(rung, "random_fallback")
         else:
             target = self._next_slot[rung]
             self._next_slot[rung] = (target + 1) % len(pop)
-            parents = self._parents(rung, bracket.sizes[k])
-            vector, origin = self._mutate_and_cross(np.asarray(pop[target][0]), parents), "mutation"
+            vector, origin = self._evolve(bracket, k, rung, np.asarray(pop[target][0]))
+        config = vector_to_config(self.space, vector)
+        self._asked.add((rung, config_key(config)))
         trial = Trial(
             trial_id=len(self.trials),
             bracket=bracket.index,
             rung=rung,
             budget=self.schedule.budgets[rung],
             vector=tuple(float(x) for x in vector),
-            config=vector_to_config(self.space, vector),
+            config=config,
             origin=origin,
             target=target,
         )
@@ -254,39 +292,64 @@ class DEHB:
         bracket.asked[k].append(trial.trial_id)
         return trial
 
-    def _parents(self, rung: int, n: int) -> list[tuple[float, ...]]:
-        """Mutation parents: the best `n` of the next lower rung's population.
+    def _fresh_random(self, rung: int, origin: str) -> tuple[npt.NDArray[np.float64], str]:
+        """A uniform vector whose configuration is new at this rung (`exhausted` if none is)."""
+        for _ in range(MAX_REDRAWS):
+            vector = self.rng.random(self.dim)
+            if self._is_new(rung, vector):
+                return vector, origin
+        return vector, "exhausted"
 
-        At the lowest budget the rung's own population; topped up from the global population
-        (every rung) when fewer than three, as DEHB's reference implementation keeps diversity.
+    def _evolve(
+        self, bracket: _Bracket, k: int, rung: int, target: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], str]:
+        """A DE trial vector for `target`, redrawn while its configuration was asked before."""
+        parents = self._parents(bracket, k, rung, target)
+        for attempt in range(MAX_REDRAWS):
+            vector = self._mutate_and_cross(target, parents)
+            if self._is_new(rung, vector):
+                return vector, "mutation" if attempt == 0 else "mutation_redrawn"
+        return self._fresh_random(rung, "random_fallback")
+
+    def _parents(
+        self, bracket: _Bracket, k: int, rung: int, target: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]:
+        """The mutation parent pool (reference: `DEHB._acquire_config`, `_sample_population`).
+
+        The best `n` of the own fidelity's population for a bracket's first rung, of the next
+        lower fidelity's for its higher rungs (n: the rung's size); fewer than three are
+        filled with fresh random vectors (one more than needed, as the reference); the target
+        itself is removed once.
         """
-        source = self.population[rung - 1] if rung > 0 else self.population[rung]
-        parents = [v for v, _ in sorted(source, key=lambda vf: vf[1])[:n]]
-        if len(parents) < 3:
-            pool = [v for population in self.population for v, _ in population]
-            picks = self.rng.choice(len(pool), min(len(pool), 4 - len(parents)), replace=False)
-            parents += [pool[i] for i in picks]
-        return parents
+        source = self.population[rung] if k == 0 else self.population[bracket.rungs[k - 1]]
+        best = [v for v, _ in sorted(source, key=lambda vf: vf[1])[: bracket.sizes[k]]]
+        pool = np.asarray(best, dtype=float).reshape(-1, self.dim)
+        if len(pool) < MIN_PARENTS:
+            pool = np.concatenate([pool, self.rng.random((MIN_PARENTS - len(pool) + 1, self.dim))])
+        same = np.flatnonzero(np.all(pool == target, axis=1))
+        if len(same) and len(pool) > 1:
+            pool = np.delete(pool, same[0], axis=0)
+        if len(pool) < MIN_PARENTS:
+            pool = np.concatenate([pool, self.rng.random((MIN_PARENTS - len(pool), self.dim))])
+        return pool
 
     def _mutate_and_cross(
-        self, target: npt.NDArray[np.float64], parents: list[tuple[float, ...]]
+        self, target: npt.NDArray[np.float64], parents: npt.NDArray[np.float64]
     ) -> npt.NDArray[np.float64]:
-        pool = np.asarray(parents, dtype=float)
-        if len(pool) >= 3:
-            a, b, c = pool[self.rng.choice(len(pool), 3, replace=False)]
-        else:  # too few parents: fill with random vectors (DEHB does the same)
-            extra = self.rng.random((3 - len(pool), self.dim))
-            a, b, c = np.concatenate([pool.reshape(-1, self.dim), extra])[:3]
+        """rand1 mutation, binomial crossover, random boundary fix (the reference's order)."""
+        a, b, c = parents[self.rng.choice(len(parents), 3, replace=False)]
         mutant = a + self.mutation_factor * (b - c)
-        outside = (mutant < 0) | (mutant > 1)
-        mutant[outside] = self.rng.random(int(outside.sum()))  # DEHB's boundary fix: resample
         cross = self.rng.random(self.dim) < self.crossover_prob
-        cross[self.rng.integers(self.dim)] = True  # at least one component from the mutant
-        return np.where(cross, mutant, target)
+        if not cross.any():
+            cross[self.rng.integers(self.dim)] = True
+        trial = np.where(cross, mutant, target)
+        outside = (trial < 0) | (trial > 1)
+        trial[outside] = self.rng.random(int(outside.sum()))
+        return trial
 
 
 class RandomSearch:
-    """Uniform random configurations at the full budget, with the same interface as DEHB."""
+    """Uniform random configurations at the full budget (none asked twice), DEHB's interface."""
 
     def __init__(
         self, space: ConfigurationSpace, schedule: Schedule, seed: int, *, max_trials: int | None
@@ -298,6 +361,7 @@ class RandomSearch:
         self.max_trials = max_trials
         self.trials: dict[int, Trial] = {}
         self.fitness: dict[int, float] = {}
+        self._asked: set[tuple[tuple[str, Any], ...]] = set()
 
     def next_budget(self) -> int | None:
         """The budget of the next `ask` (None once `max_trials` were asked)."""
@@ -309,15 +373,22 @@ class RandomSearch:
         """A fresh random configuration at the maximum budget (None once `max_trials` asked)."""
         if self.max_trials is not None and len(self.trials) >= self.max_trials:
             return None
-        vector = self.rng.random(self.dim)
+        origin = "exhausted"  # a finite space with every configuration asked
+        for _ in range(MAX_REDRAWS):
+            vector = self.rng.random(self.dim)
+            config = vector_to_config(self.space, vector)
+            if config_key(config) not in self._asked:
+                origin = "random"
+                break
+        self._asked.add(config_key(config))
         trial = Trial(
             len(self.trials),
             bracket=len(self.trials),
             rung=self.schedule.s_max,
             budget=self.schedule.budgets[-1],
             vector=tuple(float(x) for x in vector),
-            config=vector_to_config(self.space, vector),
-            origin="random",
+            config=config,
+            origin=origin,
         )
         self.trials[trial.trial_id] = trial
         return trial
