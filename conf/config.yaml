@@ -18,7 +18,9 @@ defaults:
   - optional hparams_variant@algo: ${env}_${algo}_${baseline}
   - objective: single
   - budget: paper
-  - search: none
+  # A sweep (-m) searches what `search` names; the paper's method by default. A single
+  # training ignores it (the sweeper passes the searched values as overrides).
+  - search: combined
   - search_space/hpo@search_space.hpo: ${algo}
   - evaluation: default
   # The sweeper and what it needs from the task: DEHB (conf/sweeper_inputs/hpo_rs.yaml; also

@@ -1,67 +1,233 @@
-"""`make bench` (DEHB quality): our DEHB core against the `dehb` package (0.1.2).
+"""`make bench-dehb`: our DEHB against the reference `dehb` 0.1.2 and random search.
 
-Multi-fidelity Branin (Kandasamy et al. 2017, BOCA), fidelity z = budget / max budget, three
-rungs max/9, max/3, max, 30 brackets, mutation 0.2, crossover 0.5, >= 10 seeds each. The
-regret of a run is the true (z = 1) Branin value of its final incumbent minus the optimum
-0.397887. `dehb` runs in an isolated virtual environment this script creates (it pins
-numpy<2 and drags dask, distributed and pyarrow), under `.cache/dehb-venv`.
+Every method is scored by one rule: the configuration with the best observed value among its
+full-budget evaluations, regret = its noise-free full-budget value minus the optimum. The
+problems (`mf_problems.py`) cover smooth low-dimensional, 6- and 8-dimensional, noisy, mixed
+and misleading-fidelity cases. The paper's settings: eta 3, rungs max/9, max/3, max (9, 27,
+81), mutation 0.2, crossover 0.5, rand1_bin; 30 and 50 brackets (its SAC and PPO runs); both
+DEHBs sequential ask/tell; random search gets the same total budget in full-budget trials.
+
+`dehb` runs in an isolated virtual environment this script creates under `.cache/dehb-venv`
+(it pins numpy < 2 and drags dask, distributed and pyarrow) and imports the same problem file.
+
+Pass criteria, per problem and bracket count (the exit status is 1 if any fails):
+  P(ours beats dehb) >= 0.5 or Mann-Whitney p > 0.05; ours' worst regret <= dehb's worst;
+  ours' duplicate rate <= dehb's. The asynchronous run (8 workers, lognormal job durations,
+  through the sweep loop with a simulated clock) must have a median regret within 10 % of the
+  sequential one (or within 0.01 absolute, for medians near zero).
 """
 
 from __future__ import annotations
 
 import argparse
-import inspect
+import heapq
 import json
 import math
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
+from hydra_plugins.hpo_rs_sweeper._impl import Outcome, SweepLoop
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, config_key
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
+from scipy.stats import mannwhitneyu
 
-ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "plugin"))
+from helpers_backend import make_settings  # noqa: E402
+from mf_problems import PROBLEMS, Problem  # noqa: E402
+
+ROOT = HERE.parents[1]
 VENV = ROOT / ".cache" / "dehb-venv"
 MAX_BUDGET = 81
-OPTIMUM = 0.397887
+COLLAPSE = 0.01  # population diversity (mean per-dimension std in [0, 1]) below this: collapsed
+
+Run = dict[str, Any]  # history: [(cumulative cost, budget, observed, true)], dup_rate, diversity
 
 
-def branin_mf(x1: float, x2: float, z: float) -> float:
-    """Multi-fidelity Branin; z = 1 is the true function (minimum 0.397887)."""
-    b = 5.1 / (4 * math.pi**2) - 0.01 * (1 - z)
-    c = 5 / math.pi - 0.1 * (1 - z)
-    t = 1 / (8 * math.pi) + 0.05 * (1 - z)
-    return (x2 - b * x1**2 + c * x1 - 6) ** 2 + 10 * (1 - t) * math.cos(x1) + 10
+def _grammar(param: tuple[str, str, tuple[Any, ...]]) -> str:
+    _, kind, args = param
+    if kind == "float":
+        return f"interval({float(args[0])}, {float(args[1])})"
+    if kind == "logfloat":
+        return f"tag(log, interval({float(args[0])}, {float(args[1])}))"
+    if kind == "int":
+        return f"int(interval({int(args[0])}, {int(args[1])}))"
+    return "choice(" + ", ".join(str(a) for a in args) + ")"
 
 
-# the dehb side runs in its own interpreter, with the very same function
-DEHB_SIDE = (
-    "import math\n"
-    + inspect.getsource(branin_mf).replace("x1: float, x2: float, z: float) -> float", "x1, x2, z)")
-    + """
-import json, sys
+def _space(problem: Problem, seed: int) -> Any:
+    return to_configspace({p[0]: _grammar(p) for p in problem.params}, seed=seed)
+
+
+def _schedule() -> Schedule:
+    return make_schedule(MAX_BUDGET, None, 3, 1)
+
+
+def _diversity(vectors: list[tuple[float, ...]]) -> float:
+    return float(np.mean(np.std(np.asarray(vectors), axis=0))) if len(vectors) > 1 else 0.0
+
+
+def _record(problem: Problem, trials: list[tuple[dict[str, Any], int, float]]) -> Run:
+    """A run's history from its (config, budget, observed) in evaluation order."""
+    cost, seen, dups, history = 0.0, set(), 0, []
+    for config, budget, observed in trials:
+        key = (budget, config_key(config))
+        dups += key in seen
+        seen.add(key)
+        cost += budget
+        history.append((cost, budget, observed, problem.true(config)))
+    return {"history": history, "dup_rate": dups / max(1, len(trials))}
+
+
+def run_ours(name: str, seed: int, brackets: int) -> Run:
+    problem = PROBLEMS[name]
+    opt = DEHB(_space(problem, seed), _schedule(), seed, max_brackets=brackets)
+    noise = np.random.default_rng([seed, 1234])
+    trials = []
+    while not opt.is_finished():
+        trial = opt.ask()
+        assert trial is not None
+        observed = problem.observe(trial.config, trial.budget / MAX_BUDGET, noise)
+        opt.tell(trial.trial_id, observed)
+        trials.append((trial.config, trial.budget, observed))
+    run = _record(problem, trials)
+    run["diversity"] = _diversity([v for v, _ in opt.population[-1]])
+    return run
+
+
+def run_random(name: str, seed: int, n_trials: int) -> Run:
+    problem = PROBLEMS[name]
+    opt = RandomSearch(_space(problem, seed), _schedule(), seed, max_trials=n_trials)
+    noise = np.random.default_rng([seed, 1234])
+    trials = []
+    while (trial := opt.ask()) is not None:
+        observed = problem.observe(trial.config, 1.0, noise)
+        opt.tell(trial.trial_id, observed)
+        trials.append((trial.config, trial.budget, observed))
+    return _record(problem, trials)
+
+
+class SimulatedClusterBackend:
+    """The sweep loop's asynchronous backend protocol on a simulated clock.
+
+    A job's duration is its budget times seeded lognormal noise (sigma 0.5, stragglers as in a
+    real rung); `poll` returns the job that finishes first and advances the clock.
+    """
+
+    async_ = True
+
+    def __init__(self, problem: Problem, seed: int) -> None:
+        self.problem = problem
+        self.names = {p[0]: p for p in problem.params}
+        self.rng = np.random.default_rng([seed, 99])
+        self.noise = np.random.default_rng([seed, 1234])
+        self.now = 0.0
+        self.queue: list[tuple[float, int, list[str]]] = []
+
+    def _config(self, overrides: list[str]) -> tuple[dict[str, Any], int]:
+        config: dict[str, Any] = {}
+        budget = 0
+        for item in overrides:
+            key, value = item.split("=", 1)
+            if key == "budget":
+                budget = int(value)
+            elif key in self.names:
+                kind = self.names[key][1]
+                config[key] = (
+                    int(value) if kind == "int" else value if kind == "cat" else float(value)
+                )
+        return config, budget
+
+    def submit(self, overrides: list[str], job_num: int) -> str:
+        _, budget = self._config(overrides)
+        duration = budget * float(self.rng.lognormal(0.0, 0.5))
+        heapq.heappush(self.queue, (self.now + duration, job_num, overrides))
+        return f"j{job_num}"
+
+    def poll(self) -> list[tuple[str, Outcome]]:
+        if not self.queue:
+            return []
+        self.now, job_num, overrides = heapq.heappop(self.queue)
+        config, budget = self._config(overrides)
+        value = self.problem.observe(config, budget / MAX_BUDGET, self.noise)
+        return [(f"j{job_num}", Outcome(True, (value,)))]
+
+    def cancel(self, job_id: str) -> None:
+        raise AssertionError("the benchmark sets no limit that cancels")
+
+    def attach(self, job_id: str) -> bool:
+        return False
+
+    def run_batch(self, batch: Any) -> Any:
+        raise NotImplementedError
+
+
+def run_async(name: str, seed: int, brackets: int, workers: int = 8) -> Run:
+    problem = PROBLEMS[name]
+    opt = DEHB(_space(problem, seed), _schedule(), seed, max_brackets=brackets)
+    backend = SimulatedClusterBackend(problem, seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        loop = SweepLoop(
+            opt,
+            backend,  # type: ignore[arg-type]
+            make_settings(seeds=(0,), n_workers=workers, max_failure_rate=1.0),
+            Path(tmp),
+            _schedule(),
+            lambda overrides: None,
+        )
+        loop.run()
+    ordered = sorted(opt.trials.values(), key=lambda t: t.trial_id)
+    trials = [(t.config, t.budget, opt.fitness[t.trial_id]) for t in ordered]
+    return _record(problem, trials)
+
+
+DEHB_SIDE = """
+import importlib.util, json, sys, tempfile
+import numpy as np
 import ConfigSpace as CS
 from dehb import DEHB
-seeds, brackets, max_budget = json.loads(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+spec = importlib.util.spec_from_file_location("mf_problems", sys.argv[1])
+mf = importlib.util.module_from_spec(spec); sys.modules["mf_problems"] = mf; spec.loader.exec_module(mf)
+name, seeds, n_evals = sys.argv[2], json.loads(sys.argv[3]), int(sys.argv[4])
+problem = mf.PROBLEMS[name]
+def hp(p):
+    n, kind, args = p
+    if kind == "float": return CS.Float(n, (float(args[0]), float(args[1])))
+    if kind == "logfloat": return CS.Float(n, (float(args[0]), float(args[1])), log=True)
+    if kind == "int": return CS.Integer(n, (int(args[0]), int(args[1])))
+    return CS.Categorical(n, list(args))
+def plain(v):
+    return v.item() if isinstance(v, np.generic) else v
 out = []
 for seed in seeds:
     cs = CS.ConfigurationSpace(seed=seed)
-    cs.add([CS.Float("x1", (-5.0, 10.0)), CS.Float("x2", (0.0, 15.0))])
-    cost = [0.0]
-    def f(config, fidelity, **kwargs):
-        cost[0] += fidelity
-        return {"fitness": branin_mf(config["x1"], config["x2"], fidelity / max_budget), "cost": fidelity}
-    opt = DEHB(f=f, cs=cs, min_fidelity=max_budget / 9, max_fidelity=max_budget, eta=3, n_workers=1,
-               mutation_factor=0.2, crossover_prob=0.5, seed=seed, output_path=sys.argv[4], log_level="ERROR")
-    opt.run(brackets=brackets)
-    inc = opt.vector_to_configspace(opt.inc_config)
-    out.append({"seed": seed, "true": branin_mf(inc["x1"], inc["x2"], 1.0), "fbe": cost[0] / max_budget})
+    cs.add([hp(p) for p in problem.params])
+    noise = np.random.default_rng([seed, 1234])
+    with tempfile.TemporaryDirectory() as tmp:
+        opt = DEHB(cs=cs, f=None, min_fidelity=9, max_fidelity=81, eta=3, n_workers=1,
+                   mutation_factor=0.2, crossover_prob=0.5, strategy="rand1_bin", seed=seed,
+                   output_path=tmp, log_level="ERROR", save_freq=None)
+        trials = []
+        for _ in range(n_evals):
+            job = opt.ask()
+            config = {k: plain(v) for k, v in dict(job["config"]).items()}
+            budget = int(round(job["fidelity"]))
+            observed = float(problem.observe(config, budget / 81, noise))
+            opt.tell(job, {"fitness": observed, "cost": budget})
+            trials.append((config, budget, observed))
+        top = max(opt.de)
+        pop = np.asarray(opt.de[top].population, dtype=float)
+        diversity = float(np.mean(np.std(pop, axis=0))) if len(pop) > 1 else 0.0
+    out.append({"trials": trials, "diversity": diversity})
 print(json.dumps(out))
 """
-)
 
 
 def ensure_dehb_venv() -> Path:
@@ -72,61 +238,174 @@ def ensure_dehb_venv() -> Path:
     return python
 
 
-def ours(seeds: list[int], brackets: int) -> list[dict[str, float]]:
-    schedule = make_schedule(MAX_BUDGET, None, 3, 1)
-    out = []
-    for seed in seeds:
-        space = to_configspace(
-            {"x1": "interval(-5.0, 10.0)", "x2": "interval(0.0, 15.0)"}, seed=seed
-        )
-        opt = DEHB(
-            space, schedule, seed, mutation_factor=0.2, crossover_prob=0.5, max_brackets=brackets
-        )
-        cost = 0.0
-        while not opt.is_finished():
-            trial = opt.ask()
-            assert trial is not None
-            cost += trial.budget
-            c = trial.config
-            opt.tell(trial.trial_id, branin_mf(c["x1"], c["x2"], trial.budget / MAX_BUDGET))
-        inc = opt.incumbent()[0].config
-        out.append(
-            {"seed": seed, "true": branin_mf(inc["x1"], inc["x2"], 1.0), "fbe": cost / MAX_BUDGET}
-        )
-    return out
-
-
-def _summary(name: str, runs: list[dict[str, float]]) -> str:
-    regret = np.array([r["true"] - OPTIMUM for r in runs])
-    fbe = np.mean([r["fbe"] for r in runs])
-    return (
-        f"{name}: final regret mean {regret.mean():.4f}, std {regret.std():.4f}, median "
-        f"{np.median(regret):.4f}, worst {regret.max():.4f} ({len(runs)} seeds, {fbe:.1f} full budgets)"
-    )
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seeds", type=int, default=20)
-    parser.add_argument("--brackets", type=int, default=30)
-    args = parser.parse_args()
-    seeds = list(range(args.seeds))
-    python = ensure_dehb_venv()
+def run_dehb(python: Path, name: str, seeds: list[int], n_evals: int) -> list[Run]:
     with tempfile.TemporaryDirectory() as tmp:
         script = Path(tmp) / "dehb_side.py"
         script.write_text(DEHB_SIDE)
         result = subprocess.run(
-            [str(python), str(script), json.dumps(seeds), str(args.brackets), str(MAX_BUDGET), tmp],
+            [
+                str(python),
+                str(script),
+                str(HERE / "mf_problems.py"),
+                name,
+                json.dumps(seeds),
+                str(n_evals),
+            ],
             check=True,
             capture_output=True,
             text=True,
         )
-    theirs = json.loads(result.stdout.strip().splitlines()[-1])
-    print(
-        "(c) multi-fidelity Branin, 30 brackets: "
-        + _summary("hpo-rs DEHB", ours(seeds, args.brackets))
+    runs = []
+    for raw in json.loads(result.stdout.strip().splitlines()[-1]):
+        run = _record(PROBLEMS[name], [(c, b, o) for c, b, o in raw["trials"]])
+        run["diversity"] = raw["diversity"]
+        runs.append(run)
+    return runs
+
+
+def _regret_at(run: Run, optimum: float, cost_limit: float) -> float:
+    """The scoring rule at a point of the budget: best observed full-budget trial so far."""
+    full = [
+        (obs, true)
+        for cost, b, obs, true in run["history"]
+        if b == MAX_BUDGET and cost <= cost_limit + 1e-9
+    ]
+    if not full:
+        return math.inf
+    return min(full, key=lambda ot: ot[0])[1] - optimum
+
+
+def _n_evals(brackets: int) -> int:
+    schedule = _schedule()
+    return sum(sum(schedule.bracket_sizes(schedule.bracket_s(i))) for i in range(brackets))
+
+
+def _total_cost(brackets: int) -> float:
+    return _schedule().total_full_budget_equivalents(brackets) * MAX_BUDGET
+
+
+def _task(args: tuple[str, str, int, int]) -> tuple[str, str, int, list[Run]]:
+    method, name, brackets, n_seeds = args
+    if method == "ours":
+        return method, name, brackets, [run_ours(name, s, brackets) for s in range(n_seeds)]
+    if method == "async":
+        return method, name, brackets, [run_async(name, s, brackets) for s in range(n_seeds)]
+    n_rs = int(_total_cost(brackets) // MAX_BUDGET)
+    return method, name, brackets, [run_random(name, s, n_rs) for s in range(n_seeds)]
+
+
+def _dehb_task(args: tuple[str, int, int]) -> tuple[str, str, int, list[Run]]:
+    name, brackets, n_seeds = args
+    return (
+        "dehb",
+        name,
+        brackets,
+        run_dehb(VENV / "bin" / "python", name, list(range(n_seeds)), _n_evals(brackets)),
     )
-    print("    " + _summary("dehb 0.1.2 ", theirs))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--seeds", type=int, default=100)
+    parser.add_argument("--brackets", type=int, nargs="+", default=[30, 50])
+    parser.add_argument("--problems", nargs="+", default=list(PROBLEMS), choices=list(PROBLEMS))
+    parser.add_argument("--async-seeds", type=int, default=None, help="default: --seeds")
+    parser.add_argument("--jobs", type=int, default=2, help="processes")
+    args = parser.parse_args()
+    ensure_dehb_venv()
+    async_seeds = args.async_seeds or args.seeds
+    tasks: list[Any] = []
+    for name in args.problems:
+        for brackets in args.brackets:
+            tasks += [("ours", name, brackets, args.seeds), ("random", name, brackets, args.seeds)]
+        tasks.append(("async", name, min(args.brackets), async_seeds))
+    results: dict[tuple[str, str, int], list[Run]] = {}
+    with ProcessPoolExecutor(args.jobs) as pool:
+        dehb_futures = [
+            pool.submit(_dehb_task, (n, b, args.seeds))
+            for n in args.problems
+            for b in args.brackets
+        ]
+        for method, name, brackets, runs in pool.map(_task, tasks):
+            results[(method, name, brackets)] = runs
+        for future in dehb_futures:
+            method, name, brackets, runs = future.result()
+            results[(method, name, brackets)] = runs
+
+    print(__doc__.split("\n\n")[0])
+    print(
+        f"{args.seeds} seeds; regret: median / mean / p90 / worst; anytime median at 25/50/100 % of the budget"
+    )
+    failures = []
+    for brackets in args.brackets:
+        total = _total_cost(brackets)
+        print(f"\n== {brackets} brackets ({total / MAX_BUDGET:.0f} full-budget equivalents) ==")
+        for name in args.problems:
+            problem = PROBLEMS[name]
+            finals = {}
+            print(f"{name} ({problem.kind})")
+            for method in ("ours", "dehb", "random"):
+                runs = results[(method, name, brackets)]
+                final = np.array([_regret_at(r, problem.optimum, math.inf) for r in runs])
+                finals[method] = final
+                anytime = [
+                    np.median([_regret_at(r, problem.optimum, f * total) for r in runs])
+                    for f in (0.25, 0.5, 1.0)
+                ]
+                collapse = (
+                    f", collapsed {100 * np.mean([r['diversity'] < COLLAPSE for r in runs]):.0f} %"
+                    if "diversity" in runs[0]
+                    else ""
+                )
+                dup = 100 * np.mean([r["dup_rate"] for r in runs])
+                print(
+                    f"  {method:7s} {np.median(final):8.4f} / {final.mean():8.4f} / {np.quantile(final, 0.9):8.4f} / "
+                    f"{final.max():8.4f}   anytime {anytime[0]:.4f} {anytime[1]:.4f} {anytime[2]:.4f}   "
+                    f"duplicates {dup:.2f} %{collapse}"
+                )
+            ours, theirs = finals["ours"], finals["dehb"]
+            u, p = mannwhitneyu(ours, theirs, alternative="two-sided")
+            p_beats = 1 - u / (len(ours) * len(theirs))  # U counts ours > theirs (worse) pairs
+            dup_ours = np.mean([r["dup_rate"] for r in results[("ours", name, brackets)]])
+            dup_theirs = np.mean([r["dup_rate"] for r in results[("dehb", name, brackets)]])
+            checks = {
+                "P(ours beats dehb) >= 0.5 or p > 0.05": p_beats >= 0.5 or p > 0.05,
+                "worst <= dehb's worst": ours.max() <= theirs.max() + 1e-12,
+                "duplicates <= dehb's": dup_ours <= dup_theirs + 1e-12,
+            }
+            verdict = (
+                "PASS"
+                if all(checks.values())
+                else "FAIL " + "; ".join(k for k, v in checks.items() if not v)
+            )
+            print(f"  P(ours beats dehb) {p_beats:.2f}, Mann-Whitney p {p:.3g}: {verdict}")
+            if not all(checks.values()):
+                failures.append(f"{name} @ {brackets}")
+    brackets = min(args.brackets)
+    print(
+        f"\n== asynchronous: 8 workers, lognormal durations, {brackets} brackets, {async_seeds} seeds =="
+    )
+    for name in args.problems:
+        problem = PROBLEMS[name]
+        sequential = np.median(
+            [
+                _regret_at(r, problem.optimum, math.inf)
+                for r in results[("ours", name, brackets)][:async_seeds]
+            ]
+        )
+        parallel = np.median(
+            [_regret_at(r, problem.optimum, math.inf) for r in results[("async", name, brackets)]]
+        )
+        ok = parallel <= 1.1 * sequential or parallel - sequential <= 0.01
+        print(
+            f"  {name:18s} sequential {sequential:.4f}  async {parallel:.4f}: {'PASS' if ok else 'FAIL'}"
+        )
+        if not ok:
+            failures.append(f"{name} async")
+    print("\nbench-dehb: " + ("PASS" if not failures else "FAIL: " + ", ".join(failures)))
+    sys.exit(1 if failures else 0)
 
 
 if __name__ == "__main__":

@@ -61,6 +61,28 @@ def test_a_sweep_completes_with_correct_accounting(tmp_path):
     assert incumbents[-1]["cumulative_cost"] <= sum(t["cost"] for t in trials)
 
 
+def _any_fidelity_wins(p, job):
+    # the low budgets look best, so the two incumbent rules pick different trials
+    return Outcome(True, values=(_value(p) - 100.0 / p["budget"],))
+
+
+@pytest.mark.parametrize("rule", ["full_budget", "any_fidelity"])
+def test_the_incumbent_rule_picks_the_incumbent_and_both_are_written(tmp_path, rule):
+    loop, _ = _loop(tmp_path, _any_fidelity_wins, incumbent=rule)
+    loop.run()
+    trials = _trials(tmp_path)
+    best_full = min((t for t in trials if t["budget"] == 90), key=lambda t: t["value"])
+    best_any = min(trials, key=lambda t: t["value"])
+    assert best_any["budget"] < 90  # the two rules differ on this task
+    results = OmegaConf.load(tmp_path / "optimization_results.yaml")
+    expected = best_full if rule == "full_budget" else best_any
+    assert results.incumbent_rule == rule
+    assert (results.trial_id, results.best_value) == (expected["trial_id"], expected["value"])
+    assert results.full_budget_best.trial_id == best_full["trial_id"]
+    assert results.any_fidelity_best.trial_id == best_any["trial_id"]
+    assert results.any_fidelity_best.budget == best_any["budget"]
+
+
 @pytest.mark.parametrize("position", list(range(0, 13)))
 def test_a_permanent_failure_anywhere_in_a_bracket_never_hangs(tmp_path, position):
     # Jobs 2*position and 2*position+1 are the two seeds of the position-th trial asked; every

@@ -159,6 +159,10 @@ def test_permanent_failures_abort_past_the_rate_with_the_basic_launcher(tmp_path
             "`nope`: no such key in the composed config",
         ),
         ("hydra.sweeper.params.x='choice()'", "`x`"),
+        (
+            "hydra.sweeper.incumbent=best",
+            "`hydra.sweeper.incumbent` is 'best'; allowed: full_budget, any_fidelity",
+        ),
     ],
 )
 def test_invalid_spaces_fail_before_any_job(tmp_path, override, message):

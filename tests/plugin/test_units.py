@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import itertools
 import random
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +14,9 @@ from hydra_plugins.hpo_rs_sweeper._fidelity import FidelityError, make_schedule
 from hydra_plugins.hpo_rs_sweeper._impl import draw_random_weights, format_value
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, derive_seed
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from mf_problems import PROBLEMS  # the benchmark's problems (no project imports)
 
 # ---- search spaces ---------------------------------------------------------------------------
 
@@ -146,15 +151,113 @@ def test_same_seed_same_trials_and_budget_accounting():
     assert any_fitness <= fitness
 
 
-def test_dehb_beats_random_sampling_on_branin():
-    schedule = make_schedule(900, None, 3, 1)
-    finals = []
-    for seed in range(5):
-        opt = DEHB(_space(), schedule, seed, max_brackets=30)
-        _run(opt, _branin)
-        finals.append(opt.incumbent()[1])
-    # optimum 0.398 + 30/900; random search with 80 full-budget samples reaches about 1-2
-    assert np.median(finals) < 2.0
+def _regret(opt, problem) -> float:
+    """The benchmark's rule: the best observed full-budget trial, its noise-free regret."""
+    return problem.true(opt.incumbent()[0].config) - problem.optimum
+
+
+def test_dehb_beats_random_search_at_the_same_budget_on_hartmann6():
+    """Ten seeds, 30 brackets (80 full budgets) against 80 random full-budget trials.
+
+    Measured: DEHB median regret 0.47, random search 1.39, and a DEHB whose mutation returns a
+    uniform vector (no evolution) 1.59, so the margin separates search from sampling.
+    """
+    problem = PROBLEMS["hartmann6"]
+    space = {p[0]: "interval(0.0, 1.0)" for p in problem.params}
+    schedule = make_schedule(81, None, 3, 1)
+    dehb, rs = [], []
+    for seed in range(10):
+        for opt, out in (
+            (DEHB(to_configspace(space, seed=seed), schedule, seed, max_brackets=30), dehb),
+            (RandomSearch(to_configspace(space, seed=seed), schedule, seed, max_trials=80), rs),
+        ):
+            _run(opt, lambda c, b: problem.value(c, b / 81))
+            out.append(_regret(opt, problem))
+    assert np.median(dehb) < 0.6 * np.median(rs)
+
+
+def _opt_with(rng_seed=0, dim=3, **kwargs):
+    space = to_configspace({f"x{i}": "interval(0.0, 1.0)" for i in range(dim)}, seed=0)
+    opt = DEHB(space, make_schedule(81, None, 3, 1), rng_seed, **kwargs)
+    return opt
+
+
+def test_de_step_is_rand1_with_binomial_crossover():
+    parents = np.array([[0.5, 0.5, 0.5], [0.9, 0.1, 0.6], [0.4, 0.3, 0.2]])
+    target = np.array([0.05, 0.95, 0.15])
+    mutants = [a + 0.2 * (b - c) for a, b, c in itertools.permutations(parents, 3)]
+    opt = _opt_with(crossover_prob=1.0)  # every component from the mutant
+    for _ in range(20):
+        out = opt._mutate_and_cross(target, parents)
+        assert any(np.allclose(out, m) for m in mutants)
+    opt = _opt_with(crossover_prob=0.0)  # exactly one component forced from the mutant
+    for _ in range(20):
+        out = opt._mutate_and_cross(target, parents)
+        changed = np.flatnonzero(~np.isclose(out, target))
+        assert len(changed) == 1
+        assert any(np.isclose(out[changed[0]], m[changed[0]]) for m in mutants)
+
+
+def test_de_step_resamples_components_outside_the_unit_cube():
+    parents = np.array([[0.99, 0.99], [1.0, 1.0], [0.0, 0.0]])  # mutant 1.19 everywhere
+    opt = _opt_with(dim=2, crossover_prob=1.0)
+    outs = np.array([opt._mutate_and_cross(np.zeros(2), parents) for _ in range(200)])
+    assert ((outs >= 0) & (outs <= 1)).all()
+    assert outs.std() > 0.2  # uniform resamples, not clipping to the bound
+
+
+def _filled(opt, brackets):
+    """Run `brackets` brackets on a smooth function, so every population is full."""
+    opt.max_brackets = brackets
+    _run(opt, lambda c, b: sum((v - 0.3) ** 2 for v in c.values()) + 1 / b)
+    return opt
+
+
+def test_a_brackets_first_rung_evolves_from_its_own_fidelity():
+    opt = _filled(_opt_with(), 6)
+    for bracket in opt.brackets:  # s = 2, 1, 0: the first rungs are 0, 1, 2
+        rung = bracket.rungs[0]
+        target = np.asarray(opt.population[rung][0][0])
+        parents = opt._parents(bracket, 0, rung, target)
+        own = {v for v, _ in opt.population[rung]}
+        others = {v for r, pop in enumerate(opt.population) if r != rung for v, _ in pop} - own
+        pool = [tuple(p) for p in parents]
+        assert tuple(target) not in pool  # never the target itself
+        assert not set(pool) & others  # never another fidelity's members ...
+        n_own = min(bracket.sizes[0], len(own)) - 1  # ... but the own best, less the target
+        assert sum(p in own for p in pool) == n_own and len(pool) == max(n_own, 3)
+
+
+def test_a_higher_rung_evolves_from_the_best_of_the_rung_below():
+    opt = _filled(_opt_with(), 6)
+    bracket = opt.brackets[3]  # s = 2: sizes 9, 3, 1
+    target = np.full(3, 0.123)  # a member of no population
+    parents = opt._parents(bracket, 1, 1, target)
+    best_below = [v for v, _ in sorted(opt.population[0], key=lambda vf: vf[1])[:3]]
+    assert [tuple(p) for p in parents] == best_below
+    # a pool of one (the top rung, size 1) is filled with fresh random vectors to four
+    parents = opt._parents(bracket, 2, 2, target)
+    below = {v for v, _ in opt.population[1]}
+    assert len(parents) == 4 and sum(tuple(p) in below for p in parents) == 1
+
+
+def test_no_configuration_is_asked_twice_at_one_budget():
+    """Exact (configuration, budget) pairs are never repeated, promotions included."""
+    opt = DEHB(_space(), make_schedule(900, None, 3, 1), 0, max_brackets=30)
+    _run(opt, _branin)
+    pairs = [(t.budget, tuple(sorted(t.config.items()))) for t in opt.trials.values()]
+    assert len(pairs) == len(set(pairs))
+
+
+def test_a_duplicate_mutant_is_redrawn_and_says_so():
+    space = to_configspace({"a": "choice(1, 2, 3, 4, 5, 6, 7, 8)", "b": "choice(x, y, z)"}, seed=0)
+    opt = DEHB(space, make_schedule(27, None, 3, 1), 0, max_brackets=4)  # 18 asks at rung 0
+    _run(opt, lambda c, b: float(c["a"]) + (c["b"] == "y") + 1 / b)
+    rung0 = [t for t in opt.trials.values() if t.rung == 0]
+    assert len({tuple(sorted(t.config.items())) for t in rung0}) == len(rung0) == 18
+    origins = {t.origin for t in opt.trials.values()}
+    assert "mutation_redrawn" in origins or "random_fallback" in origins
+    assert "exhausted" not in origins  # 24 configurations: room for every ask
 
 
 def test_discrete_space_with_duplicates_runs_many_brackets():

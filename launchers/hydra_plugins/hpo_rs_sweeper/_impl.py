@@ -206,6 +206,7 @@ class Settings:
     random_weights: dict[str, Any]
     max_batch_size: int | None
     planned_env_steps: int | None = None  # the whole sweep's cost when known (for the ETA)
+    incumbent: str = "full_budget"  # or any_fidelity: where the incumbent is taken
 
     @property
     def sign(self) -> float:
@@ -653,7 +654,7 @@ class SweepLoop:
             "overrides": state.overrides,
         }
         self.finished.append(record)
-        best = self.opt.incumbent()
+        best = self.best()
         if best is not None and (
             not self.incumbents or self.incumbents[-1]["trial_id"] != best[0].trial_id
         ):
@@ -730,7 +731,7 @@ class SweepLoop:
     def _progress(self) -> None:
         n_failed = sum(r["status"] == "failed" for r in self.finished)
         spent = sum(r["cost"] for r in self.finished)
-        best = self.opt.incumbent()
+        best = self.best()
         elapsed = time.time() - self.start
         eta = ""
         totals = [t for t in (self.s.max_env_steps, self.s.planned_env_steps) if t]
@@ -771,28 +772,38 @@ class SweepLoop:
         )
         self._write_results()
 
+    def best(self) -> tuple[Trial, float] | None:
+        """The incumbent under the configured rule (`hydra.sweeper.incumbent`)."""
+        return self.opt.incumbent(any_fidelity=self.s.incumbent == "any_fidelity")
+
     def _write_results(self) -> None:
-        best = self.opt.incumbent()
+        best = self.best()
         if best is None:
             return
         trial, fitness = best
         record = next(r for r in self.finished if r["trial_id"] == trial.trial_id)
-        any_fid = self.opt.incumbent(any_fidelity=True)
+
+        def summary(rule_best: tuple[Trial, float] | None) -> dict[str, Any] | None:
+            if rule_best is None:
+                return None
+            return {
+                "trial_id": rule_best[0].trial_id,
+                "budget": rule_best[0].budget,
+                "value": self.s.sign * rule_best[1],
+                "params": dict(rule_best[0].config),
+            }
+
         results = {
             "name": "dehb" if isinstance(self.opt, DEHB) else "random",
+            "incumbent_rule": self.s.incumbent,
             "best_params": dict(trial.config),
             "best_value": self.s.sign * fitness,
             "direction": self.s.direction,
             "trial_id": trial.trial_id,
             "budget": trial.budget,
             "overrides": record["overrides"],
-            "any_fidelity_best": None
-            if any_fid is None
-            else {
-                "trial_id": any_fid[0].trial_id,
-                "budget": any_fid[0].budget,
-                "value": self.s.sign * any_fid[1],
-            },
+            "full_budget_best": summary(self.opt.incumbent()),
+            "any_fidelity_best": summary(self.opt.incumbent(any_fidelity=True)),
         }
         write_atomic(
             self.sweep_dir / "optimization_results.yaml",
@@ -832,6 +843,10 @@ def settings_from(conf: DictConfig, n_seeds_default: Sequence[int]) -> Settings:
             ) from err
     if not 0.0 <= float(conf.failure.max_failure_rate) <= 1.0:
         raise ValueError("`hydra.sweeper.failure.max_failure_rate` must be in [0, 1]")
+    if conf.incumbent not in ("full_budget", "any_fidelity"):
+        raise ValueError(
+            f"`hydra.sweeper.incumbent` is {conf.incumbent!r}; allowed: full_budget, any_fidelity"
+        )
     n_workers = int(conf.n_workers) if conf.n_workers is not None else (os.cpu_count() or 1)
     if n_workers < 1:
         raise ValueError(f"`hydra.sweeper.n_workers` ({n_workers}) must be >= 1")
@@ -855,4 +870,5 @@ def settings_from(conf: DictConfig, n_seeds_default: Sequence[int]) -> Settings:
         sweep_seed=int(conf.seed),
         random_weights=OmegaConf.to_container(conf.random_weights, resolve=True),  # type: ignore[arg-type]
         max_batch_size=conf.max_batch_size,
+        incumbent=str(conf.incumbent),
     )

@@ -215,9 +215,9 @@ def run_sweep(
     if conf.resume and Journal(events).read():
         loop.replay()
     loop.run()
-    best = optimizer.incumbent()
+    best = loop.best()
     if best is None:
-        log.info("sweep finished without a full-budget result; files in %s", sweep_dir)
+        log.info("sweep finished without a result under its incumbent rule; files in %s", sweep_dir)
     else:
         log.info(
             "sweep finished: %d trials; incumbent %.6g (%s) at %d steps: %s; files in %s",

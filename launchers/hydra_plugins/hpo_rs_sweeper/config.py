@@ -82,6 +82,8 @@ class SweeperConf:
     poll_interval_s: float = 0.2
     resume: bool = False
     dry_run: bool = False  # write and print the fidelity schedule, launch nothing
+    # the incumbent: the best trial at the full budget, or at any fidelity (the study's rule)
+    incumbent: str = "full_budget"
     random_weights: dict[str, Any] = field(
         default_factory=dict
     )  # drawn per configuration (DEHB/RS)
