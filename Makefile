@@ -17,7 +17,7 @@ TABLES ?= tables
 FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-fast lint type format bench bench-paper-best tables figures report clean results campaign campaign-smoke
+.PHONY: help install demo test test-fast lint type format bench bench-dehb bench-paper-best tables figures report clean results campaign campaign-smoke
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
@@ -83,7 +83,10 @@ bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/sweeper.py
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/wipe.py
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/brax_adapter.py
-	$(PY) tests/benchmarks/dehb_compare.py
+	$(MAKE) bench-dehb
+
+bench-dehb: install  ## DEHB quality: ours vs dehb 0.1.2 vs random search, 8 problems, 100 seeds (~6 min; exits 1 on a failed criterion)
+	$(PY) tests/benchmarks/dehb_compare.py $(BENCH_DEHB_ARGS)
 
 bench-paper-best: install  ## LunarLander PPO: the paper's best configuration vs the baseline, 3 seeds each, full budget (~1 h)
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/paper_best.py $(BENCH_ARGS)

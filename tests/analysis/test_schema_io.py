@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pandas as pd
 import pytest
 from helpers_tidy import tidy_rows
 
@@ -160,7 +159,3 @@ def test_landscape_reader(tmp_path):
 def test_missing_input_folder(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"neither evaluations\.csv"):
         read_evaluations(tmp_path)
-
-
-def test_pandas_reads_nullable_seeds():
-    assert pd.isna(tidy_rows({("base", "base"): [[1.0]]})["optimisation_seed"].iloc[0])

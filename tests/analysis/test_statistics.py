@@ -10,6 +10,7 @@ from helpers_tidy import tidy_rows
 from analysis.aggregate import summarise_cells, with_baselines_per_objective
 from analysis.schema import Source, validate
 from analysis.stats import (
+    _fit,
     interquartile_mean,
     mixed_effects_test,
     probability_of_improvement,
@@ -123,7 +124,19 @@ def test_outliers_beyond_two_sd_are_removed(rng):
     b = rng.normal(0, 1, 30)
     b[0] = 25.0
     result = mixed_effects_test(a, b, ["g"] * 30, ["h"] * 30)
-    assert result.n_outliers >= 1
+    assert result.n_outliers == 1
+    # the refit excludes it: the same z-normalised frame fitted without b[0] gives the
+    # reported p-value, fitted with it does not
+    values = np.concatenate([a, b])
+    frame = pd.DataFrame(
+        {
+            "value": (values - values.mean()) / values.std(),
+            "experiment": ["a"] * 30 + ["b"] * 30,
+            "group": ["g"] * 30 + ["h"] * 30,
+        }
+    )
+    assert result.p_value == pytest.approx(_fit(frame.drop(index=30))[0], rel=1e-6)
+    assert result.p_value != pytest.approx(_fit(frame)[0], rel=1e-2)
 
 
 def test_identical_constant_cells_are_not_different():

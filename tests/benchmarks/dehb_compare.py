@@ -313,6 +313,7 @@ def main() -> None:
     parser.add_argument("--problems", nargs="+", default=list(PROBLEMS), choices=list(PROBLEMS))
     parser.add_argument("--async-seeds", type=int, default=None, help="default: --seeds")
     parser.add_argument("--jobs", type=int, default=2, help="processes")
+    parser.add_argument("--json", type=Path, help="also write every run's final regret here")
     args = parser.parse_args()
     ensure_dehb_venv()
     async_seeds = args.async_seeds or args.seeds
@@ -334,6 +335,15 @@ def main() -> None:
             method, name, brackets, runs = future.result()
             results[(method, name, brackets)] = runs
 
+    if args.json:
+        args.json.write_text(
+            json.dumps(
+                {
+                    f"{m}|{n}|{b}": [_regret_at(r, PROBLEMS[n].optimum, math.inf) for r in runs]
+                    for (m, n, b), runs in results.items()
+                }
+            )
+        )
     print(__doc__.split("\n\n")[0])
     print(
         f"{args.seeds} seeds; regret: median / mean / p90 / worst; anytime median at 25/50/100 % of the budget"

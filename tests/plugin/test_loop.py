@@ -8,11 +8,12 @@ jobs finish, and these tests need it. The real backends run in test_sweeps.py.
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 from helpers_backend import FunctionBackend, make_settings
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome, SweepLoop
+from hydra_plugins.hpo_rs_sweeper._impl import Outcome, SweepLoop, outcome_from_return
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from omegaconf import OmegaConf
@@ -103,8 +104,18 @@ def test_a_permanent_failure_anywhere_in_a_bracket_never_hangs(tmp_path, positio
     failed = [t for t in trials if t["status"] == "failed"]
     assert len(failed) >= 1 and all(t["retries"] >= 1 for t in failed)
     assert all(t["errors"] for t in failed)
-    worst_before = [t["value"] for t in trials if t["status"] == "ok"]
-    assert all(t["value"] is None or t["value"] <= max(worst_before) for t in failed)
+    assert_failures_told_the_worst_seen(trials)
+
+
+def assert_failures_told_the_worst_seen(trials, sign=1.0):
+    """Replayed in tell order: each failure's value is the worst ok value told before it."""
+    worst = None
+    for t in trials:
+        if t["status"] == "ok":
+            worst = t["value"] if worst is None else (max if sign > 0 else min)(worst, t["value"])
+        else:
+            assert t["value"] == worst
+            assert t["fitness"] == (math.inf if worst is None else sign * worst)
 
 
 def test_a_transient_failure_is_retried_and_succeeds(tmp_path):
@@ -149,8 +160,7 @@ def test_infeasible_configurations_are_recorded_once_and_never_abort(tmp_path):
     assert len(trials) == 13 and infeasible
     assert all(t["retries"] == 0 and "x > 0" in t["errors"][0] for t in infeasible)
     assert len(backend.submitted) == 2 * 13  # nothing resubmitted
-    worst = max(t["value"] for t in trials if t["status"] == "ok" and t["rung"] == 0)
-    assert all(t["value"] is None or t["value"] <= worst for t in infeasible)
+    assert_failures_told_the_worst_seen(trials)
 
 
 @pytest.mark.parametrize("order_seed", [0, 1, 2])
@@ -165,10 +175,28 @@ def test_env_step_limit_never_overshoots_with_several_workers(tmp_path, order_se
     assert sum(int(o[-2].split("=")[1]) for o, _ in backend.submitted) == spent  # budget per job
 
 
-def test_trial_limit_with_cancel(tmp_path):
-    loop, _ = _loop(tmp_path, brackets=None, max_trials=7, on_exhaustion="cancel")
+def _events(tmp_path):
+    return [json.loads(x) for x in (tmp_path / "sweeper_events.jsonl").read_text().splitlines()]
+
+
+def test_trial_limit_with_cancel_cancels_in_flight_work(tmp_path):
+    loop, backend = _loop(tmp_path, brackets=None, max_trials=7, on_exhaustion="cancel")
     loop.run()
-    assert len(_trials(tmp_path)) <= 7
+    cancels = [e for e in _events(tmp_path) if e["type"] == "cancel"]
+    assert backend.cancelled and cancels  # in-flight jobs were cancelled, and journaled
+    assert len(_trials(tmp_path)) == 7 - len(cancels) < 7
+    asks = [e for e in _events(tmp_path) if e["type"] == "ask"]
+    assert len(asks) == 7  # nothing asked after the limit
+
+
+def test_resume_after_a_cancel_leaves_the_cancelled_trials_out(tmp_path):
+    first, _ = _loop(tmp_path, brackets=None, max_trials=7, on_exhaustion="cancel")
+    first.run()
+    resumed, backend = _loop(tmp_path, brackets=None, max_trials=7, on_exhaustion="cancel")
+    resumed.replay()
+    assert not resumed.pending  # cancelled trials are not resubmitted
+    resumed.run()
+    assert backend.submitted == [] and resumed.finished == first.finished
 
 
 def test_maximisation_is_negated_only_inside(tmp_path):
@@ -186,16 +214,85 @@ def test_maximisation_is_negated_only_inside(tmp_path):
     assert best.direction == "maximize"
 
 
-def test_nan_and_inf_results_are_failures(tmp_path):
-    def fn(p, job):
-        if job in (0, 1):
-            return Outcome(False, error="the task returned a non-finite value: nan")
-        return ok(p, job)
+def _job_return(value=None, error=None):
+    from hydra.core.utils import JobReturn, JobStatus
+
+    job = JobReturn()
+    job.status = JobStatus.FAILED if error is not None else JobStatus.COMPLETED
+    job._return_value = error if error is not None else value
+    return job
+
+
+class _Infeasible(ValueError):
+    retryable = False
+
+
+@pytest.mark.parametrize(
+    ("value", "n_values", "message"),
+    [
+        (float("nan"), 1, "non-finite"),
+        (float("inf"), 1, "non-finite"),
+        ([1.0, float("-inf")], 2, "non-finite"),
+        ([1.0], 2, "expected 2 value(s)"),
+        ("abc", 1, "non-number"),
+        ([None], 1, "non-number"),
+    ],
+)
+def test_a_bad_task_return_becomes_a_retryable_failure(value, n_values, message):
+    outcome = outcome_from_return(_job_return(value), n_values)
+    assert not outcome.ok and message in outcome.error and outcome.retryable
+
+
+def test_task_returns_and_exceptions_become_outcomes():
+    assert outcome_from_return(_job_return([1.5, 2]), 2) == Outcome(True, (1.5, 2.0))
+    assert outcome_from_return(_job_return(3), 1).values == (3.0,)
+    failed = outcome_from_return(_job_return(error=RuntimeError("boom")), 1)
+    assert (failed.ok, failed.error, failed.retryable) == (False, "RuntimeError: boom", True)
+    infeasible = outcome_from_return(_job_return(error=_Infeasible("never runs")), 1)
+    assert not infeasible.ok and not infeasible.retryable
+
+
+def test_nan_results_through_hydra_are_failed_trials(tmp_path):
+    values = {}
+
+    def fn(p, job):  # jobs 0 and 1 (the first trial's two seeds) return NaN through Hydra
+        value = float("nan") if job in (0, 1) else _value(p)
+        values[job] = value
+        return outcome_from_return(_job_return(value), 1)
 
     loop, _ = _loop(tmp_path, fn, brackets=1, max_retries=0, max_failure_rate=1.0)
     loop.run()
-    failed = [t for t in _trials(tmp_path) if t["status"] == "failed"]
-    assert failed and "non-finite" in failed[0]["errors"][0]
+    trials = _trials(tmp_path)
+    failed = [t for t in trials if t["status"] == "failed"]
+    assert [t["trial_id"] for t in failed] == [0] and "non-finite" in failed[0]["errors"][0]
+    assert_failures_told_the_worst_seen(trials)
+
+
+def test_random_weights_are_the_same_for_every_job_of_one_configuration(tmp_path):
+    """combined_rs: weights drawn per configuration, identical across its seeds and rungs."""
+    spec = {"w.a": [0.0, 1.0], "w.b": [2.0, 5.0]}
+    loop, backend = _loop(tmp_path, brackets=3, random_weights=spec)
+    loop.run()
+    weights_by_config: dict[tuple, set] = {}
+    for overrides, _ in backend.submitted:
+        items = dict(o.split("=", 1) for o in overrides)
+        config = (items["x"], items["y"])
+        weights_by_config.setdefault(config, set()).add((items["w.a"], items["w.b"]))
+    assert any(len(o) > 2 for o, _ in backend.submitted)
+    assert all(len(w) == 1 for w in weights_by_config.values())  # one draw per configuration
+    promoted = [c for c, t in _configs_by_rungs(tmp_path).items() if len(t) > 1]
+    assert promoted and all(c in weights_by_config for c in promoted)
+    draws = [next(iter(w)) for w in weights_by_config.values()]
+    assert len(set(draws)) == len(draws)  # different configurations, different weights
+    assert all(0 <= float(a) <= 1 and 2 <= float(b) <= 5 for a, b in draws)
+
+
+def _configs_by_rungs(tmp_path):
+    out: dict[tuple, set] = {}
+    for t in _trials(tmp_path):
+        key = tuple(repr(t["config"][k]) for k in ("x", "y"))
+        out.setdefault(key, set()).add(t["rung"])
+    return out
 
 
 def test_replay_rebuilds_the_exact_state(tmp_path):

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import json
 import random
 import sys
 from pathlib import Path
@@ -241,6 +243,42 @@ def test_a_higher_rung_evolves_from_the_best_of_the_rung_below():
     assert len(parents) == 4 and sum(tuple(p) in below for p in parents) == 1
 
 
+def test_the_promotion_share_matches_recent_successes():
+    opt = _opt_with()
+    assert opt._promotion_share(1) == 0.5  # no evidence: either kind
+    opt._wins[1]["promotion"].extend([True] * 10)
+    opt._wins[1]["mutation"].extend([False] * 10)
+    assert opt._promotion_share(1) == pytest.approx((11 / 12) / (11 / 12 + 1 / 12))
+    opt._wins[1]["mutation"].extend([True] * 10)  # only the last SUCCESS_WINDOW count
+    assert opt._promotion_share(1) == pytest.approx(0.5)
+
+
+def _later_promotion_rate(fn, seed):
+    """Share of promotions among higher-rung trials after the first Hyperband round."""
+    opt = _opt_with(seed, max_brackets=30)
+    _run(opt, lambda c, b: fn(np.array([c["x0"], c["x1"], c["x2"]]), b))
+    later = [
+        t
+        for t in opt.trials.values()
+        if t.bracket >= 3 and t.rung != opt.brackets[t.bracket].rungs[0]
+    ]
+    return np.mean([t.origin == "promotion" for t in later])
+
+
+def test_promotions_fade_where_the_low_fidelities_mislead():
+    """Measured over seeds 0-4: 0.59 where fidelities agree, 0.46 where they point elsewhere."""
+
+    def agree(x, budget):
+        return float(np.sum((x - 0.3) ** 2))
+
+    def mislead(x, budget):
+        return float(np.sum((x - (0.3 if budget == 81 else 0.8)) ** 2))
+
+    agreeing = np.mean([_later_promotion_rate(agree, s) for s in range(5)])
+    misleading = np.mean([_later_promotion_rate(mislead, s) for s in range(5)])
+    assert agreeing > misleading + 0.08
+
+
 def test_no_configuration_is_asked_twice_at_one_budget():
     """Exact (configuration, budget) pairs are never repeated, promotions included."""
     opt = DEHB(_space(), make_schedule(900, None, 3, 1), 0, max_brackets=30)
@@ -311,7 +349,10 @@ def test_derive_seed_depends_on_explicit_inputs_only():
     assert a == derive_seed({"batch": 64.0, "lr": 0.001}, 0)  # nor the spelling of a number
     assert a != derive_seed({"batch": 64, "lr": 0.002}, 0)
     assert a != derive_seed({"batch": 64, "lr": 0.001}, 1)
-    assert a == 2103538433  # pinned: changing the derivation would change every DEHB/RS weight
+    # the documented derivation, computed here: sha256 of "<sweep seed>|<canonical JSON>"
+    canonical = json.dumps({"batch": 64.0, "lr": 0.001}, sort_keys=True)
+    digest = hashlib.sha256(f"0|{canonical}".encode()).digest()
+    assert a == int.from_bytes(digest[:8], "little") % 2**32
 
 
 def test_random_weights_are_per_configuration():
@@ -319,7 +360,8 @@ def test_random_weights_are_per_configuration():
     w1 = draw_random_weights(spec, {"lr": 0.1}, 0)
     assert w1 == draw_random_weights(spec, {"lr": 0.1}, 0)
     assert w1 != draw_random_weights(spec, {"lr": 0.2}, 0)
-    assert 0 <= w1["env.reward.weights.legs"] <= 1
+    assert set(w1) == set(spec)
+    assert 0 <= w1["env.reward.weights.legs"] <= 1 and 0 <= w1["env.reward.weights.distance"] <= 10
 
 
 def test_override_values_are_hydra_grammar():

@@ -322,6 +322,8 @@ class SweepLoop:
                 self.reserved_steps += event["steps"]
             elif kind == "tell":
                 self._apply_tell(event)
+            elif kind == "cancel":  # as live: the trial leaves the pending set, untold
+                self.pending.pop(event["trial_id"], None)
             elif kind == "stop":
                 self.elapsed_before = event["elapsed_s"]
         self.start = time.time() - self.elapsed_before

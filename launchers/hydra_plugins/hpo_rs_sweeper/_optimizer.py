@@ -1,32 +1,41 @@
 """Our DEHB core (and random search) behind ask/tell.
 
 DEHB (Awad, Mallik, Hutter, IJCAI 2021): differential evolution inside Hyperband brackets.
-Each rung (fidelity) keeps a population. Selection follows the reference implementation
-(`dehb` 0.0.5 / 0.1.2, `DEHB._acquire_config`):
-- a bracket's first rung evolves from its own fidelity's population; a higher rung of a
-  bracket from the best members of the next lower fidelity's population, as many as the rung
-  has configurations (the ones successive halving would promote);
-- the target (the population slot the new trial competes for, taken in turn) is not one of
-  its own parents; a parent pool of fewer than three is filled with fresh random vectors;
+Each rung (fidelity) keeps a population of fixed size (the most configurations any bracket
+runs there), one slot per member. As the reference implementation (`dehb` 0.0.5 / 0.1.2,
+`DEHB._acquire_config`, `AsyncDE._sample_population`):
+- a trial competes for one slot (taken in turn) and replaces its member when at least as good;
+- a bracket's first rung evolves from its own fidelity's population; a higher rung from the
+  best members of the next lower fidelity's population, as many as the rung has trials;
+- the target is never one of its own parents; a pool of fewer than three parents is filled
+  with rand1 mutants of every rung's population together (one more than needed), a pool
+  short after removing the target with fresh random vectors;
 - rand1 mutation, binomial crossover (one component forced from the mutant only when none
-  crossed), then each component outside [0, 1] resampled uniformly (boundary fix "random");
-- the trial replaces its target when at least as good (fitness is minimised).
+  crossed), then each component outside [0, 1] resampled uniformly (boundary fix "random").
 
-Differences from the reference, each measured by `make bench-dehb` (README, Performance):
-- Until a rung's population is full, a bracket's first rung samples uniformly and its higher
-  rungs promote the best of the rung below (successive halving). The reference starts every
-  population as random vectors of fitness inf and evolves against them; a mutant of random
-  vectors crossed with a random vector is itself a random vector, so both begin with random
-  search, and ours never spends a training on a vector that only fills a slot.
-- A filler parent is a fresh random vector; the reference fills with mutants of the global
-  population (close to existing members), which collapsed the three-member full-budget
-  population in a fifth of the runs on the misleading-fidelity problems.
-- No wasted trainings: a (configuration, budget) pair that was asked before (finished,
-  failed or in flight) is never asked again. A duplicate mutant is redrawn up to
-  `MAX_REDRAWS` times (origin `mutation_redrawn`), then replaced by fresh random vectors
-  (origin `random_fallback`); a promotion candidate already run at the higher budget is
-  skipped for the next best. Only a finite space with no unasked configuration left gives a
-  duplicate (origin `exhausted`). The reference re-evaluates such pairs.
+Where we differ, measured by `make bench-dehb` (8 problems, 100 seeds, 30 and 50 brackets;
+the table is in the README's Performance section):
+- **Promotions after the first round.** The reference promotes (successive halving) only
+  in the first Hyperband round; afterwards a higher rung's trial is a mutant of the lower
+  rung's best crossed with the higher rung's own member, so a good basin found at a low
+  fidelity reaches the full budget only through that crossover. When the full-budget
+  population has settled in a poor basin this stalls (a Hartmann-3 run ended at regret 2.9
+  with the rung below in the global basin). Here a higher rung promotes into a full slot with
+  the share promotions have earned (`_promotion_share`: probability matching of recent
+  successes, as SaDE chooses its strategies), so promotions stay where the fidelities agree
+  and fade where they mislead. Worst regret on Branin at 50 brackets 0.38 against 1.72.
+- **A tenth of the lowest rung's evolved trials are uniform samples** (`RANDOM_FRACTION`;
+  BOHB keeps a third): the cheapest insurance against every population converging on a wrong
+  basin. With both changes the mixed problem's worst regret is 0.02 against 0.30.
+- **Empty slots**: a trial aimed at one is sampled uniformly (first rung) or promoted (higher
+  rungs). The reference starts with random vectors of fitness inf and evolves against them,
+  which is random search too, with no training spent on a vector that only fills a slot.
+- **No wasted trainings**: a (configuration, budget) pair asked before (finished, failed or in
+  flight) is never asked again. A duplicate mutant is redrawn up to `MAX_REDRAWS` times
+  (origin `mutation_redrawn`), then replaced by fresh random vectors (`random_fallback`); a
+  promotion candidate already run at the higher budget gives way to the next best. Only a
+  finite space with nothing new left gives a duplicate (`exhausted`). The reference repeats
+  0.03-7.5 % of its evaluations.
 
 Every random choice is drawn from one seeded generator inside `ask`, and `tell` draws
 nothing, so replaying the same sequence of asks and tells rebuilds the exact state (resume).
@@ -38,6 +47,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -94,6 +104,8 @@ def derive_seed(values: dict[str, Any], sweep_seed: int) -> int:
 
 MAX_REDRAWS = 10  # mutant redraws, then fresh random vectors, before a duplicate is accepted
 MIN_PARENTS = 3  # rand1 needs three distinct parents
+SUCCESS_WINDOW = 10  # recent selections per rung and kind that set the promotion share
+RANDOM_FRACTION = 0.1  # of the lowest rung's evolved trials, drawn uniformly instead
 
 
 def config_key(config: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
@@ -140,8 +152,16 @@ class DEHB:
             ):
                 capacity[rung] = max(capacity[rung], size)
         self.capacity = capacity
-        self.population: list[list[tuple[tuple[float, ...], float]]] = [[] for _ in range(n_rungs)]
+        # one slot per population member, empty until a trial aimed at it is told
+        self.slots: list[list[tuple[tuple[float, ...], float] | None]] = [
+            [None] * n for n in capacity
+        ]
         self._next_slot = [0] * n_rungs
+        # per rung, whether recent promotions and mutations won their slot (SaDE's memory)
+        self._wins: list[dict[str, deque[bool]]] = [
+            {kind: deque(maxlen=SUCCESS_WINDOW) for kind in ("promotion", "mutation")}
+            for _ in range(n_rungs)
+        ]
         self.brackets: list[_Bracket] = []
         self.trials: dict[int, Trial] = {}
         self.fitness: dict[int, float] = {}
@@ -169,6 +189,11 @@ class DEHB:
         self.brackets.append(bracket)
         return self._ask_in(bracket)
 
+    @property
+    def population(self) -> list[list[tuple[tuple[float, ...], float]]]:
+        """Per rung, the told members (vector, fitness) in slot order."""
+        return [[m for m in slots if m is not None] for slots in self.slots]
+
     def tell(self, trial_id: int, fitness: float) -> None:
         """Record the (minimised) fitness of trial `trial_id`; draws no random numbers."""
         if trial_id not in self.trials:
@@ -179,12 +204,14 @@ class DEHB:
             raise ValueError(f"trial {trial_id}: fitness is NaN; apply the failure policy first")
         trial = self.trials[trial_id]
         self.fitness[trial_id] = fitness
-        pop = self.population[trial.rung]
-        if trial.target is None or trial.target >= len(pop):
-            if len(pop) < self.capacity[trial.rung]:
-                pop.append((trial.vector, fitness))
-        elif fitness <= pop[trial.target][1]:
-            pop[trial.target] = (trial.vector, fitness)
+        assert trial.target is not None  # every DEHB trial competes for a slot
+        slots = self.slots[trial.rung]
+        member = slots[trial.target]
+        if member is not None and trial.rung > 0:
+            kind = "promotion" if trial.origin == "promotion" else "mutation"
+            self._wins[trial.rung][kind].append(fitness <= member[1])
+        if member is None or fitness <= member[1]:
+            slots[trial.target] = (trial.vector, fitness)
 
     def is_finished(self) -> bool:
         """All brackets allowed have been asked and told."""
@@ -238,6 +265,15 @@ class DEHB:
             t in self.fitness for t in bracket.asked[k]
         )
 
+    def _promotion_share(self, rung: int) -> float:
+        """P(promote) at a full slot: probability matching of the two kinds' recent success.
+
+        Success = the trial won its slot; Laplace-smoothed rates over the last
+        `SUCCESS_WINDOW` of each kind (the learning period of SaDE, Qin and Suganthan 2009).
+        """
+        rate = {kind: (sum(wins) + 1) / (len(wins) + 2) for kind, wins in self._wins[rung].items()}
+        return rate["promotion"] / (rate["promotion"] + rate["mutation"])
+
     def _is_new(self, rung: int, vector: npt.NDArray[np.float64]) -> bool:
         return (rung, config_key(vector_to_config(self.space, vector))) not in self._asked
 
@@ -262,20 +298,21 @@ class DEHB:
         return None
 
     def _new_trial(self, bracket: _Bracket, k: int, rung: int) -> Trial:
-        pop = self.population[rung]
-        target: int | None = None
+        target = self._next_slot[rung]
+        self._next_slot[rung] = (target + 1) % self.capacity[rung]
+        member = self.slots[rung][target]
         vector: npt.NDArray[np.float64] | None = None
-        if len(pop) < self.capacity[rung]:
-            if k == 0:
+        # a higher rung promotes into an empty slot (SH), into a full one with the share
+        # that promotions have earned there against mutations
+        if k > 0 and (member is None or self.rng.random() < self._promotion_share(rung)):
+            vector, origin = self._promotion(bracket, k, rung), "promotion"
+        if vector is None:
+            if member is None:
+                vector, origin = self._fresh_random(rung, "random" if k == 0 else "random_fallback")
+            elif rung == 0 and self.rng.random() < RANDOM_FRACTION:
                 vector, origin = self._fresh_random(rung, "random")
             else:
-                vector, origin = self._promotion(bracket, k, rung), "promotion"
-                if vector is None:
-                    vector, origin = self._fresh_random(rung, "random_fallback")
-        else:
-            target = self._next_slot[rung]
-            self._next_slot[rung] = (target + 1) % len(pop)
-            vector, origin = self._evolve(bracket, k, rung, np.asarray(pop[target][0]))
+                vector, origin = self._evolve(bracket, k, rung, np.asarray(member[0]))
         config = vector_to_config(self.space, vector)
         self._asked.add((rung, config_key(config)))
         trial = Trial(
@@ -317,15 +354,26 @@ class DEHB:
         """The mutation parent pool (reference: `DEHB._acquire_config`, `_sample_population`).
 
         The best `n` of the own fidelity's population for a bracket's first rung, of the next
-        lower fidelity's for its higher rungs (n: the rung's size); fewer than three are
-        filled with fresh random vectors (one more than needed, as the reference); the target
-        itself is removed once.
+        lower fidelity's for its higher rungs (n: the rung's size). Fewer than three are
+        filled, as the reference does, with one more than needed of rand1 mutants of every
+        rung's population together; the target itself is never a parent.
         """
         source = self.population[rung] if k == 0 else self.population[bracket.rungs[k - 1]]
         best = [v for v, _ in sorted(source, key=lambda vf: vf[1])[: bracket.sizes[k]]]
         pool = np.asarray(best, dtype=float).reshape(-1, self.dim)
         if len(pool) < MIN_PARENTS:
-            pool = np.concatenate([pool, self.rng.random((MIN_PARENTS - len(pool) + 1, self.dim))])
+            everyone = self._without_target(
+                np.asarray([v for pop in self.population for v, _ in pop], dtype=float), target
+            )
+            fillers = [self._mutant(everyone) for _ in range(MIN_PARENTS - len(pool) + 1)]
+            pool = np.concatenate([pool, np.asarray(fillers)])
+        return self._without_target(pool, target)
+
+    def _without_target(
+        self, pool: npt.NDArray[np.float64], target: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]:
+        """`pool` less one copy of the target, topped up to three with fresh random vectors."""
+        pool = pool.reshape(-1, self.dim)
         same = np.flatnonzero(np.all(pool == target, axis=1))
         if len(same) and len(pool) > 1:
             pool = np.delete(pool, same[0], axis=0)
@@ -333,12 +381,16 @@ class DEHB:
             pool = np.concatenate([pool, self.rng.random((MIN_PARENTS - len(pool), self.dim))])
         return pool
 
+    def _mutant(self, parents: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """rand1: a + F (b - c) of three distinct parents (not yet repaired to [0, 1])."""
+        a, b, c = parents[self.rng.choice(len(parents), 3, replace=False)]
+        return np.asarray(a + self.mutation_factor * (b - c))
+
     def _mutate_and_cross(
         self, target: npt.NDArray[np.float64], parents: npt.NDArray[np.float64]
     ) -> npt.NDArray[np.float64]:
         """rand1 mutation, binomial crossover, random boundary fix (the reference's order)."""
-        a, b, c = parents[self.rng.choice(len(parents), 3, replace=False)]
-        mutant = a + self.mutation_factor * (b - c)
+        mutant = self._mutant(parents)
         cross = self.rng.random(self.dim) < self.crossover_prob
         if not cross.any():
             cross[self.rng.integers(self.dim)] = True
