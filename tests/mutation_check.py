@@ -84,6 +84,13 @@ BREAKS = [
         ("tests/plugin/test_loop.py",),
     ),
     Break(
+        "a torn journal tail is not truncated before appending",
+        f"{PLUGIN}/_impl.py",
+        "            if repair:\n                with self.path.open",
+        "            if False:\n                with self.path.open",
+        ("tests/plugin/test_loop.py",),
+    ),
+    Break(
         "duplicates are not avoided",
         f"{PLUGIN}/_optimizer.py",
         "return (rung, config_key(vector_to_config(self.space, vector))) not in self._asked",

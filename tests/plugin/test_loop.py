@@ -13,7 +13,12 @@ import math
 import pytest
 from helpers_backend import FunctionBackend, make_settings
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome, SweepLoop, outcome_from_return
+from hydra_plugins.hpo_rs_sweeper._impl import (
+    JournalError,
+    Outcome,
+    SweepLoop,
+    outcome_from_return,
+)
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from omegaconf import OmegaConf
@@ -341,6 +346,84 @@ def test_crash_with_out_of_order_completions_then_resume_is_exact(tmp_path, cras
     key = lambda t: (t["trial_id"], t["config"], t["budget"], t["seed_values"], t["status"])  # noqa: E731
     assert [key(t) for t in _trials(tmp_path / "s")] == [key(t) for t in _trials(tmp_path / "ref")]
     assert resumed.incumbents[-1]["trial_id"] == reference.incumbents[-1]["trial_id"]
+
+
+@pytest.mark.parametrize(
+    "tail",
+    [b'{"type": "result", "trial_id": 3, "ru', b"\x00" * 40, b'{"type": "tell"}garbage\n'],
+    ids=["cut-short", "nul-filled", "undecodable"],
+)
+def test_a_torn_journal_tail_resumes_through_two_more_crashes(tmp_path, tail):
+    options = {"order_by_content": True, "max_per_poll": 2}
+    reference, _ = _loop(tmp_path / "ref", brackets=3, backend_options=options)
+    reference.run()
+    events = tmp_path / "s" / "sweeper_events.jsonl"
+    for crash_after in (4, 5, 5):  # crash, tear the tail, resume: three times over
+        crashed, _ = _loop(
+            tmp_path / "s",
+            brackets=3,
+            backend_options={**options, "crash_after_polls": crash_after},
+        )
+        if events.exists():
+            crashed.replay()
+        with pytest.raises(KeyboardInterrupt):
+            crashed.run()
+        with events.open("ab") as handle:
+            handle.write(tail)
+    resumed, _ = _loop(tmp_path / "s", brackets=3, backend_options=options)
+    resumed.replay()
+    resumed.run()
+    key = lambda t: (t["trial_id"], t["config"], t["budget"], t["seed_values"], t["status"])  # noqa: E731
+    assert [key(t) for t in _trials(tmp_path / "s")] == [key(t) for t in _trials(tmp_path / "ref")]
+    assert all(json.loads(line) for line in events.read_text().splitlines())  # no tear left
+
+
+def test_a_damaged_line_inside_the_journal_is_an_error_naming_it(tmp_path):
+    loop, _ = _loop(tmp_path, brackets=1)
+    loop.run()
+    events = tmp_path / "sweeper_events.jsonl"
+    lines = events.read_text().splitlines(keepends=True)
+    lines[4] = "{not json\n"
+    events.write_text("".join(lines))
+    fresh, _ = _loop(tmp_path, brackets=1)
+    with pytest.raises(JournalError, match=rf"{events} line 5 is damaged"):
+        fresh.replay()
+
+
+class _CrashAfterLaunch(FunctionBackend):
+    """Launches the `n`-th job, then the driver dies before it can journal the submit."""
+
+    def __init__(self, fn, n):
+        super().__init__(fn, order_seed=0)
+        self.n = n
+
+    def submit(self, overrides, job_num):
+        job_id = super().submit(overrides, job_num)
+        if len(self.submitted) == self.n:
+            raise KeyboardInterrupt("killed between launch and journal")
+        return job_id
+
+
+def test_a_crash_between_launch_and_journal_never_reuses_a_job_number(tmp_path):
+    space = to_configspace({"x": "interval(-5.0, 5.0)", "y": "interval(-5.0, 5.0)"}, seed=0)
+    schedule = make_schedule(90, None, 3, 1)
+    first = _CrashAfterLaunch(ok, n=5)
+    loop = SweepLoop(
+        DEHB(space, schedule, 0, max_brackets=1),
+        first,
+        make_settings(),
+        tmp_path,
+        schedule,
+        lambda o: None,
+    )
+    with pytest.raises(KeyboardInterrupt):
+        loop.run()
+    resumed, backend = _loop(tmp_path, brackets=1)
+    resumed.replay()
+    resumed.run()
+    launched_before = {num for _, num in first.submitted}
+    assert not launched_before & {num for _, num in backend.submitted}
+    assert len(_trials(tmp_path)) == 13
 
 
 def test_one_job_for_all_seeds(tmp_path):

@@ -172,6 +172,31 @@ def test_invalid_spaces_fail_before_any_job(tmp_path, override, message):
     assert not (tmp_path / "s" / "0").exists()
 
 
+@pytest.mark.parametrize(
+    ("override", "key", "allowed"),
+    [
+        ("x=interval(1.0, 2.0)", "x", lambda v: 1.0 <= v <= 2.0),
+        (
+            "sleep_per_budget=tag(log, interval(1e-7, 1e-6))",
+            "sleep_per_budget",
+            lambda v: 1e-7 <= v <= 1e-6,
+        ),
+        ("sleep_noise=choice(0.0, 0.001)", "sleep_noise", lambda v: v in (0.0, 0.001)),
+        ("sleep_noise=0.0,0.001", "sleep_noise", lambda v: v in (0.0, 0.001)),
+        ("sleep_noise=range(0, 2)", "sleep_noise", lambda v: v in (0, 1)),
+        ("sleep_noise=int(interval(0, 3))", "sleep_noise", lambda v: v in (0, 1, 2, 3)),
+    ],
+)
+def test_command_line_sweep_overrides_join_the_space(tmp_path, override, key, allowed):
+    out = _sweep(
+        tmp_path / "s", "hydra/launcher=basic", "hydra.sweeper.limits.brackets=1", override
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    trials = _trials(tmp_path / "s")
+    assert len(trials) == 13 and all(allowed(t["config"][key]) for t in trials)
+    assert len({t["config"][key] for t in trials}) > 1  # searched, not fixed
+
+
 def test_dry_run_plans_without_launching(tmp_path):
     out = _sweep(
         tmp_path / "s",

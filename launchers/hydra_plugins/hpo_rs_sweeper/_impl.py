@@ -71,20 +71,61 @@ class Journal:
             if durable:
                 os.fsync(handle.fileno())
 
-    def read(self) -> list[dict[str, Any]]:
-        """All complete events (a line cut short by a crash is dropped and logged)."""
+    def read(self, repair: bool = False) -> list[dict[str, Any]]:
+        """All complete events.
+
+        A torn tail (a line cut short, undecodable or NUL-filled by a crash, and anything
+        after it that is no better) is dropped with a warning naming the file and line; with
+        `repair` the file is also truncated there, so the next append starts a clean line.
+        A bad line followed by good ones is not a crash but damage: `JournalError`.
+        """
         if not self.path.is_file():
             return []
-        events = []
-        lines = self.path.read_text().splitlines(keepends=True)
-        for number, line in enumerate(lines, start=1):
-            if not line.endswith("\n"):
-                log.warning(
-                    "%s line %d is incomplete (crash while writing); ignored", self.path, number
+        data = self.path.read_bytes()
+        events: list[dict[str, Any]] = []
+        good_end = 0  # byte offset just past the last good line
+        first_bad: int | None = None
+        offset = 0
+        for number, line in enumerate(data.splitlines(keepends=True), start=1):
+            event = _decode(line)
+            if event is None:
+                first_bad = first_bad or number
+            elif first_bad is not None:
+                raise JournalError(
+                    f"{self.path} line {first_bad} is damaged but later lines are intact; "
+                    "it was not torn by a crash: restore the file or start a new sweep dir"
                 )
-                break
-            events.append(json.loads(line))
+            else:
+                events.append(event)
+                good_end = offset + len(line)
+            offset += len(line)
+        if first_bad is not None:
+            log.warning(
+                "%s line %d is incomplete or unreadable (a crash while writing); dropped%s",
+                self.path,
+                first_bad,
+                ", file truncated there" if repair else "",
+            )
+            if repair:
+                with self.path.open("r+b") as handle:
+                    handle.truncate(good_end)
+                    os.fsync(handle.fileno())
         return events
+
+
+class JournalError(ValueError):
+    """The event log is damaged in a way a crash cannot explain; the message names the line."""
+
+
+def _decode(line: bytes) -> dict[str, Any] | None:
+    """One complete journal line as an event, or None when it is torn or unreadable."""
+    if not line.endswith(b"\n") or b"\x00" in line:
+        return None
+    try:
+        event = json.loads(line)
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    return event if isinstance(event, dict) and "type" in event else None
 
 
 # --------------------------------------------------------------------------------------------
@@ -285,7 +326,7 @@ class SweepLoop:
 
     def replay(self) -> None:
         """Rebuild the state from the journal (resume), checking every ask reproduces."""
-        for event in self.journal.read():
+        for event in self.journal.read(repair=True):
             kind = event["type"]
             if kind == "ask":
                 trial = self._ask_logged(event)
@@ -318,6 +359,8 @@ class SweepLoop:
                 )
                 run.finished = event["time"]
                 run.errors = list(event.get("errors", []))
+            elif kind == "intent":
+                self.next_job_num = max(self.next_job_num, event["job_num"] + 1)
             elif kind == "reserve":
                 self.reserved_steps += event["steps"]
             elif kind == "tell":
@@ -480,6 +523,9 @@ class SweepLoop:
         run = state.runs[index]
         job_num = self.next_job_num
         self.next_job_num += 1
+        # the number is spent before the job exists: a crash between launch and the submit
+        # event can never give one job number (and its dir) to two jobs
+        self.journal.append({"type": "intent", "job_num": job_num}, durable=True)
         job_id = self.backend.submit(self._job_overrides(state, run), job_num)
         run.job_id, run.job_num, run.started = job_id, job_num, time.time()
         self.job_to_run[job_id] = (state.trial.trial_id, index)

@@ -35,7 +35,9 @@ def split_arguments(arguments: list[str]) -> tuple[list[str], dict[str, str]]:
     fixed, sweeps = [], {}
     for override in parser.parse_overrides(arguments):
         if override.is_sweep_override():
-            sweeps[override.get_key_element()] = override.get_value_element_as_str()
+            # the value as typed (Hydra cannot print a sweep back); the space parses it again
+            line = override.input_line or ""
+            sweeps[override.key_or_group] = line.split("=", 1)[1]
         else:
             fixed.append(override.input_line or "")
     return fixed, sweeps

@@ -56,10 +56,9 @@ class _HpoRsSweeper(Sweeper):
             )
 
         def write_final_config(overrides: list[str]) -> None:
+            """The composed task config of the fixed overrides plus the incumbent's."""
             assert self.hydra_context is not None and self.config is not None
-            final = self.hydra_context.config_loader.load_sweep_config(
-                self.config, [*arguments, *overrides]
-            )
+            final = self.hydra_context.config_loader.load_sweep_config(self.config, overrides)
             with open_dict(final):
                 del final["hydra"]
             from hydra_plugins.hpo_rs_sweeper._impl import write_atomic
