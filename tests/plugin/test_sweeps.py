@@ -249,6 +249,32 @@ def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path, kill_
     assert len(job_nums) == len(set(job_nums))  # job numbers continue, never reused
 
 
+@pytest.mark.slow
+def test_one_driver_per_sweep_and_a_dead_drivers_lock_is_taken_over(tmp_path):
+    common = ("hydra/launcher=basic", "hydra.sweeper.limits.brackets=1", "sleep_per_budget=0.01")
+    first = _sweep(tmp_path / "s", *common, wait=False)
+    lock, events = tmp_path / "s" / ".lock", tmp_path / "s" / "sweeper_events.jsonl"
+    deadline = time.time() + 60
+    while time.time() < deadline and not (events.exists() and lock.read_text().strip()):
+        time.sleep(0.05)
+    second = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
+    assert second.returncode != 0
+    assert f"is in use by another driver (pid {first.pid} on" in second.stderr
+    assert first.poll() is None  # the refused driver did not disturb the live one
+    first.send_signal(signal.SIGKILL)
+    first.wait()
+    third = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
+    assert third.returncode == 0, third.stderr[-3000:]
+    assert len(_trials(tmp_path / "s")) == 13 and lock.read_text() == ""
+
+
+def test_resume_without_a_journal_is_an_error_naming_the_folder(tmp_path):
+    out = _sweep(tmp_path / "s", "hydra/launcher=basic", "hydra.sweeper.resume=true")
+    assert out.returncode != 0
+    assert f"hydra.sweeper.resume=true, but {tmp_path / 's'} holds no sweep" in out.stderr
+    assert not (tmp_path / "s" / "0").exists()
+
+
 def test_refuses_to_overwrite_a_sweep_without_resume(tmp_path):
     first = _sweep(
         tmp_path / "s",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import os
 import random
 import sys
 from pathlib import Path
@@ -13,7 +14,12 @@ import numpy as np
 import pytest
 from ConfigSpace import Categorical, Float, Integer
 from hydra_plugins.hpo_rs_sweeper._fidelity import FidelityError, make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import draw_random_weights, format_value
+from hydra_plugins.hpo_rs_sweeper._impl import (
+    SweepLockedError,
+    draw_random_weights,
+    format_value,
+    sweep_lock,
+)
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, derive_seed
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
 
@@ -367,3 +373,19 @@ def test_random_weights_are_per_configuration():
 def test_override_values_are_hydra_grammar():
     assert format_value(0.1) == "0.1" and format_value(64) == "64" and format_value(True) == "true"
     assert format_value("auto") == "auto" and format_value("a b") == "'a b'"
+
+
+# ---- the sweep dir's lock --------------------------------------------------------------------
+
+
+def test_a_held_sweep_lock_refuses_a_second_holder_naming_the_first(tmp_path):
+    with sweep_lock(tmp_path):
+        holder = (tmp_path / ".lock").read_text()
+        assert f"pid {os.getpid()}" in holder
+        with pytest.raises(
+            SweepLockedError, match=rf"in use by another driver \(pid {os.getpid()}"
+        ):
+            with sweep_lock(tmp_path):
+                pass
+    with sweep_lock(tmp_path):  # released: the next driver takes it
+        pass

@@ -11,13 +11,16 @@ every tell.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import logging
 import math
 import os
+import socket
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -51,6 +54,49 @@ def write_atomic(path: Path, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+class SweepLockedError(RuntimeError):
+    """Another live driver holds the sweep dir; the message names it."""
+
+
+@contextlib.contextmanager
+def sweep_lock(sweep_dir: Path) -> Iterator[None]:
+    """One driver per sweep dir: an exclusive `flock` on `<sweep>/.lock` while it runs.
+
+    The file names the holder (pid, host, start). The kernel releases the lock when its
+    process dies however it dies, so a lock left by a killed or requeued driver is simply
+    taken over; only a live holder refuses the newcomer.
+    """
+    path = sweep_dir / ".lock"
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    handle = path.open("a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "a driver that has not written its name yet"
+        handle.close()
+        raise SweepLockedError(
+            f"{sweep_dir} is in use by another driver ({holder}); let it finish or stop it "
+            "first (a killed driver's lock is taken over by the next one)"
+        ) from None
+    handle.seek(0)
+    previous = handle.read().strip()
+    if previous:
+        log.info("taking over the lock of %s, whose driver is gone (%s)", sweep_dir, previous)
+    handle.seek(0)
+    handle.truncate()
+    handle.write(
+        f"pid {os.getpid()} on {socket.gethostname()} since {time.strftime('%Y-%m-%d %H:%M:%S')}\n"
+    )
+    handle.flush()
+    try:
+        yield
+    finally:
+        handle.truncate(0)
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        handle.close()
 
 
 class Journal:

@@ -18,8 +18,10 @@ from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
 from hydra_plugins.hpo_rs_sweeper._impl import (
     EVENTS,
     Journal,
+    Settings,
     SweepLoop,
     settings_from,
+    sweep_lock,
     write_atomic,
 )
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch
@@ -184,11 +186,34 @@ def run_sweep(
         )
         return plan
 
+    with sweep_lock(sweep_dir):
+        return _run_locked(
+            conf, fixed, settings, optimizer, schedule, sweep_dir, make_launcher, write_final_config
+        )
+
+
+def _run_locked(
+    conf: DictConfig,
+    fixed: list[str],
+    settings: Settings,
+    optimizer: DEHB | RandomSearch,
+    schedule: Schedule,
+    sweep_dir: Path,
+    make_launcher: Callable[[], Any],
+    write_final_config: Callable[[list[str]], None],
+) -> dict[str, Any]:
+    """The sweep itself, run by the one driver that holds the sweep dir's lock."""
     events = sweep_dir / EVENTS
     if events.exists() and not conf.resume:
         raise FileExistsError(
             f"{sweep_dir} already holds a sweep; pass hydra.sweeper.resume=true to continue "
             "it, or choose another hydra.sweep.dir"
+        )
+    if conf.resume and not events.exists():
+        raise FileNotFoundError(
+            f"hydra.sweeper.resume=true, but {sweep_dir} holds no sweep (no {EVENTS}): name the "
+            "sweep to continue with hydra.sweep.dir=<its folder> (the default folder has a "
+            "timestamp, so a new command gets a new one)"
         )
     launcher = make_launcher()
     n_values = len(settings.seeds) if settings.seed_mode == "all" else 1
