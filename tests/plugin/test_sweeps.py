@@ -268,6 +268,34 @@ def test_one_driver_per_sweep_and_a_dead_drivers_lock_is_taken_over(tmp_path):
     assert len(_trials(tmp_path / "s")) == 13 and lock.read_text() == ""
 
 
+@pytest.mark.slow
+def test_a_killed_local_job_and_a_nan_return_are_failed_trials(tmp_path):
+    """submitit_local, no cluster: job 1 hangs until the test kills its process, job 2
+    returns NaN through Hydra; both trials are recorded failed and the sweep completes."""
+    proc = _sweep(
+        tmp_path / "s",
+        "hydra/launcher=submitit_local",
+        "hydra.sweeper.limits.brackets=1",
+        "hydra.sweeper.failure.max_retries=0",
+        "hydra.sweeper.failure.max_failure_rate=1.0",
+        "hang_jobs=[1]",
+        "nan_jobs=[2]",
+        wait=False,
+    )
+    marker = tmp_path / "s" / "hang_1.id"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (marker.exists() and marker.read_text()):
+        time.sleep(0.1)
+    os.kill(int(marker.read_text()), signal.SIGKILL)
+    assert proc.wait(timeout=300) == 0
+    trials = _trials(tmp_path / "s")
+    assert len(trials) == 13
+    failed = {t["trial_id"]: t for t in trials if t["status"] == "failed"}
+    assert set(failed) == {0, 1}  # jobs 1 and 2: the second seed of trial 0, the first of 1
+    assert any("non-finite" in e for e in failed[1]["errors"])
+    assert failed[0]["errors"]  # the killed job's error is recorded
+
+
 def test_resume_without_a_journal_is_an_error_naming_the_folder(tmp_path):
     out = _sweep(tmp_path / "s", "hydra/launcher=basic", "hydra.sweeper.resume=true")
     assert out.returncode != 0

@@ -19,6 +19,7 @@ from hydra_plugins.hpo_rs_sweeper._impl import (
     draw_random_weights,
     format_value,
     sweep_lock,
+    write_atomic,
 )
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, derive_seed
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
@@ -389,3 +390,15 @@ def test_a_held_sweep_lock_refuses_a_second_holder_naming_the_first(tmp_path):
                 pass
     with sweep_lock(tmp_path):  # released: the next driver takes it
         pass
+
+
+def test_atomic_writes_honour_the_umask(tmp_path):
+    previous = os.umask(0o022)
+    try:
+        write_atomic(tmp_path / "shared.yaml", "a: 1\n")
+        os.umask(0o077)
+        write_atomic(tmp_path / "private.yaml", "a: 1\n")
+    finally:
+        os.umask(previous)
+    assert (tmp_path / "shared.yaml").stat().st_mode & 0o777 == 0o644  # a colleague can read
+    assert (tmp_path / "private.yaml").stat().st_mode & 0o777 == 0o600

@@ -68,8 +68,9 @@ class SubmititBackend:
         params = dict(launcher.params)
         self.folder = str(params["submitit_folder"])
         init: dict[str, Any] = {"folder": self.folder}
-        if "max_num_timeout" in params:
-            init[f"{self.kind}_max_num_timeout"] = params["max_num_timeout"]
+        # a timed-out training is not checkpointed: a requeue would only train it again from
+        # scratch (submitit's local executor requeues 3 times unless told otherwise)
+        init[f"{self.kind}_max_num_timeout"] = params.get("max_num_timeout", 0)
         self.executor = submitit.AutoExecutor(cluster=self.kind, **init)
         base = set(OmegaConf.structured(BaseQueueConf).keys())
         self.executor.update_parameters(
