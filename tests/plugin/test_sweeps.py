@@ -296,6 +296,90 @@ def test_a_killed_local_job_and_a_nan_return_are_failed_trials(tmp_path):
     assert failed[0]["errors"]  # the killed job's error is recorded
 
 
+def _alive(pid: int) -> bool:
+    try:
+        return not Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1].startswith("Z")
+    except FileNotFoundError:
+        return False
+
+
+def _start_with_two_hanging_jobs(sweep_dir: Path):
+    """A submitit-local sweep whose first two jobs hang; returns it and their task pids."""
+    common = (
+        "hydra/launcher=submitit_local",
+        "hydra.sweeper.limits.brackets=1",
+        "hydra.sweeper.poll_interval_s=0.05",
+    )
+    proc = _sweep(sweep_dir, *common, "hang_jobs=[0,1]", wait=False)
+    markers = [sweep_dir / f"hang_{n}.id" for n in (0, 1)]
+    deadline = time.time() + 120
+    while time.time() < deadline and not all(m.exists() and m.read_text() for m in markers):
+        time.sleep(0.1)
+    return proc, [int(m.read_text()) for m in markers], common
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_stops_the_driver_and_its_local_jobs_then_resume_finishes(tmp_path, sig):
+    sweep_dir = tmp_path / "s"
+    env = {**os.environ, "SWEEP_DIR": str(sweep_dir), "HYDRA_FULL_ERROR": "1"}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            str(APP),
+            "-m",
+            "hydra/launcher=submitit_local",
+            "hydra.sweeper.limits.brackets=1",
+            "hydra.sweeper.poll_interval_s=0.05",
+            "hang_jobs=[0,1]",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    markers = [sweep_dir / f"hang_{n}.id" for n in (0, 1)]
+    deadline = time.time() + 120
+    while time.time() < deadline and not all(m.exists() and m.read_text() for m in markers):
+        time.sleep(0.1)
+    pids = [int(m.read_text()) for m in markers]
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    assert f"stopped by {sig.name}" in stderr and "2 job(s) in flight cancelled" in stderr
+    assert f"hydra.sweeper.resume=true hydra.sweep.dir={sweep_dir}" in stdout
+    deadline = time.time() + 30
+    while time.time() < deadline and any(map(_alive, pids)):
+        time.sleep(0.1)
+    assert not any(map(_alive, pids))  # no job process outlives its driver
+    events = [json.loads(x) for x in (sweep_dir / "sweeper_events.jsonl").read_text().splitlines()]
+    assert events[-1]["type"] == "stop" and events[-1]["reason"] == sig.name
+    resumed = _sweep(
+        sweep_dir,
+        "hydra/launcher=submitit_local",
+        "hydra.sweeper.limits.brackets=1",
+        "hang_jobs=[0,1]",
+        "hydra.sweeper.resume=true",
+    )
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    trials = _trials(sweep_dir)
+    assert len(trials) == 13 and all(t["status"] == "ok" for t in trials)
+
+
+@pytest.mark.slow
+def test_jobs_left_running_by_a_killed_driver_are_stopped_on_resume(tmp_path):
+    sweep_dir = tmp_path / "s"
+    proc, pids, common = _start_with_two_hanging_jobs(sweep_dir)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert all(map(_alive, pids))  # orphans: they would run beside their resubmitted copies
+    resumed = _sweep(sweep_dir, *common, "hang_jobs=[0,1]", "hydra.sweeper.resume=true")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert not any(map(_alive, pids))
+    assert "left running by a killed driver" in resumed.stdout + resumed.stderr
+    assert len(_trials(sweep_dir)) == 13
+
+
 def test_resume_without_a_journal_is_an_error_naming_the_folder(tmp_path):
     out = _sweep(tmp_path / "s", "hydra/launcher=basic", "hydra.sweeper.resume=true")
     assert out.returncode != 0

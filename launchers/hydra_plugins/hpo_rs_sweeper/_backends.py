@@ -11,7 +11,10 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import signal
+import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 from hydra.core.singleton import Singleton
@@ -51,6 +54,35 @@ def _outside_the_drivers_job() -> Iterator[None]:
         yield
 
 
+def _stop_orphan(job_id: str, grace_s: float = 30.0) -> None:
+    """Stop a local job whose driver died.
+
+    SIGINT to its submitit controller, which then stops its tasks (as `LocalJob.cancel`
+    does); SIGKILL after `grace_s`.
+    """
+    pid = int(job_id)
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except (FileNotFoundError, ProcessLookupError, PermissionError):
+        return  # gone (or not ours to see)
+    if b"submitit" not in cmdline:
+        return  # the pid was reused by something else
+    log.warning("stopping local job %s, left running by a killed driver", job_id)
+    os.kill(pid, signal.SIGINT)
+    deadline = time.time() + grace_s
+    while time.time() < deadline and Path(f"/proc/{pid}").exists() and not _zombie(pid):
+        time.sleep(0.1)
+    if Path(f"/proc/{pid}").exists() and not _zombie(pid):
+        os.kill(pid, signal.SIGKILL)
+
+
+def _zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1].startswith("Z")
+    except (FileNotFoundError, IndexError):
+        return True
+
+
 class SubmititBackend:
     """Keeps jobs in flight through submitit and reports each as it finishes."""
 
@@ -64,6 +96,8 @@ class SubmititBackend:
 
         self.launcher = launcher
         self.kind = launcher._EXECUTOR  # "local" or "slurm": never guessed from `sbatch` on PATH
+        # SLURM jobs survive their driver and are re-attached; local ones are its children
+        self.jobs_outlive_driver = self.kind == "slurm"
         self.n_values = n_values
         params = dict(launcher.params)
         self.folder = str(params["submitit_folder"])
@@ -136,7 +170,8 @@ class SubmititBackend:
         if job.paths.result_pickle.exists():  # it finished while no driver was watching
             self.jobs[job_id] = job
             return True
-        return False  # a local job's process died with its driver or left no result
+        _stop_orphan(job_id)  # still running since its driver was killed: never run it twice
+        return False
 
     def run_batch(self, batch: list[tuple[list[str], int]]) -> list[Outcome]:
         """Not used by an asynchronous backend."""

@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, NoReturn, Protocol
 
 import numpy as np
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
@@ -61,6 +61,10 @@ def write_atomic(path: Path, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+class DriverStopped(RuntimeError):
+    """SIGINT or SIGTERM stopped the driver; the journal holds everything to resume."""
 
 
 class SweepLockedError(RuntimeError):
@@ -374,6 +378,7 @@ class SweepLoop:
         self.worst_raw: float | None = None
         self.exhausted = False
         self.seconds_per_step = 0.0
+        self.stop_requested: str | None = None  # set by a signal handler: stop cleanly
 
     # ---- resume ----------------------------------------------------------------------------
 
@@ -451,11 +456,18 @@ class SweepLoop:
     # ---- the loop --------------------------------------------------------------------------
 
     def run(self) -> None:
-        """Run until the optimizer is finished or a limit is reached; never hangs on failures."""
+        """Run until the optimizer is finished or a limit is reached; never hangs on failures.
+
+        Raises:
+            DriverStopped: after `stop_requested` was set (SIGINT, SIGTERM): journaled, local
+                jobs cancelled, so `resume=true` continues without a job running twice.
+        """
         if not self.finished:
             self._write_outputs()  # a fresh sweep: empty line files to append to
         self._resume_pending()
         while True:
+            if self.stop_requested:
+                self._stop()
             self._fill()
             self._check_failure_rate()
             if self._busy():
@@ -471,6 +483,35 @@ class SweepLoop:
             {"type": "stop", "time": time.time(), "elapsed_s": time.time() - self.start}
         )
         self._write_outputs()
+
+    def _stop(self) -> NoReturn:
+        """Stop on request: cancel the jobs that would die with us, journal, say so, raise."""
+        kept = getattr(self.backend, "jobs_outlive_driver", False)  # SLURM: re-attached later
+        cancelled = 0
+        for state in self.pending.values():
+            for run in state.runs:
+                if run.outcome is None and run.job_id is not None and not kept:
+                    self.backend.cancel(run.job_id)
+                    cancelled += 1
+        self.journal.append(
+            {
+                "type": "stop",
+                "time": time.time(),
+                "elapsed_s": time.time() - self.start,
+                "reason": self.stop_requested,
+            },
+            durable=True,
+        )
+        self._write_outputs()
+        raise DriverStopped(
+            f"stopped by {self.stop_requested} with {len(self.finished)} trials finished: "
+            + (
+                "jobs in flight left running, to be re-attached"
+                if kept
+                else f"{cancelled} job(s) in flight cancelled, to be run again"
+            )
+            + " on resume (hydra.sweeper.resume=true)"
+        )
 
     def _busy(self) -> bool:
         return any(r.outcome is None for st in self.pending.values() for r in st.runs)

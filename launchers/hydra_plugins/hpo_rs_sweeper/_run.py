@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
-from collections.abc import Callable
+import shlex
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +22,7 @@ from hydra_plugins.hpo_rs_sweeper._backends import (
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
 from hydra_plugins.hpo_rs_sweeper._impl import (
     EVENTS,
+    DriverStopped,
     Journal,
     Settings,
     SweepLoop,
@@ -29,6 +35,35 @@ from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_conf
 from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
+
+
+def resume_command(sweep_dir: Path) -> str:
+    """The command line that continues this sweep (the same one, resumed, in its folder)."""
+    extra = ["hydra.sweeper.resume=true", f"hydra.sweep.dir={sweep_dir}"]
+    args = [a for a in sys.argv[1:] if a.split("=", 1)[0] not in {e.split("=")[0] for e in extra}]
+    return " ".join(shlex.quote(a) for a in [sys.executable, sys.argv[0], *args, *extra])
+
+
+@contextlib.contextmanager
+def _signals_stop(loop: SweepLoop) -> Iterator[None]:
+    """SIGINT and SIGTERM ask the loop to stop cleanly; a second one stops it at once."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def request_stop(signum: int, frame: Any) -> None:
+        name = signal.Signals(signum).name
+        if loop.stop_requested:
+            raise KeyboardInterrupt(f"second {name}")
+        loop.stop_requested = name
+        log.warning("%s: stopping after the current step (send it again to stop at once)", name)
+
+    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def split_arguments(arguments: list[str]) -> tuple[list[str], dict[str, str]]:
@@ -241,7 +276,12 @@ def _run_locked(
     )
     if conf.resume and Journal(events).read():
         loop.replay()
-    loop.run()
+    try:
+        with _signals_stop(loop):
+            loop.run()
+    except DriverStopped:
+        log.error("to continue this sweep: %s", resume_command(sweep_dir))
+        raise
     best = loop.best()
     if best is None:
         log.info("sweep finished without a result under its incumbent rule; files in %s", sweep_dir)
