@@ -163,6 +163,20 @@ def test_permanent_failures_abort_past_the_rate_with_the_basic_launcher(tmp_path
             "hydra.sweeper.incumbent=best",
             "`hydra.sweeper.incumbent` is 'best'; allowed: full_budget, any_fidelity",
         ),
+        ("hydra.sweeper.seeds.values=[]", "`hydra.sweeper.seeds.values` is empty"),
+        ("hydra.sweeper.seeds.values=[1,1]", "[1, 1] repeats a seed"),
+        (
+            "hydra.sweeper.limits.brackets=0",
+            "`hydra.sweeper.limits.brackets` is 0; it must be >= 1",
+        ),
+        ("hydra.sweeper.limits.n_trials=-1", "`hydra.sweeper.limits.n_trials` is -1"),
+        ("hydra.sweeper.limits.wall_time_s=-5", "`hydra.sweeper.limits.wall_time_s` is -5"),
+        ("hydra.sweeper.limits.env_steps=5", "(5) is less than one trial at the lowest budget"),
+        ("hydra.sweeper.de.crossover_prob=2.0", "`hydra.sweeper.de.crossover_prob` is 2.0"),
+        ("hydra.sweeper.de.mutation_factor=-3", "`hydra.sweeper.de.mutation_factor` is -3"),
+        ("hydra.sweeper.failure.max_retries=-1", "`hydra.sweeper.failure.max_retries` is -1"),
+        ("hydra.sweeper.poll_interval_s=-1", "`hydra.sweeper.poll_interval_s` is -1"),
+        ("x=1.0", "`x` is in the search space, so its fixed value 'x=1.0' would be ignored"),
     ],
 )
 def test_invalid_spaces_fail_before_any_job(tmp_path, override, message):

@@ -958,9 +958,42 @@ def _seed(value: Any) -> int | tuple[int, ...]:
     return tuple(value) if isinstance(value, list) else int(value)
 
 
-def settings_from(conf: DictConfig, n_seeds_default: Sequence[int]) -> Settings:
+def _check_limits(conf: DictConfig) -> None:
+    """Every numeric knob in its range, naming the key (nonsense never runs silently)."""
+
+    def at_least(key: str, value: Any, low: float, strict: bool = False) -> None:
+        if value is not None and (value <= low if strict else value < low):
+            bound = f"> {low}" if strict else f">= {low}"
+            raise ValueError(f"`hydra.sweeper.{key}` is {value}; it must be {bound}")
+
+    at_least("limits.brackets", conf.limits.brackets, 1)
+    at_least("limits.n_trials", conf.limits.n_trials, 1)
+    at_least("limits.env_steps", conf.limits.env_steps, 1)
+    at_least("limits.wall_time_s", conf.limits.wall_time_s, 0, strict=True)
+    at_least("failure.max_retries", conf.failure.max_retries, 0)
+    at_least("failure.min_trials", conf.failure.min_trials, 1)
+    at_least("poll_interval_s", conf.poll_interval_s, 0)
+    at_least("max_batch_size", conf.max_batch_size, 1)
+    if "de" in conf:
+        at_least("de.mutation_factor", conf.de.mutation_factor, 0, strict=True)
+        if not 0.0 <= float(conf.de.crossover_prob) <= 1.0:
+            raise ValueError(
+                f"`hydra.sweeper.de.crossover_prob` is {conf.de.crossover_prob}; it must be in "
+                "[0, 1]"
+            )
+
+
+def settings_from(conf: DictConfig) -> Settings:
     """Settings from the sweeper config (validated)."""
-    seeds = tuple(int(s) for s in conf.seeds["values"]) or tuple(n_seeds_default)
+    seeds = tuple(int(s) for s in conf.seeds["values"])
+    if not seeds:
+        raise ValueError("`hydra.sweeper.seeds.values` is empty; give at least one seed")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(
+            f"`hydra.sweeper.seeds.values` {list(seeds)} repeats a seed: every configuration "
+            "would train twice on it"
+        )
+    _check_limits(conf)
     if conf.direction not in ("minimize", "maximize"):
         raise ValueError(
             f"`hydra.sweeper.direction` is {conf.direction!r}; allowed: minimize, maximize"

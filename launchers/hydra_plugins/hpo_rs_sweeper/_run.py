@@ -171,6 +171,13 @@ def run_sweep(
     """
     fixed, cli_sweeps = split_arguments(arguments)
     params = {**OmegaConf.to_container(conf.params, resolve=True), **cli_sweeps}  # type: ignore[dict-item]
+    for override in fixed:
+        key = override.split("=", 1)[0].lstrip("+~")
+        if key in params:
+            raise SearchSpaceError(
+                f"`{key}` is in the search space, so its fixed value {override!r} would be "
+                f"ignored: drop the override, or take `{key}` out of hydra.sweeper.params"
+            )
     space = to_configspace(params, seed=int(conf.seed))
     if task_config is not None:
         check_paths(task_config, [*params, *conf.random_weights])
@@ -179,7 +186,7 @@ def run_sweep(
         raise SearchSpaceError(
             f"{overlap}: a parameter cannot be both searched and drawn at random"
         )
-    settings = settings_from(conf, [0])
+    settings = settings_from(conf)
     schedule = make_schedule(
         int(conf.fidelity.max),
         conf.fidelity.min,
@@ -199,6 +206,13 @@ def run_sweep(
             "or wall_time_s"
         )
 
+    one_trial = schedule.budgets[0] * len(settings.seeds)
+    if settings.max_env_steps is not None and settings.max_env_steps < one_trial:
+        raise ValueError(
+            f"`hydra.sweeper.limits.env_steps` ({settings.max_env_steps}) is less than one trial "
+            f"at the lowest budget ({schedule.budgets[0]} x {len(settings.seeds)} seeds = "
+            f"{one_trial}): the sweep would run nothing"
+        )
     plan = schedule_record(schedule, algorithm, n_brackets, n_trials, len(settings.seeds))
     settings = dataclasses.replace(settings, planned_env_steps=plan.get("total_env_steps"))
     write_atomic(sweep_dir / "fidelity_schedule.yaml", OmegaConf.to_yaml(OmegaConf.create(plan)))
