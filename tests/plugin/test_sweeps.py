@@ -401,6 +401,43 @@ def test_resume_without_a_journal_is_an_error_naming_the_folder(tmp_path):
     assert not (tmp_path / "s" / "0").exists()
 
 
+@pytest.mark.parametrize(
+    ("change", "key"),
+    [
+        ("hydra.sweeper.seeds.values=[1,2,3]", "seeds"),
+        ("sleep_noise=0.1", "fixed_overrides"),
+        ("maximize=true", "fixed_overrides"),
+        ("hydra.sweeper.direction=maximize", "direction"),
+        ("hydra.sweeper.params.x='interval(0.0, 1.0)'", "space"),
+    ],
+)
+def test_a_resume_with_other_settings_is_refused_and_changes_nothing(tmp_path, change, key):
+    common = ("hydra/launcher=basic", "hydra.sweeper.limits.brackets=1")
+    assert _sweep(tmp_path / "s", *common).returncode == 0
+    before = {p.name: p.read_bytes() for p in (tmp_path / "s").iterdir() if p.is_file()}
+    out = _sweep(tmp_path / "s", *common, change, "hydra.sweeper.resume=true")
+    assert out.returncode != 0 and f"resume refused: `{key}` was" in out.stderr
+    after = {p.name: p.read_bytes() for p in (tmp_path / "s").iterdir() if p.is_file()}
+    assert {k: v for k, v in after.items() if k != "multirun.yaml"} == {
+        k: v for k, v in before.items() if k != "multirun.yaml"
+    }
+
+
+def test_a_resume_may_extend_the_limits(tmp_path):
+    assert (
+        _sweep(tmp_path / "s", "hydra/launcher=basic", "hydra.sweeper.limits.brackets=1").returncode
+        == 0
+    )
+    more = _sweep(
+        tmp_path / "s",
+        "hydra/launcher=basic",
+        "hydra.sweeper.limits.brackets=2",
+        "hydra.sweeper.resume=true",
+    )
+    assert more.returncode == 0, more.stderr[-3000:]
+    assert len(_trials(tmp_path / "s")) == 13 + 4
+
+
 def test_refuses_to_overwrite_a_sweep_without_resume(tmp_path):
     first = _sweep(
         tmp_path / "s",

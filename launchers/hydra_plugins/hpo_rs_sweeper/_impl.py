@@ -63,6 +63,10 @@ def write_atomic(path: Path, text: str) -> None:
         raise
 
 
+class ResumeMismatch(ValueError):
+    """A resume with settings that differ from the journal's sweep; the message names one."""
+
+
 class DriverStopped(RuntimeError):
     """SIGINT or SIGTERM stopped the driver; the journal holds everything to resume."""
 
@@ -358,9 +362,12 @@ class SweepLoop:
         schedule: Schedule,
         write_final_config: Callable[[list[str]], None],
         fixed_overrides: Sequence[str] = (),
+        header: dict[str, Any] | None = None,
     ) -> None:
         self.opt = optimizer
         self.fixed_overrides = list(fixed_overrides)
+        # everything that decides the trials; a resume must match it (limits may change)
+        self.header = json.loads(json.dumps(header)) if header is not None else None
         self.backend = backend
         self.s = settings
         self.sweep_dir = sweep_dir
@@ -386,7 +393,9 @@ class SweepLoop:
         """Rebuild the state from the journal (resume), checking every ask reproduces."""
         for event in self.journal.read(repair=True):
             kind = event["type"]
-            if kind == "ask":
+            if kind == "header":
+                self._check_header(event["sweep"])
+            elif kind == "ask":
                 trial = self._ask_logged(event)
                 self.pending[trial.trial_id] = TrialState(
                     trial,
@@ -437,6 +446,18 @@ class SweepLoop:
             self.next_job_num,
         )
 
+    def _check_header(self, logged: dict[str, Any]) -> None:
+        """Refuse to resume a different sweep, naming the first setting that differs."""
+        if self.header is None:
+            return
+        for key in sorted(set(logged) | set(self.header)):
+            if logged.get(key) != self.header.get(key):
+                raise ResumeMismatch(
+                    f"resume refused: `{key}` was {logged.get(key)!r} in {self.journal.path}, "
+                    f"now {self.header.get(key)!r}. A resume continues the same sweep (only "
+                    "limits may change); start a new hydra.sweep.dir for different settings"
+                )
+
     def _ask_logged(self, event: dict[str, Any]) -> Trial:
         trial = self.opt.ask()
         logged = event["trial"]
@@ -464,6 +485,10 @@ class SweepLoop:
         """
         if not self.finished:
             self._write_outputs()  # a fresh sweep: empty line files to append to
+        if self.header is not None and not self.journal.path.exists():
+            self.journal.append(
+                {"type": "header", "time": time.time(), "sweep": self.header}, durable=True
+            )
         self._resume_pending()
         while True:
             if self.stop_requested:

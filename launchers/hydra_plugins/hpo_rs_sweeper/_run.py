@@ -215,7 +215,7 @@ def run_sweep(
         )
     plan = schedule_record(schedule, algorithm, n_brackets, n_trials, len(settings.seeds))
     settings = dataclasses.replace(settings, planned_env_steps=plan.get("total_env_steps"))
-    write_atomic(sweep_dir / "fidelity_schedule.yaml", OmegaConf.to_yaml(OmegaConf.create(plan)))
+    plan_text = OmegaConf.to_yaml(OmegaConf.create(plan))
     total = plan.get("total_env_steps")
     log.info(
         "%s sweep: budgets %s, brackets %s, %s full-budget equivalents, "
@@ -230,14 +230,38 @@ def run_sweep(
         sweep_dir,
     )
     if conf.dry_run:
+        write_atomic(sweep_dir / "fidelity_schedule.yaml", plan_text)
         log.info(
             "dry run: nothing launched; the schedule is in %s", sweep_dir / "fidelity_schedule.yaml"
         )
         return plan
 
+    header = {
+        "algorithm": algorithm,
+        "fixed_overrides": fixed,
+        "space": params,
+        "random_weights": OmegaConf.to_container(conf.random_weights, resolve=True),
+        "seeds": list(settings.seeds),
+        "seed_key": settings.seed_key,
+        "seed_mode": settings.seed_mode,
+        "direction": settings.direction,
+        "fidelity_key": settings.fidelity_key,
+        "budgets": list(schedule.budgets),
+        "sweep_seed": settings.sweep_seed,
+        "de": OmegaConf.to_container(conf.de, resolve=True) if "de" in conf else None,
+    }
     with sweep_lock(sweep_dir):
         return _run_locked(
-            conf, fixed, settings, optimizer, schedule, sweep_dir, make_launcher, write_final_config
+            conf,
+            fixed,
+            settings,
+            optimizer,
+            schedule,
+            sweep_dir,
+            make_launcher,
+            write_final_config,
+            header,
+            plan_text,
         )
 
 
@@ -250,6 +274,8 @@ def _run_locked(
     sweep_dir: Path,
     make_launcher: Callable[[], Any],
     write_final_config: Callable[[list[str]], None],
+    header: dict[str, Any],
+    plan_text: str,
 ) -> dict[str, Any]:
     """The sweep itself, run by the one driver that holds the sweep dir's lock."""
     events = sweep_dir / EVENTS
@@ -287,9 +313,11 @@ def _run_locked(
         schedule,
         lambda overrides: write_final_config([*fixed, *overrides]),
         fixed_overrides=fixed,
+        header=header,
     )
     if conf.resume and Journal(events).read():
-        loop.replay()
+        loop.replay()  # refuses another sweep's journal before anything is written
+    write_atomic(sweep_dir / "fidelity_schedule.yaml", plan_text)
     try:
         with _signals_stop(loop):
             loop.run()
