@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import pytest
 from helpers_backend import FunctionBackend, make_settings
@@ -436,3 +437,18 @@ def test_one_job_for_all_seeds(tmp_path):
     assert len(backend.submitted) == 13  # one job per configuration
     assert all(o[-1] == "seed=[1,2]" for o, _ in backend.submitted)
     assert all(len(t["seed_values"]) == 2 and t["cost"] == 2 * t["budget"] for t in trials)
+
+
+def test_each_finished_trial_prints_one_readable_progress_line(tmp_path, caplog):
+    caplog.set_level("INFO", logger="hydra_plugins.hpo_rs_sweeper._impl")
+    loop, _ = _loop(tmp_path, brackets=1, planned_env_steps=2 * (9 * 10 + 3 * 30 + 90))
+    loop.run()
+    lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("[sweep]")]
+    assert len(lines) == 13  # one per finished trial
+    pattern = (
+        r"\[sweep\] trial \d+ \(b0 r\d, [\d,]+\) ok [\d.e+-]+ \| best .+ \| \d+ done, \d+ in "
+        r"flight, \d+ failed \| [\d,]+ steps, \d+% of plan, ETA \d+:\d\d"
+    )
+    assert all(re.fullmatch(pattern, line) for line in lines), lines[0]
+    assert "(t" in lines[-1] and ", full)" in lines[-1] and ", any)" in lines[-1]
+    assert lines[-1].endswith("100% of plan, ETA 0:00")

@@ -13,7 +13,7 @@ import logging
 import os
 import signal
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -88,7 +88,7 @@ class SubmititBackend:
 
     async_ = True
 
-    def __init__(self, launcher: Any, n_values: int) -> None:
+    def __init__(self, launcher: Any, n_values: int, fixed: Sequence[str] = ()) -> None:
         import submitit
         from hydra_plugins.hydra_submitit_launcher.config import (  # type: ignore[import-untyped]
             BaseQueueConf,
@@ -99,6 +99,7 @@ class SubmititBackend:
         # SLURM jobs survive their driver and are re-attached; local ones are its children
         self.jobs_outlive_driver = self.kind == "slurm"
         self.n_values = n_values
+        self.fixed = set(fixed)  # left out of the launch lines (every job has them)
         params = dict(launcher.params)
         self.folder = str(params["submitit_folder"])
         init: dict[str, Any] = {"folder": self.folder}
@@ -128,7 +129,8 @@ class SubmititBackend:
                 Singleton.get_state(),
             )
         self.jobs[str(job.job_id)] = job
-        log.info("\t#%d (%s job %s): %s", job_num, self.kind, job.job_id, " ".join(overrides))
+        own = [o for o in overrides if o not in self.fixed]  # the full command is in the journal
+        log.info("\t#%d (%s job %s): %s", job_num, self.kind, job.job_id, " ".join(own))
         return str(job.job_id)
 
     def poll(self) -> list[tuple[str, Outcome]]:

@@ -41,6 +41,12 @@ Optimizer = DEHB | RandomSearch
 # --------------------------------------------------------------------------------------------
 
 
+def _clock(seconds: float) -> str:
+    """h:mm of a duration (rounded up to the minute: an ETA never says 0:00 too early)."""
+    minutes = math.ceil(seconds / 60)
+    return f"{minutes // 60}:{minutes % 60:02d}"
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -644,8 +650,11 @@ class SweepLoop:
         self.next_job_num += 1
         # the number is spent before the job exists: a crash between launch and the submit
         # event can never give one job number (and its dir) to two jobs
-        self.journal.append({"type": "intent", "job_num": job_num}, durable=True)
-        job_id = self.backend.submit(self._job_overrides(state, run), job_num)
+        overrides = self._job_overrides(state, run)
+        self.journal.append(
+            {"type": "intent", "job_num": job_num, "overrides": overrides}, durable=True
+        )
+        job_id = self.backend.submit(overrides, job_num)
         run.job_id, run.job_num, run.started = job_id, job_num, time.time()
         self.job_to_run[job_id] = (state.trial.trial_id, index)
         self.journal.append(
@@ -896,27 +905,36 @@ class SweepLoop:
     # ---- outputs ---------------------------------------------------------------------------
 
     def _progress(self) -> None:
-        n_failed = sum(r["status"] == "failed" for r in self.finished)
+        """One line per finished trial: it, the best so far, the counts and the ETA.
+
+        `trial 17 (b1 r2, 90) ok 3.21 | best 0.61 (t12, full) 0.55 (t9, any) | 18 done,
+        2 in flight, 1 failed | 1,710 steps, 42% of plan, ETA 0:12`
+        """
+        record = self.finished[-1]
         spent = sum(r["cost"] for r in self.finished)
-        best = self.best()
-        elapsed = time.time() - self.start
-        eta = ""
+        value = "-" if record["value"] is None else f"{record['value']:.4g}"
+        parts = [
+            f"trial {record['trial_id']} (b{record['bracket']} r{record['rung']}, "
+            f"{record['budget']:,}) {record['status']} {value}"
+        ]
+        bests = []
+        for name, any_fidelity in (("full", False), ("any", True)):
+            best = self.opt.incumbent(any_fidelity=any_fidelity)
+            if best is not None:
+                bests.append(f"{self.s.sign * best[1]:.4g} (t{best[0].trial_id}, {name})")
+        parts.append("best " + (" ".join(bests) if bests else "none yet"))
+        n_failed = sum(r["status"] != "ok" for r in self.finished)
+        parts.append(
+            f"{len(self.finished)} done, {self._n_in_flight()} in flight, {n_failed} failed"
+        )
+        steps = f"{spent:,} steps"
         totals = [t for t in (self.s.max_env_steps, self.s.planned_env_steps) if t]
         if totals and spent:
             total = min(totals)
-            remaining = elapsed * max(0, total - spent) / spent
-            eta = f", {100 * spent / total:.0f}% of {total} steps, ETA {remaining:.0f} s"
-        log.info(
-            "[sweep] %d done, %d in flight, %d failed; %d env steps spent; incumbent %s%s",
-            len(self.finished),
-            self._n_in_flight(),
-            n_failed,
-            spent,
-            "none yet"
-            if best is None
-            else f"{self.s.sign * best[1]:.6g} (trial {best[0].trial_id})",
-            eta,
-        )
+            remaining = (time.time() - self.start) * max(0, total - spent) / spent
+            steps += f", {100 * spent / total:.0f}% of plan, ETA {_clock(remaining)}"
+        parts.append(steps)
+        log.info("[sweep] %s", " | ".join(parts))
 
     def _append_outputs(self, incumbent_changed: bool) -> None:
         """After a tell: append to the line files; rewrite result files if the incumbent moved."""

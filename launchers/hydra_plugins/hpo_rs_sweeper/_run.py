@@ -301,7 +301,7 @@ def _run_locked(
             f"(got {type(launcher).__name__}); use mode=batch for other launchers"
         )
     backend = (
-        SubmititBackend(launcher, n_values)
+        SubmititBackend(launcher, n_values, fixed)
         if mode != "batch" and is_submitit_launcher(launcher)
         else LauncherBackend(launcher, n_values)
     )
