@@ -1,8 +1,12 @@
 """`make bench` (sweeper part): asynchronous vs batch-synchronous execution, and driver overhead.
 
-(a) The tiny app of tests/plugin as real submitit-local jobs that sleep a budget-proportional,
-    lognormal-noisy time, at 4 workers: the same DEHB sweep asynchronously (tell as results
-    arrive) and in batches (each batch waits for its slowest job). Goal: >= 1.5x.
+(a) What it measures: scheduling, not process start-up. The tiny app of tests/plugin runs as
+    real submitit-local jobs that sleep budget x `--per-budget` seconds x lognormal(0, 0.6)
+    noise (stragglers, as in a real rung; 2-18 s per job by default, against about 1-2 s of
+    Python and Hydra start-up, reported separately from jobs that sleep 0 s). The same DEHB
+    sweep runs asynchronously (tell as results arrive) and in batches (each batch waits for
+    its slowest job) at 4 and 8 workers, `--repeats` times each; min / median / max of the
+    wall times and of the speed-up. Goal: median >= 1.5x at 8 workers.
 (b) Driver overhead per trial: the sweep loop with jobs that cost nothing (an in-process
     backend), journal and outputs included. Goal: < 10 ms.
 """
@@ -52,14 +56,30 @@ def _sweep(sweep_dir: Path, mode: str, brackets: int, workers: int, per_budget: 
     return time.perf_counter() - start
 
 
-def bench_async(brackets: int, workers: int, per_budget: float) -> None:
+def bench_async(brackets: int, workers: list[int], per_budget: float, repeats: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        t_async = _sweep(Path(tmp) / "async", "async", brackets, workers, per_budget)
-        t_batch = _sweep(Path(tmp) / "batch", "batch", brackets, workers, per_budget)
-    print(
-        f"(a) straggler workload, {brackets} brackets, {workers} workers: asynchronous {t_async:.1f} s, "
-        f"batch-synchronous {t_batch:.1f} s, speed-up {t_batch / t_async:.2f}x (goal >= 1.5x)"
-    )
+        startup = _sweep(Path(tmp) / "startup", "async", 1, 1, 0.0) / 13  # 13 trials, 1 seed
+        print(f"(a) start-up overhead: {startup:.2f} s per job (jobs that sleep 0 s, 1 worker)")
+        for n in workers:
+            ratios, walls = [], {"async": [], "batch": []}
+            for r in range(repeats):
+                for mode in ("async", "batch"):
+                    walls[mode].append(
+                        _sweep(Path(tmp) / f"{mode}_{n}_{r}", mode, brackets, n, per_budget)
+                    )
+                ratios.append(walls["batch"][-1] / walls["async"][-1])
+            stats = {k: sorted(v) for k, v in walls.items()}
+            ratios.sort()
+            print(
+                f"    {brackets} brackets, {n} workers, {repeats} runs: asynchronous "
+                f"{_spread(stats['async'])} s, batch {_spread(stats['batch'])} s, speed-up "
+                f"min {ratios[0]:.2f} / median {ratios[len(ratios) // 2]:.2f} / max "
+                f"{ratios[-1]:.2f}x" + (" (goal: median >= 1.5x)" if n == max(workers) else "")
+            )
+
+
+def _spread(values: list[float]) -> str:
+    return f"{values[0]:.1f} / {values[len(values) // 2]:.1f} / {values[-1]:.1f}"
 
 
 def bench_overhead(brackets: int) -> None:
@@ -90,15 +110,16 @@ def bench_overhead(brackets: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--brackets", type=int, default=5)
-    parser.add_argument("--workers", type=int, default=4)
+    parser.add_argument("--brackets", type=int, default=4)
+    parser.add_argument("--workers", type=int, nargs="+", default=[4, 8])
     parser.add_argument(
-        "--per-budget", type=float, default=0.05, help="seconds of sleep per budget unit"
+        "--per-budget", type=float, default=0.2, help="seconds of sleep per budget unit"
     )
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--overhead-brackets", type=int, default=30)
     args = parser.parse_args()
     bench_overhead(args.overhead_brackets)
-    bench_async(args.brackets, args.workers, args.per_budget)
+    bench_async(args.brackets, args.workers, args.per_budget, args.repeats)
 
 
 if __name__ == "__main__":
