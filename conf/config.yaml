@@ -29,6 +29,7 @@ defaults:
   - experiment: null
   - optional local: default
   - override hydra/launcher: local
+  - override hydra/help: hpo_rs
 
 seed: 0  # training seed; evaluation reset seeds are derived from it
 budget_steps: null  # training env steps of this run (the sweeper's fidelity); null: the budget's max

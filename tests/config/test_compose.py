@@ -231,3 +231,24 @@ def test_paper_best_presets_of_brax_and_wipe(compose_config):
     wipe = build_run_spec(compose_config("experiment=paper_best/wipe_sac"))
     assert wipe.algo.gamma == pytest.approx(0.83018)
     assert wipe.env.reward.weights["arm_limit_collision_penalty"] == -83.086
+
+
+def test_help_offers_the_users_groups_and_only_existing_options():
+    out = subprocess.run(
+        [sys.executable, "-m", "hpo_rs", "--help"], capture_output=True, text=True, timeout=120
+    ).stdout
+    assert out.startswith("hpo_rs: one RL training")
+    for internal in ("hparams", "hparams_variant", "env_variant", "reward_scaling", "campaign:"):
+        assert f"\n{internal}" not in out
+    groups = dict(
+        re.findall(
+            r"^(env|algo|search|objective|budget|baseline|scaling):\s+(.+(?:\n {16}.+)*)", out, re.M
+        )
+    )
+    assert set(groups) == {"env", "algo", "search", "objective", "budget", "baseline", "scaling"}
+    for group, text in groups.items():
+        plain = re.sub(r"\s+", " ", re.sub(r"\([^)]*\)", "", text))  # no notes, one line
+        options = re.findall(r"(?:^|, ?)([a-z_]+)", plain.strip())
+        on_disk = {p.stem for p in (CONF / group).glob("*.yaml")}
+        assert options and set(options) <= on_disk, (group, options, on_disk)
+        assert on_disk <= set(options), (group, "an option the help does not offer")
