@@ -17,7 +17,7 @@ TABLES ?= tables
 FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-fast lint type format bench bench-dehb bench-paper-best mutation-check tables figures report clean results campaign campaign-smoke
+.PHONY: help install demo test test-fast lint type format bench bench-dehb bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
@@ -87,6 +87,9 @@ bench: install  ## Benchmarks: ratios measured side by side in one run
 
 bench-dehb: install  ## DEHB quality: ours vs dehb 0.1.2 vs random search, 8 problems, 100 seeds (~6 min; exits 1 on a failed criterion)
 	$(PY) tests/benchmarks/dehb_compare.py $(BENCH_DEHB_ARGS)
+
+check-upstream: install  ## Network check: have brax, robosuite or mujoco released past what holds our pins?
+	$(PY) .ci/check_upstream.py
 
 mutation-check: install  ## Break the DE step, sign flip, failure value, seed mean, rung rounding, bold rule... one at a time; a test must fail for each
 	$(PY) tests/mutation_check.py
