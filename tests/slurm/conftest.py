@@ -1,7 +1,8 @@
 """The `slurm` tests need a reachable SLURM cluster; `launchers/slurm_cluster.sh start` makes one.
 
 They find it through SLURM_CONF, or the script's default state folder, and skip (saying why)
-when neither answers: `.ci/run` starts the cluster before `make test`.
+when neither answers, or fail where HPO_RS_REQUIRE_SLURM=1 (`.ci/run` sets it once the cluster
+it starts before `make test` answers).
 """
 
 from __future__ import annotations
@@ -24,21 +25,28 @@ def _cluster_conf() -> str:
     return out.stdout.strip()
 
 
+def _unavailable(reason: str) -> None:
+    """Skip, saying why; fail instead where a cluster was promised (HPO_RS_REQUIRE_SLURM=1)."""
+    if os.environ.get("HPO_RS_REQUIRE_SLURM") == "1":
+        pytest.fail(f"HPO_RS_REQUIRE_SLURM=1 but {reason}")
+    pytest.skip(reason)
+
+
 @pytest.fixture(scope="session")
 def slurm_env() -> dict[str, str]:
     """The environment (SLURM_CONF set) under which `sbatch` reaches a live cluster."""
     if shutil.which("sbatch") is None:
-        pytest.skip("no SLURM client (sbatch); `launchers/slurm_cluster.sh start` installs one")
+        _unavailable("no SLURM client (sbatch); `launchers/slurm_cluster.sh start` installs one")
     conf = _cluster_conf()
     if not Path(conf).is_file():
-        pytest.skip(f"no SLURM cluster: {conf} is missing; run `launchers/slurm_cluster.sh start`")
+        _unavailable(f"no SLURM cluster: {conf} is missing; run `launchers/slurm_cluster.sh start`")
     env = {**os.environ, "SLURM_CONF": conf}
     probe = subprocess.run(
         ["sinfo", "-h", "-o", "%t"], env=env, capture_output=True, text=True, timeout=30
     )
     states = probe.stdout.split()
     if probe.returncode != 0 or not any(s in ("idle", "mix", "alloc") for s in states):
-        pytest.skip(f"the SLURM cluster of {conf} does not answer: {probe.stderr.strip()[:200]}")
+        _unavailable(f"the SLURM cluster of {conf} does not answer: {probe.stderr.strip()[:200]}")
     return env
 
 
