@@ -1,8 +1,8 @@
 """The prepared accelerator check for Brax (`pytest -m gpu tests/gpu`; skipped without a GPU).
 
 Needs `make install EXTRAS=brax,robosuite,dev,cuda`. One Ant PPO training at the paper's batch
-shape on the GPU: it must learn (the last evaluation beats the first), and its throughput is
-printed next to the same training's on the CPU (`-s` to see it).
+shape on the GPU: it must learn (the last evaluation beats the first) and train at more than
+5x the same training's throughput on the CPU (both printed with `-s`).
 """
 
 from __future__ import annotations
@@ -58,3 +58,7 @@ def test_ant_ppo_learns_on_the_gpu_and_outpaces_the_cpu(tmp_path):
     cpu = _train(tmp_path, "cpu", 655_360)
     rate = {r["budget_steps"]: r["env_steps"] / r["train_wall_s"] for r in (gpu, cpu)}
     print(f"Ant PPO env steps/s: GPU {rate[3_276_800]:,.0f}, CPU {rate[655_360]:,.0f}")
+    # Brax's own figures put one accelerator at 100x a few CPU cores for batched physics;
+    # 5x leaves room for compilation in train_wall_s and a slow device, and still fails a
+    # run that silently fell back to the CPU
+    assert rate[3_276_800] > 5 * rate[655_360]
