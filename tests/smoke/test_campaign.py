@@ -109,7 +109,9 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
     assert values[-1] == pytest.approx(best["best_value"])
 
     # rerun: nothing is redone; lose one record: only that training reruns
-    again = subprocess.run([*command, *TINY], cwd=ROOT, capture_output=True, text=True)
+    again = subprocess.run(
+        [*command, *TINY], cwd=ROOT, capture_output=True, text=True, timeout=1200
+    )
     assert again.returncode == 0 and "sweeps 0 run, 1 already done; trainings 0 run, 4" in (
         again.stdout
     )
@@ -121,7 +123,9 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
         / "seed_12"
         / "run_record.json"
     ).unlink()
-    third = subprocess.run([*command, *TINY], cwd=ROOT, capture_output=True, text=True)
+    third = subprocess.run(
+        [*command, *TINY], cwd=ROOT, capture_output=True, text=True, timeout=1200
+    )
     assert "trainings 1 run, 3 already done" in third.stdout, third.stdout[-2000:]
     assert len(read_evaluations(out)) == 4
 
