@@ -22,15 +22,18 @@ import concurrent.futures
 import csv
 import dataclasses
 import fnmatch
+import functools
 import io
 import itertools
 import json
 import logging
+import math
 import os
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -97,8 +100,14 @@ class Preset:
     overrides: tuple[str, ...] = ()  # for every job (sweeps and trainings)
     sweep_overrides: tuple[str, ...] = ()  # for the sweeps only (limits, workers, launcher)
     training_overrides: tuple[str, ...] = ()  # for the evaluation trainings only
-    workers: int = 0  # evaluation trainings at once; 0: one per core (local launcher only)
+    workers: int = 0  # local launcher: jobs at once when pools.cpu is 0; 0: one per core
     launcher: str = "local"  # conf/hydra/launcher/<name>: local, slurm, slurm_gpu, ...
+    # Jobs in flight at once per pool (sweep workers and evaluation trainings count); 0: the
+    # cores with the local launcher, no limit on a cluster (its scheduler queues). Brax
+    # cells use the gpu pool with slurm_gpu, every other job the cpu pool.
+    pools: dict[str, int] = field(default_factory=lambda: {"cpu": 0, "gpu": 0})
+    max_sweeps: int = 0  # sweeps side by side; 0: as many as the pools allow
+    sweep_workers: int = 1  # each sweep's jobs in flight (hydra.sweeper.n_workers)
 
 
 @dataclass(frozen=True)
@@ -195,6 +204,8 @@ def load_preset(name_or_path: str, overrides: Sequence[str] = ()) -> Preset:
     values: dict[str, Any] = {}
     for name, value in raw.items():
         values[str(name)] = tuple(value) if isinstance(value, list) else value
+    if "pools" in values:
+        values["pools"] = _pools(values["pools"])
     try:
         preset = Preset(**values)
     except TypeError as err:
@@ -212,12 +223,34 @@ def load_preset(name_or_path: str, overrides: Sequence[str] = ()) -> Preset:
         raise CampaignError(
             f"unknown `launcher` {preset.launcher!r}; allowed: {', '.join(launchers)}"
         )
-    for key in ("environments", "algorithms", "objectives", "evaluation_seeds"):
-        if not getattr(preset, key):
-            raise CampaignError(f"`{key}` is empty")
+    _check_sizes(preset)
     if any(e != "base/base" for e in preset.experiments) and not preset.optimisation_seeds:
         raise CampaignError("`optimisation_seeds` is empty but the preset has optimisations")
     return preset
+
+
+def _check_sizes(preset: Preset) -> None:
+    for key in ("environments", "algorithms", "objectives", "evaluation_seeds"):
+        if not getattr(preset, key):
+            raise CampaignError(f"`{key}` is empty")
+    for key in ("max_sweeps", "workers"):
+        if getattr(preset, key) < 0:
+            raise CampaignError(f"`{key}` is {getattr(preset, key)}; it must be >= 0")
+    if preset.sweep_workers < 1:
+        raise CampaignError(f"`sweep_workers` is {preset.sweep_workers}; it must be >= 1")
+
+
+def _pools(pools: Any) -> dict[str, int]:
+    if not isinstance(pools, dict) or set(pools) - {"cpu", "gpu"}:
+        raise CampaignError(f"`pools` is {pools!r}; allowed keys: cpu, gpu")
+    return {"cpu": 0, "gpu": 0, **{k: _max_jobs(k, v) for k, v in pools.items()}}
+
+
+def _max_jobs(pool: str, value: Any) -> int:
+    jobs = value.get("max_jobs") if isinstance(value, dict) else None
+    if not isinstance(jobs, int) or jobs < 0 or set(value) != {"max_jobs"}:
+        raise CampaignError(f"`pools.{pool}` is {value!r}; give {{max_jobs: <int >= 0>}}")
+    return jobs
 
 
 def cells(preset: Preset, only: Sequence[str] = ()) -> list[Cell]:
@@ -244,7 +277,9 @@ def _task_command(overrides: Iterable[str], multirun: bool = False) -> list[str]
 def _run(command: list[str], log_path: Path) -> subprocess.CompletedProcess[str]:
     log_path.parent.mkdir(parents=True, exist_ok=True)
     env = {**os.environ, "HYDRA_FULL_ERROR": "1"}
-    with log_path.open("w") as handle:
+    with log_path.open("a") as handle:  # a restart appends: the earlier run's end is evidence
+        handle.write(f"=== {time.strftime('%Y-%m-%d %H:%M:%S')}: {' '.join(command)}\n")
+        handle.flush()
         return subprocess.run(
             command, cwd=ROOT, stdout=handle, stderr=subprocess.STDOUT, text=True, env=env
         )
@@ -263,6 +298,8 @@ class Campaign:
         self.cells = selected
         self.outcome = Outcome()
         self.finished_sweeps: list[tuple[Cell, int, Path]] = []
+        self.trainings: list[Training] = []  # every evaluation training known so far
+        self.lock = threading.Lock()  # tasks run in threads: counters and lists under it
 
     def sweep_dir(self, cell: Cell, seed: int) -> Path:
         """Where the optimisation run with `seed` of `cell` lives."""
@@ -272,7 +309,8 @@ class Campaign:
         """Run (or resume, or skip) one optimisation run; its sweep dir, None if it failed."""
         folder = self.sweep_dir(cell, seed)
         if (folder / DONE).is_file():
-            self.outcome.sweeps_skipped += 1
+            with self.lock:
+                self.outcome.sweeps_skipped += 1
             return folder
         resume = (folder / "sweeper_events.jsonl").is_file()
         command = _task_command(
@@ -280,6 +318,14 @@ class Campaign:
                 *cell.overrides(self.preset.budget),
                 *self.preset.overrides,
                 f"hydra/launcher={self.preset.launcher}",
+                *(
+                    []
+                    if any(
+                        o.startswith("hydra.sweeper.n_workers=")
+                        for o in self.preset.sweep_overrides
+                    )
+                    else [f"hydra.sweeper.n_workers={self.preset.sweep_workers}"]
+                ),
                 *self.preset.sweep_overrides,
                 f"hydra.sweeper.seed={seed}",
                 f"hydra.sweep.dir={folder}",
@@ -292,7 +338,8 @@ class Campaign:
         )
         start = time.time()
         done = _run(command, folder.parent / f"run_{seed}.log")
-        self.outcome.sweeps_run += 1
+        with self.lock:
+            self.outcome.sweeps_run += 1
         results = folder / "optimization_results.yaml"
         if done.returncode != 0 or not results.is_file():
             self._fail("sweep", cell, seed, None, command, folder.parent / f"run_{seed}.log")
@@ -310,28 +357,19 @@ class Campaign:
         fidelity = OmegaConf.load(sweep_dir / "multirun.yaml").hydra.sweeper.fidelity.key
         return [o for o in results["overrides"] if o.split("=", 1)[0] not in (fidelity, "seed")]
 
-    def trainings(self) -> list[Training]:
-        """Every evaluation training of the selected cells (sweeps run first, as needed)."""
-        out: list[Training] = []
-        for cell in self.cells:
-            base = [*cell.overrides(self.preset.budget), *self.preset.overrides]
-            base += list(self.preset.training_overrides)
-            if cell.experiment == "base/base":
-                runs: list[tuple[int | None, list[str]]] = [(None, [])]
-            else:
-                runs = []
-                for seed in self.preset.optimisation_seeds:
-                    folder = self.sweep(cell, seed)
-                    if folder is not None:
-                        runs.append((seed, self.incumbent_overrides(folder)))
-                        self.finished_sweeps.append((cell, seed, folder))
-            for opt_seed, incumbent in runs:
-                run = "baseline" if opt_seed is None else f"run_{opt_seed}"
-                group_dir = self.out / "evaluations" / cell.folder / run
-                overrides = [*[o for o in base if not o.startswith("search=")], *incumbent]
-                for eval_seed in self.preset.evaluation_seeds:
-                    out.append(Training(cell, opt_seed, eval_seed, overrides, group_dir))
-        return out
+    def evaluation_trainings(
+        self, cell: Cell, opt_seed: int | None, incumbent: list[str]
+    ) -> list[Training]:
+        """The evaluation trainings of one optimisation run (or of the baseline: None)."""
+        base = [*cell.overrides(self.preset.budget), *self.preset.overrides]
+        base += list(self.preset.training_overrides)
+        run = "baseline" if opt_seed is None else f"run_{opt_seed}"
+        group_dir = self.out / "evaluations" / cell.folder / run
+        overrides = [*[o for o in base if not o.startswith("search=")], *incumbent]
+        return [
+            Training(cell, opt_seed, eval_seed, overrides, group_dir)
+            for eval_seed in self.preset.evaluation_seeds
+        ]
 
     def train(self, training: Training) -> None:
         """One evaluation training in a subprocess of this machine."""
@@ -343,7 +381,8 @@ class Campaign:
             ]
         )
         done = _run(command, training.run_dir / "training.log")
-        self.outcome.trainings_run += 1
+        with self.lock:
+            self.outcome.trainings_run += 1
         if done.returncode != 0 or not training.record.is_file():
             self._fail_training(training, command, training.run_dir / "training.log")
 
@@ -369,7 +408,8 @@ class Campaign:
         )
         log_path = first.group_dir / f"array_{int(time.time())}.log"
         _run(command, log_path)
-        self.outcome.trainings_run += len(group)
+        with self.lock:
+            self.outcome.trainings_run += len(group)
         for training in group:
             if not training.record.is_file():
                 self._fail_training(training, command, log_path)
@@ -403,34 +443,175 @@ class Campaign:
             "log": str(log_path),
             "log_tail": _tail(log_path),
         }
-        self.outcome.failures.append(failure)
-        with (self.out / "failures.jsonl").open("a") as handle:
+        with self.lock, (self.out / "failures.jsonl").open("a") as handle:
+            self.outcome.failures.append(failure)
             handle.write(json.dumps(failure) + "\n")
         log.error("%s failed: %s (see %s)", kind, cell.label, log_path)
 
+    def pool(self, cell: Cell) -> str:
+        """The pool a cell's jobs count against."""
+        return "gpu" if self.preset.launcher == "slurm_gpu" and cell.env in BRAX_ENVS else "cpu"
+
+    def capacity(self) -> dict[str, float]:
+        """Jobs in flight per pool: the preset's, else the cores locally, else no limit."""
+        local = float(self.preset.workers or os.cpu_count() or 1)
+        default = local if self.preset.launcher == "local" else math.inf
+        return {pool: float(n) if n else default for pool, n in self.preset.pools.items()}
+
+    def _sweep_task(self, cell: Cell, seed: int, slots: int) -> Task:
+        def run() -> list[Task]:
+            folder = self.sweep(cell, seed)
+            if folder is None:
+                return []
+            with self.lock:
+                self.finished_sweeps.append((cell, seed, folder))
+            return self._training_tasks(
+                self.evaluation_trainings(cell, seed, self.incumbent_overrides(folder))
+            )
+
+        return Task(
+            f"sweep {cell.label} run {seed}",
+            "sweep",
+            self.pool(cell),
+            slots,
+            expected_hours(cell, self.preset),
+            run,
+        )
+
+    def _training_tasks(self, trainings: list[Training]) -> list[Task]:
+        """Trainings to run: one task each locally, one array per group on a cluster."""
+        with self.lock:
+            self.trainings.extend(trainings)
+        pending = [t for t in trainings if not t.record.is_file()]  # resume: records are final
+        with self.lock:
+            self.outcome.trainings_skipped += len(trainings) - len(pending)
+        if not pending:
+            return []
+        pool = self.pool(pending[0].cell)
+        if self.preset.launcher == "local":
+            return [
+                Task(
+                    f"training {t.cell.label} {t.run_dir.parent.name} seed {t.evaluation_seed}",
+                    "training",
+                    pool,
+                    1,
+                    math.inf,
+                    functools.partial(self._train_task, t),
+                )
+                for t in pending
+            ]
+        return [
+            Task(
+                f"array {pending[0].group_dir}",
+                "training",
+                pool,
+                len(pending),
+                math.inf,
+                functools.partial(self._array_task, pending),
+            )
+        ]
+
+    def _train_task(self, training: Training) -> list[Task]:
+        self.train(training)
+        return []
+
+    def _array_task(self, group: list[Training]) -> list[Task]:
+        self.train_array(group)
+        return []
+
     def run(self) -> Outcome:
-        """Sweeps, then the evaluation trainings (in parallel), then the table."""
+        """Every sweep side by side within the pools, then the table.
+
+        Longest expected sweep first (the critical path); each optimisation run's evaluation
+        trainings as soon as its sweep is done; the baselines' at once.
+        """
         self.out.mkdir(parents=True, exist_ok=True)
         write_atomic(
             self.out / "campaign.yaml", OmegaConf.to_yaml(OmegaConf.structured(self.preset))
         )
-        trainings = self.trainings()
-        pending = [t for t in trainings if not t.record.is_file()]  # resume: records are final
-        self.outcome.trainings_skipped += len(trainings) - len(pending)
-        if self.preset.launcher == "local":
-            workers = self.preset.workers or os.cpu_count() or 1
-            with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
-                list(pool.map(self.train, pending))
-        else:  # every optimisation run's array in flight at once; the scheduler queues them
-            groups: dict[Path, list[Training]] = {}
-            for training in pending:
-                groups.setdefault(training.group_dir, []).append(training)
-            if groups:
-                with concurrent.futures.ThreadPoolExecutor(max_workers=len(groups)) as pool:
-                    list(pool.map(self.train_array, groups.values()))
-        write_table(self.out / "evaluations.csv", trainings)
+        tasks: list[Task] = []
+        for cell in self.cells:
+            if cell.experiment == "base/base":
+                tasks += self._training_tasks(self.evaluation_trainings(cell, None, []))
+            else:
+                slots = self.sweep_slots()
+                tasks += [self._sweep_task(cell, s, slots) for s in self.preset.optimisation_seeds]
+        run_side_by_side(tasks, self.capacity(), self.preset.max_sweeps)
+        write_table(self.out / "evaluations.csv", self.trainings)
         write_incumbents(self.out / "incumbents.csv", self.finished_sweeps)
         return self.outcome
+
+    def sweep_slots(self) -> int:
+        """Jobs each sweep keeps in flight: `hydra.sweeper.n_workers` if the preset sets it."""
+        for override in self.preset.sweep_overrides:
+            if override.startswith("hydra.sweeper.n_workers="):
+                return int(override.split("=", 1)[1])
+        return self.preset.sweep_workers
+
+
+BRAX_ENVS = ("ant", "humanoid")
+
+
+@dataclass(frozen=True)
+class Task:
+    """A unit of the campaign's schedule: it holds `slots` jobs of `pool` while it runs."""
+
+    name: str
+    kind: str  # sweep | training
+    pool: str
+    slots: int
+    priority: float  # higher first: trainings (inf), then sweeps by expected hours
+    run: Callable[[], list[Task]]  # runs it; returns the tasks it makes ready
+
+
+def run_side_by_side(tasks: list[Task], capacity: dict[str, float], max_sweeps: int) -> None:
+    """Run tasks in threads as soon as their pool has room, highest priority first.
+
+    A task that finishes frees its slots and may add tasks (a sweep: its trainings). A
+    task bigger than its whole pool runs alone in it. The driver itself only waits.
+    """
+    queue = sorted(tasks, key=lambda t: -t.priority)
+    free = dict(capacity)
+    running: dict[concurrent.futures.Future[list[Task]], Task] = {}
+    with concurrent.futures.ThreadPoolExecutor(max_workers=256) as executor:
+        while queue or running:
+            for task in list(queue):
+                n_sweeps = sum(t.kind == "sweep" for t in running.values())
+                if task.kind == "sweep" and max_sweeps and n_sweeps >= max_sweeps:
+                    continue
+                alone = not any(t.pool == task.pool for t in running.values())
+                if free[task.pool] >= task.slots or alone:
+                    queue.remove(task)
+                    free[task.pool] -= task.slots
+                    running[executor.submit(task.run)] = task
+                    log.info("started %s (%s pool: %g free)", task.name, task.pool, free[task.pool])
+            done, _ = concurrent.futures.wait(
+                running, return_when=concurrent.futures.FIRST_COMPLETED
+            )
+            for future in done:
+                task = running.pop(future)
+                free[task.pool] += task.slots
+                queue += future.result()
+            queue.sort(key=lambda t: -t.priority)
+
+
+def expected_hours(cell: Cell, preset: Preset) -> float:
+    """A sweep's expected wall hours, used for the order only.
+
+    From the baseline's training steps at the budget's scale, the brackets' full-budget
+    equivalents, the seeds, `job_resources.steps_per_s` (conf/config.yaml) and the sweep's
+    workers, read from the raw config files (the campaign composes nothing).
+    """
+    hparams = OmegaConf.load(CONF / "hparams" / f"{cell.env}_{cell.algo}.yaml")
+    budget = OmegaConf.load(CONF / "budget" / f"{preset.budget}.yaml")
+    resources = OmegaConf.load(CONF / "config.yaml").job_resources
+    keys = (f"{cell.env}_{cell.algo}", cell.env, cell.algo, "default")
+    scale = next((float(budget.step_scale[k]) for k in keys if k in budget.step_scale), 1.0)
+    rate = next((float(resources.steps_per_s[k]) for k in keys if k in resources.steps_per_s), 1.0)
+    brackets = int(budget.brackets[cell.algo])
+    full_budgets = 8 / 3 * brackets  # a cycle of 3 brackets is 8 full budgets (eta 3)
+    steps = float(hparams.training_steps) * scale * full_budgets * len(budget.seeds)
+    return steps / rate / 3600 / preset.sweep_workers
 
 
 def table_row(training: Training, record: dict[str, Any]) -> dict[str, Any]:

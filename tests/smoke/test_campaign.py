@@ -66,12 +66,12 @@ def test_bad_presets_are_refused_with_the_key(overrides, message):
 
 
 # A real campaign at a tiny scale: LunarLander SAC, the baseline and DEHB-free random search
-# over hyperparameters (2 trials at the full, tiny budget), 1 optimisation run, 2 evaluation
-# seeds. Every number is scaled down so the whole campaign takes a minute or two.
+# over hyperparameters (2 trials at the full, tiny budget), 2 optimisation runs side by side,
+# 2 evaluation seeds. Every number is scaled down so the whole campaign takes a few minutes.
 TINY = [
     "algorithms=[sac]",
     "experiments=[base/base,dehb/base]",
-    "optimisation_seeds=[1]",
+    "optimisation_seeds=[1,2]",
     "evaluation_seeds=[11,12]",
     "overrides=[budget.step_scale.sac=0.002,algo.eval_every_steps=250000,"
     "budget.eval_episodes=2,budget.final_eval_episodes=2]",
@@ -89,22 +89,34 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
     )
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
     table = read_evaluations(out)  # analysis validates the schema
-    assert len(table) == 4
+    assert len(table) == 6
     baseline = table[table["hpo"] == "base"]
     assert len(baseline) == 2 and baseline["optimisation_seed"].isna().all()
     optimised = table[table["hpo"] == "dehb"]
-    assert set(optimised["optimisation_seed"]) == {1} and set(table["evaluation_seed"]) == {11, 12}
+    assert set(optimised["optimisation_seed"]) == {1, 2}
+    assert set(table["evaluation_seed"]) == {11, 12}
+    # the two sweeps ran side by side: their trials' time windows overlap
+    windows = []
+    for run in ("run_1", "run_2"):
+        lines = out / "sweeps" / "lunarlander_sac_single_dehb-base" / run / "trials.jsonl"
+        trials_of_run = [json.loads(x) for x in lines.read_text().splitlines()]
+        windows.append(
+            (min(t["asked_at"] for t in trials_of_run), max(t["told_at"] for t in trials_of_run))
+        )
+    assert windows[0][0] < windows[1][1] and windows[1][0] < windows[0][1], windows
     # the incumbent was retrained: its searched values are in the trainings' configs
     sweep = out / "sweeps" / "lunarlander_sac_single_dehb-base" / "run_1"
     best = OmegaConf.to_container(OmegaConf.load(sweep / "optimization_results.yaml"))
-    config = json.loads(optimised["config_json"].iloc[0])
+    config = json.loads(optimised[optimised["optimisation_seed"] == 1]["config_json"].iloc[0])
     assert config["algo"]["tau"] == pytest.approx(best["best_params"]["algo.tau"])
     assert config["budget_steps"] is None  # the full budget
     # the sweep's incumbent curve: one value per trial from the first incumbent, never worse
     curves = read_incumbent_table(out / "incumbents.csv")
     trials = (sweep / "trials.jsonl").read_text().splitlines()
-    assert set(curves["optimisation_seed"]) == {1} and len(curves) == len(trials)
-    values = curves.sort_values("step")["incumbent_value"].to_numpy()
+    assert set(curves["optimisation_seed"]) == {1, 2}
+    curve = curves[curves["optimisation_seed"] == 1]
+    assert len(curve) == len(trials)
+    values = curve.sort_values("step")["incumbent_value"].to_numpy()
     assert (values[1:] <= values[:-1]).all()  # LunarLander: landing time, minimised
     assert values[-1] == pytest.approx(best["best_value"])
 
@@ -112,7 +124,7 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
     again = subprocess.run(
         [*command, *TINY], cwd=ROOT, capture_output=True, text=True, timeout=1200
     )
-    assert again.returncode == 0 and "sweeps 0 run, 1 already done; trainings 0 run, 4" in (
+    assert again.returncode == 0 and "sweeps 0 run, 2 already done; trainings 0 run, 6" in (
         again.stdout
     )
     (
@@ -126,8 +138,8 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
     third = subprocess.run(
         [*command, *TINY], cwd=ROOT, capture_output=True, text=True, timeout=1200
     )
-    assert "trainings 1 run, 3 already done" in third.stdout, third.stdout[-2000:]
-    assert len(read_evaluations(out)) == 4
+    assert "trainings 1 run, 5 already done" in third.stdout, third.stdout[-2000:]
+    assert len(read_evaluations(out)) == 6
 
     tables = subprocess.run(
         [
@@ -146,3 +158,45 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
     )
     assert tables.returncode == 0, tables.stderr[-3000:]
     assert (tmp_path / "t" / "task_performance.csv").is_file()
+
+
+def test_tasks_run_side_by_side_within_their_pools():
+    """The campaign's scheduler with sleeping tasks: pools never overfull, sweeps in parallel,
+    a finished sweep's follow-up tasks run, the longest sweep starts first."""
+    import threading
+    import time
+
+    from launchers.campaign import Task, run_side_by_side
+
+    lock = threading.Lock()
+    running = {"cpu": 0, "gpu": 0}
+    peak = {"cpu": 0, "gpu": 0}
+    started: list[str] = []
+
+    def job(name, pool, slots, follow=()):
+        def run():
+            with lock:
+                started.append(name)
+                running[pool] += slots
+                peak[pool] = max(peak[pool], running[pool])
+            time.sleep(0.05)
+            with lock:
+                running[pool] -= slots
+            return list(follow)
+
+        return run
+
+    trainings = [
+        Task(f"t{i}", "training", "cpu", 1, float("inf"), job(f"t{i}", "cpu", 1)) for i in range(3)
+    ]
+    tasks = [
+        Task("short", "sweep", "cpu", 2, 1.0, job("short", "cpu", 2)),
+        Task("long", "sweep", "cpu", 2, 9.0, job("long", "cpu", 2, trainings)),
+        Task("brax", "sweep", "gpu", 1, 5.0, job("brax", "gpu", 1)),
+    ]
+    run_side_by_side(tasks, {"cpu": 4.0, "gpu": 1.0}, max_sweeps=0)
+    assert sorted(started) == sorted(["short", "long", "brax", "t0", "t1", "t2"])
+    assert started[0] == "long" and peak["cpu"] == 4 and peak["gpu"] == 1
+    started.clear()
+    run_side_by_side(tasks[:2], {"cpu": 4.0, "gpu": 1.0}, max_sweeps=1)
+    assert started.index("short") > started.index("long")  # one sweep at a time
