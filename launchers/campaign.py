@@ -2,8 +2,9 @@
 
 `python -m launchers.campaign --preset smoke` runs, for every selected cell (environment x
 algorithm x objective x experiment), one DEHB sweep per optimisation seed through
-`python -m hpo_rs ... -m`, retrains each sweep's final incumbent on every evaluation seed at the
-full budget, trains the baseline (base/base) on the evaluation seeds, and writes the tidy
+`python -m hpo_rs ... -m` (side by side, within the preset's pools), retrains each sweep's final
+incumbent on every evaluation seed at the full budget as soon as the sweep is done, trains the
+baseline (base/base) on the evaluation seeds, and writes the tidy
 evaluation table `evaluations.csv` (one row per training; design.md's schema) that
 `make tables RESULTS=<out>` reads. It knows no RL: it composes command lines, reads the JSON and
 YAML files the task and the sweeper write, and never imports `hpo_rs` or `analysis`.
@@ -732,7 +733,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         (1 if c.experiment == "base/base" else len(preset.optimisation_seeds)) for c in selected
     ) * len(preset.evaluation_seeds)
     lines = [f"campaign {preset.name}: {len(selected)} cells, {n_opt} sweeps, {n_train} trainings"]
-    lines += [f"  {cell.label}" for cell in selected]
+    lines += [
+        f"  {cell.label}"
+        + (
+            ""
+            if cell.experiment == "base/base"
+            else f"  (~{expected_hours(cell, preset):.1f} h a sweep, {preset.sweep_workers} worker(s))"
+        )
+        for cell in selected
+    ]
     sys.stdout.write("\n".join(lines) + "\n")
     if args.dry_run:
         return 0
