@@ -738,7 +738,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         + (
             ""
             if cell.experiment == "base/base"
-            else f"  (~{expected_hours(cell, preset):.1f} h a sweep, {preset.sweep_workers} worker(s))"
+            else f"  (~{expected_hours(cell, preset):.1f} h a sweep, "
+            f"{preset.sweep_workers} worker(s))"
         )
         for cell in selected
     ]
