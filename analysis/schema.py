@@ -39,6 +39,8 @@ ALL_COLUMNS = (
     "code_version",
 )
 CELL_KEYS = ["environment", "algorithm", "objective", "hpo", "rpo"]
+SCALINGS = ("explicit", "implicit")
+"""The optional `scaling` column (Brax SAC's reward scaling, Table 4); empty elsewhere."""
 
 
 class InputTableError(ValueError):
@@ -148,4 +150,15 @@ def validate(df: pd.DataFrame, source: Source) -> pd.DataFrame:
     for column in ("config_json", "code_version"):
         if column not in out.columns:
             out[column] = ""
-    return out[list(ALL_COLUMNS)].reset_index(drop=True)
+    columns = list(ALL_COLUMNS)
+    if "scaling" in out.columns:  # declared optional: kept, its labels checked
+        given = out["scaling"].notna() & (out["scaling"].astype(str) != "")
+        _check_allowed(
+            out.assign(scaling=out["scaling"].where(given, SCALINGS[0])),
+            "scaling",
+            SCALINGS,
+            source,
+        )  # line numbers of the whole table
+        out["scaling"] = out["scaling"].where(given, pd.NA)
+        columns.append("scaling")
+    return out[columns].reset_index(drop=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pandas as pd
 import pytest
 from helpers_tidy import tidy_rows
 
@@ -159,3 +160,22 @@ def test_landscape_reader(tmp_path):
 def test_missing_input_folder(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"neither evaluations\.csv"):
         read_evaluations(tmp_path)
+
+
+def test_the_scaling_column_is_kept_checked_and_feeds_table_4(tmp_path):
+    from analysis.schema import Source, validate
+    from analysis.tables import scaling_table
+
+    explicit = tidy_rows({("dehb", "dehb"): [[10.0, 30.0], [20.0, 40.0]]}).assign(
+        scaling="explicit"
+    )
+    implicit = tidy_rows({("dehb", "dehb"): [[1.0, 3.0], [5.0, 9.0]]}).assign(scaling="implicit")
+    df = validate(pd.concat([explicit, implicit], ignore_index=True), Source("literal"))
+    assert list(df["scaling"]) == ["explicit"] * 4 + ["implicit"] * 4
+    table = scaling_table(df).set_index("scaling")["median"]
+    # median over runs of each run's median: explicit (20, 30) -> 25, implicit (2, 7) -> 4.5
+    assert table.to_dict() == {"explicit": 25.0, "implicit": 4.5}
+    bad = explicit.assign(scaling=["explicit", "explicit", "implict", "explicit"])
+    with pytest.raises(InputTableError, match=r"literal, line 4, column `scaling`: unknown value"):
+        validate(bad, Source("literal"))
+    assert "scaling" not in validate(tidy_rows({("base", "base"): [[1.0]]}), Source("x")).columns
