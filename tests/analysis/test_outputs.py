@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from helpers_tidy import tidy_rows
+from scipy import stats
 
 from analysis.cli import main
 from analysis.io import read_incumbent_table
@@ -80,6 +81,29 @@ def test_tables_command_writes_every_table(tmp_path):
     assert r"\toprule" in tex and r"\textbf{" in tex
     md = (tmp_path / "t" / "task_performance.md").read_text()
     assert "| dehb/dehb | **" in md
+    # values, computed here from the input: the median of the runs' medians ...
+    data = pd.read_csv(evaluations)
+
+    def cell(objective, hpo, rpo):
+        mask = (data["objective"] == objective) & (data["hpo"] == hpo) & (data["rpo"] == rpo)
+        return data[mask]
+
+    row = perf[(perf["objective"] == "single") & (perf["hpo"] == "base") & (perf["rpo"] == "dehb")]
+    runs = cell("single", "base", "dehb").groupby("optimisation_seed")["o_goal_mean"].median()
+    assert row["median"].iloc[0] == pytest.approx(runs.median())
+    # ... the IQM (25 % trimmed mean) of a cell's trainings ...
+    iqm = pd.read_csv(tmp_path / "t" / "iqm_probability_of_improvement.csv")
+    base = iqm[(iqm["objective"] == "multi") & (iqm["hpo"] == "base")]
+    assert base["iqm"].iloc[0] == pytest.approx(
+        stats.trim_mean(cell("multi", "base", "base")["o_goal_mean"], 0.25)
+    )
+    assert base["iqm_low"].iloc[0] <= base["iqm"].iloc[0] <= base["iqm_high"].iloc[0]
+    # ... and the best configuration: the best run of the best cell (landing time: lowest)
+    best = pd.read_csv(tmp_path / "t" / "best_configurations.csv")
+    single = best[best["objective"] == "single"].iloc[0]
+    run_medians = cell("single", "dehb", "dehb").groupby("optimisation_seed")["o_goal_mean"]
+    assert single["optimisation_seed"] == run_medians.median().idxmin()
+    assert single["median"] == pytest.approx(run_medians.median().min())
 
 
 def test_figures_and_report_commands(tmp_path):
@@ -91,16 +115,19 @@ def test_figures_and_report_commands(tmp_path):
         "ppo_boxplots_pooled.png",
         "ppo_boxplots_pooled.pdf",
     }
-    main(
-        [
-            "tables",
-            "--input",
-            str(evaluations),
-            "--out",
-            str(tmp_path / "t"),
-            "--bootstrap-reps",
-            "20",
-        ]
+    assert (
+        main(
+            [
+                "tables",
+                "--input",
+                str(evaluations),
+                "--out",
+                str(tmp_path / "t"),
+                "--bootstrap-reps",
+                "20",
+            ]
+        )
+        == 0
     )
     report = tmp_path / "report.md"
     assert (

@@ -108,7 +108,20 @@ def test_lme_detects_a_known_effect(rng):
     (a, ga), (b, gb) = _two_cells(rng, effect=2.0)
     result = mixed_effects_test(a, b, ga, [f"b{g}" for g in gb])
     assert result.p_value < 1e-3
-    assert 0 <= result.p_white <= 1 and 0 <= result.p_shapiro <= 1
+    assert result.p_white > 0.05 and result.p_shapiro > 0.05  # equal spread, normal noise
+
+
+def test_the_diagnostics_see_unequal_spread_and_skew():
+    rng = np.random.default_rng(3)
+    groups = [str(g) for g in range(5) for _ in range(20)]
+    # cell b spreads 10x wider: White's test of the refit residuals rejects equal variance
+    wide = mixed_effects_test(rng.normal(0, 1, 100), rng.normal(1, 10, 100), groups, groups)
+    assert wide.p_white < 0.01
+    # exponential noise: Shapiro-Wilk rejects normal residuals
+    skewed = mixed_effects_test(
+        rng.exponential(1, 100), 1 + rng.exponential(1, 100), groups, groups
+    )
+    assert skewed.p_shapiro < 0.01
 
 
 def test_lme_false_positive_rate_without_effect(rng):

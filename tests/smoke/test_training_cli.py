@@ -214,6 +214,8 @@ def test_brax_training_writes_a_valid_run_record(tmp_path, env, algo):
         "budget.final_eval_episodes=6",
         *BRAX_TINY[algo],
         "budget_steps=1280" if algo == "ppo" else "budget_steps=1024",
+        # SAC: weights off their defaults, so the explicit scaling's normalisation shows
+        *(["env.reward.weights.forward=3.0"] if algo == "sac" else []),
     )
     assert out.returncode == 0, out.stderr[-3000:]
     record = json.loads((tmp_path / "run" / "run_record.json").read_text())
@@ -232,7 +234,9 @@ def test_brax_training_writes_a_valid_run_record(tmp_path, env, algo):
     reward = record["reward"]
     if algo == "sac":  # explicit scaling: weights rescaled to the defaults' L1 norm, alpha 5
         assert reward["normalization"] == "l1" and reward["scale"] == 5.0
-        assert sum(reward["effective_weights"].values()) == pytest.approx(
-            sum(reward["weights"].values())
-        )
+        defaults_l1 = {"ant": 1.0 + 1.0 + 0.5, "humanoid": 1.25 + 5.0 + 0.1}[env]
+        assert reward["weights"]["forward"] == 3.0
+        assert sum(reward["effective_weights"].values()) == pytest.approx(defaults_l1)
+        ratios = {k: reward["effective_weights"][k] / v for k, v in reward["weights"].items()}
+        assert len({round(r, 12) for r in ratios.values()}) == 1  # one common factor
     assert record["versions"]["brax"] and record["versions"]["jax"]
