@@ -30,6 +30,7 @@ import json
 import logging
 import math
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -275,15 +276,47 @@ def _task_command(overrides: Iterable[str], multirun: bool = False) -> list[str]
     return [sys.executable, "-m", "hpo_rs", *overrides, *(["-m"] if multirun else [])]
 
 
-def _run(command: list[str], log_path: Path) -> subprocess.CompletedProcess[str]:
-    log_path.parent.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, "HYDRA_FULL_ERROR": "1"}
-    with log_path.open("a") as handle:  # a restart appends: the earlier run's end is evidence
-        handle.write(f"=== {time.strftime('%Y-%m-%d %H:%M:%S')}: {' '.join(command)}\n")
-        handle.flush()
-        return subprocess.run(
-            command, cwd=ROOT, stdout=handle, stderr=subprocess.STDOUT, text=True, env=env
-        )
+class Children:
+    """The campaign's running subprocesses (sweep drivers, trainings), to stop them together.
+
+    A SIGINT or SIGTERM to the campaign is passed on as SIGTERM: each sweep driver then
+    journals a stop and cancels its local jobs, so a rerun resumes every sweep.
+    """
+
+    def __init__(self) -> None:
+        self.running: set[subprocess.Popen[str]] = set()
+        self.stopping: str | None = None
+        self.lock = threading.Lock()
+
+    def run(self, command: list[str], log_path: Path) -> int:
+        """Run `command` with its output appended to `log_path`; its exit status."""
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        env = {**os.environ, "HYDRA_FULL_ERROR": "1"}
+        with log_path.open("a") as handle:  # a restart appends: the earlier run's end stays
+            handle.write(f"=== {time.strftime('%Y-%m-%d %H:%M:%S')}: {' '.join(command)}\n")
+            handle.flush()
+            with self.lock:
+                if self.stopping:
+                    return -signal.SIGTERM
+                proc = subprocess.Popen(
+                    command, cwd=ROOT, stdout=handle, stderr=subprocess.STDOUT, text=True, env=env
+                )
+                self.running.add(proc)
+            try:
+                return proc.wait()
+            finally:
+                with self.lock:
+                    self.running.discard(proc)
+
+    def stop(self, signum: int, frame: Any) -> None:
+        """Signal handler: pass SIGTERM on to every child; start nothing more."""
+        name = signal.Signals(signum).name
+        with self.lock:
+            self.stopping = name
+            children = list(self.running)
+        log.warning("%s: stopping %d running sweep(s) and training(s)", name, len(children))
+        for proc in children:
+            proc.send_signal(signal.SIGTERM)
 
 
 def _tail(path: Path, n: int = 20) -> str:
@@ -301,6 +334,7 @@ class Campaign:
         self.finished_sweeps: list[tuple[Cell, int, Path]] = []
         self.trainings: list[Training] = []  # every evaluation training known so far
         self.lock = threading.Lock()  # tasks run in threads: counters and lists under it
+        self.children = Children()
 
     def sweep_dir(self, cell: Cell, seed: int) -> Path:
         """Where the optimisation run with `seed` of `cell` lives."""
@@ -338,11 +372,13 @@ class Campaign:
             "%s sweep %s run %d: %s", "resuming" if resume else "starting", cell.label, seed, folder
         )
         start = time.time()
-        done = _run(command, folder.parent / f"run_{seed}.log")
+        status = self.children.run(command, folder.parent / f"run_{seed}.log")
+        if self.children.stopping:
+            return None  # interrupted: resumed by the next run, not a failure
         with self.lock:
             self.outcome.sweeps_run += 1
         results = folder / "optimization_results.yaml"
-        if done.returncode != 0 or not results.is_file():
+        if status != 0 or not results.is_file():
             self._fail("sweep", cell, seed, None, command, folder.parent / f"run_{seed}.log")
             return None
         write_atomic(
@@ -381,10 +417,12 @@ class Campaign:
                 f"hydra.run.dir={training.run_dir}",
             ]
         )
-        done = _run(command, training.run_dir / "training.log")
+        status = self.children.run(command, training.run_dir / "training.log")
+        if self.children.stopping:
+            return
         with self.lock:
             self.outcome.trainings_run += 1
-        if done.returncode != 0 or not training.record.is_file():
+        if status != 0 or not training.record.is_file():
             self._fail_training(training, command, training.run_dir / "training.log")
 
     def train_array(self, group: list[Training]) -> None:
@@ -408,7 +446,9 @@ class Campaign:
             multirun=True,
         )
         log_path = first.group_dir / f"array_{int(time.time())}.log"
-        _run(command, log_path)
+        self.children.run(command, log_path)
+        if self.children.stopping:
+            return
         with self.lock:
             self.outcome.trainings_run += len(group)
         for training in group:
@@ -746,7 +786,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     sys.stdout.write("\n".join(lines) + "\n")
     if args.dry_run:
         return 0
-    outcome = Campaign(preset, args.out, selected).run()
+    campaign = Campaign(preset, args.out, selected)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, campaign.children.stop)
+    outcome = campaign.run()
+    if campaign.children.stopping:
+        sys.stdout.write(
+            f"campaign {preset.name} stopped by {campaign.children.stopping}: its sweeps "
+            "journaled where they were; rerun the same command to resume\n"
+        )
+        return 130
     sys.stdout.write(
         f"campaign {preset.name} in {args.out}: sweeps {outcome.sweeps_run} run, "
         f"{outcome.sweeps_skipped} already done; trainings {outcome.trainings_run} run, "

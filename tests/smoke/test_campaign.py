@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -200,3 +202,65 @@ def test_tasks_run_side_by_side_within_their_pools():
     started.clear()
     run_side_by_side(tasks[:2], {"cpu": 4.0, "gpu": 1.0}, max_sweeps=1)
     assert started.index("short") > started.index("long")  # one sweep at a time
+
+
+@pytest.mark.slow
+def test_a_failed_training_is_logged_and_the_campaign_exits_non_zero(tmp_path):
+    out = tmp_path / "campaign"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "launchers.campaign",
+            "--preset",
+            "smoke",
+            "--out",
+            str(out),
+            "experiments=[base/base]",
+            "training_overrides=[algo.learning_rate=-1.0]",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 1
+    failures = [json.loads(x) for x in (out / "failures.jsonl").read_text().splitlines()]
+    assert len(failures) == 2 and {f["evaluation_seed"] for f in failures} == {11, 12}
+    assert all(f["kind"] == "training" and "learning_rate" in f["log_tail"] for f in failures)
+    assert "2 failed (failures.jsonl)" in done.stdout
+
+
+@pytest.mark.slow
+def test_a_stopped_campaign_resumes_its_interrupted_sweep(tmp_path):
+    out = tmp_path / "campaign"
+    command = [
+        sys.executable,
+        "-m",
+        "launchers.campaign",
+        "--preset",
+        "smoke",
+        "--out",
+        str(out),
+        *TINY,
+        "experiments=[dehb/base]",
+        "optimisation_seeds=[1]",
+        "sweep_overrides=[hydra/sweeper=random,hydra.sweeper.limits.n_trials=4]",
+    ]
+    proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    events = out / "sweeps" / "lunarlander_sac_single_dehb-base" / "run_1" / "sweeper_events.jsonl"
+    deadline = time.time() + 600
+    while time.time() < deadline and not (events.exists() and '"tell"' in events.read_text()):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    stdout, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 130 and "stopped by SIGTERM" in stdout
+    journal = [json.loads(x) for x in events.read_text().splitlines()]
+    assert journal[-1]["type"] == "stop" and journal[-1]["reason"] == "SIGTERM"
+    told = sum(e["type"] == "tell" for e in journal)
+    assert 1 <= told < 4  # interrupted mid-sweep
+    again = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=1200)
+    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
+    assert "resuming sweep" in again.stderr + again.stdout
+    trials = (events.parent / "trials.jsonl").read_text().splitlines()
+    assert len(trials) == 4 and len(read_evaluations(out)) == 2
