@@ -394,6 +394,29 @@ def test_jobs_left_running_by_a_killed_driver_are_stopped_on_resume(tmp_path):
     assert len(_trials(sweep_dir)) == 13
 
 
+@pytest.mark.slow
+def test_a_timed_out_local_job_is_a_failed_trial_never_requeued(tmp_path):
+    """submitit_local with a 1-minute limit: job 0 hangs, is stopped at its limit (never
+    requeued: a training is not checkpointed), and its trial is recorded failed."""
+    out = _sweep(
+        tmp_path / "s",
+        "hydra/launcher=submitit_local",
+        "hydra.launcher.timeout_min=1",
+        "hydra.sweeper.limits.brackets=1",
+        "hydra.sweeper.failure.max_retries=0",
+        "hydra.sweeper.failure.max_failure_rate=1.0",
+        "hang_jobs=[0]",
+        timeout=400,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    trials = _trials(tmp_path / "s")
+    failed = [t for t in trials if t["status"] == "failed"]
+    assert len(trials) == 13 and [t["trial_id"] for t in failed] == [0]
+    assert len(failed[0]["job_ids"]) == 2  # its two seeds, each one job: nothing requeued
+    logs = list((tmp_path / "s" / ".submitit").glob(f"{failed[0]['job_ids'][0]}*/*_log.err"))
+    assert logs and "Requeued" not in logs[0].read_text()
+
+
 def test_resume_without_a_journal_is_an_error_naming_the_folder(tmp_path):
     out = _sweep(tmp_path / "s", "hydra/launcher=basic", "hydra.sweeper.resume=true")
     assert out.returncode != 0
