@@ -68,8 +68,8 @@ def test_basic_launcher_sweep_writes_every_output(tmp_path):
         "sweeper_events.jsonl",
     ):
         assert (tmp_path / "s" / name).is_file(), name
-    assert all(
-        Path(d).joinpath(".hydra", "overrides.yaml").is_file()
+    assert all(  # relative to the sweep dir, so a moved sweep keeps its links
+        not Path(d).is_absolute() and (tmp_path / "s" / d / ".hydra" / "overrides.yaml").is_file()
         for t in trials
         for d in t["job_dirs"]
     )

@@ -824,7 +824,9 @@ class SweepLoop:
             "retries": sum(r.attempt for r in state.runs),
             "job_ids": [r.job_id for r in state.runs],
             "job_nums": [r.job_num for r in state.runs],
-            "job_dirs": [r.outcome.job_dir if r.outcome else None for r in state.runs],
+            "job_dirs": [
+                self._relative(r.outcome.job_dir) if r.outcome else None for r in state.runs
+            ],
             "asked_at": state.asked_at,
             "told_at": event["time"],
             "overrides": state.overrides,
@@ -956,6 +958,13 @@ class SweepLoop:
             "".join(json.dumps(r, allow_nan=True) + "\n" for r in self.incumbents),
         )
         self._write_results()
+
+    def _relative(self, job_dir: str | None) -> str | None:
+        """A job dir inside the sweep dir as a path relative to it: a moved sweep keeps it."""
+        if job_dir is None:
+            return None
+        path, root = Path(job_dir).resolve(), self.sweep_dir.resolve()
+        return str(path.relative_to(root)) if path.is_relative_to(root) else job_dir
 
     def best(self) -> tuple[Trial, float] | None:
         """The incumbent under the configured rule (`hydra.sweeper.incumbent`)."""
