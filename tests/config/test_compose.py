@@ -252,3 +252,41 @@ def test_help_offers_the_users_groups_and_only_existing_options():
         on_disk = {p.stem for p in (CONF / group).glob("*.yaml")}
         assert options and set(options) <= on_disk, (group, options, on_disk)
         assert on_disk <= set(options), (group, "an option the help does not offer")
+
+
+PPO_SPACE = {  # protocol.md section 3, written out here independently of conf/
+    "algo.learning_rate": "tag(log, interval(1e-6, 1e-2))",
+    "algo.one_minus_gamma": "tag(log, interval(0.001, 0.2))",
+    "algo.gae_lambda": "interval(0.8, 1.0)",
+    "algo.clip_range": "interval(0.1, 0.4)",
+    "algo.ent_coef": "interval(0.0, 0.1)",
+    "algo.vf_coef": "interval(0.3, 0.7)",
+}
+SAC_SPACE = {
+    "algo.learning_rate": "tag(log, interval(1e-6, 1e-2))",
+    "algo.one_minus_gamma": "tag(log, interval(0.001, 0.2))",
+    "algo.tau": "tag(log, interval(0.001, 0.1))",
+}
+
+
+@pytest.mark.parametrize(
+    ("env", "algo", "direction", "full", "quantum", "batch", "brackets"),
+    [
+        ("lunarlander", "ppo", "minimize", 1_000_000, 1024 * 1, 64, 50),  # n_steps x n_envs
+        ("lunarlander", "sac", "minimize", 500_000, 1, 256, 30),  # SAC: one step of n_envs
+        ("ant", "ppo", "maximize", 5_242_880, 2048 * 5 * 32, 2048, 50),  # batch x unroll x mb
+        ("humanoid", "sac", "maximize", 5_242_880, 64, 1024, 30),
+        ("wipe", "sac", "maximize", 1_250_000, 5, 256, 30),
+    ],
+)
+def test_the_composed_sweeper_node_is_the_protocols(
+    compose_sweeper, env, algo, direction, full, quantum, batch, brackets
+):
+    sweeper = compose_sweeper(f"env={env}", f"algo={algo}", "search=hpo")
+    assert sweeper["direction"] == direction
+    assert (sweeper["fidelity"]["max"], sweeper["fidelity"]["quantum"]) == (full, quantum)
+    assert sweeper["fidelity"]["eta"] == 3 and sweeper["limits"]["brackets"] == brackets
+    assert sweeper["seeds"]["values"] == [5, 6, 7]
+    space = dict(sweeper["params"])
+    assert space.pop("algo.batch_size") == f"choice({batch // 2}, {batch}, {2 * batch})"
+    assert space == (PPO_SPACE if algo == "ppo" else SAC_SPACE)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import time
 
 import pytest
 from helpers_backend import FunctionBackend, make_settings
@@ -452,3 +453,30 @@ def test_each_finished_trial_prints_one_readable_progress_line(tmp_path, caplog)
     assert all(re.fullmatch(pattern, line) for line in lines), lines[0]
     assert "(t" in lines[-1] and ", full)" in lines[-1] and ", any)" in lines[-1]
     assert lines[-1].endswith("100% of plan, ETA 0:00")
+
+
+def test_a_numeric_failure_value_is_told_for_every_failure(tmp_path):
+    loop, _ = _loop(
+        tmp_path,
+        lambda p, job: Outcome(False, error="boom") if job < 2 else ok(p, job),
+        brackets=1,
+        failed_value="7.5",
+        max_retries=0,
+        max_failure_rate=1.0,
+    )
+    loop.run()
+    failed = [t for t in _trials(tmp_path) if t["status"] == "failed"]
+    assert [t["trial_id"] for t in failed] == [0]
+    assert failed[0]["value"] == 7.5 and failed[0]["fitness"] == 7.5
+
+
+def test_the_wall_time_limit_stops_new_trials_and_drains(tmp_path):
+    def slow(p, job):
+        time.sleep(0.02)
+        return ok(p, job)
+
+    loop, backend = _loop(tmp_path, slow, brackets=None, max_wall_s=0.3, n_workers=1)
+    loop.run()  # no bracket limit: only the wall time ends it
+    trials = _trials(tmp_path)
+    assert 1 <= len(trials) < 13  # it stopped asking before one bracket was done
+    assert all(t["status"] == "ok" for t in trials) and not backend.running  # drained
