@@ -111,6 +111,29 @@ def evaluation_count(spec: RunSpec) -> int:
     )
 
 
+def brax_schedule(budget: int, algo: str, kwargs: dict[str, Any], wanted: int) -> tuple[int, int]:
+    """`num_timesteps` and periodic evaluations for which Brax trains within one unit of `budget`.
+
+    Brax trains `prefill + evals * ceil((num_timesteps - prefill) / (evals * unit)) * unit`
+    env steps (`brax/training/agents/{ppo,sac}/train.py`; unit: one PPO update of
+    `batch_size * unroll_length * num_minibatches` steps, one SAC collection step of every
+    env; prefill: SAC's `min_replay_size` rounded up to whole env steps, PPO none), so the
+    nominal budget can be overshot by up to `evals` units (1.25x at the paper's budget). Here
+    the whole units that fit the budget are trained, in as many evaluation epochs as wanted
+    that divide them: `budget - unit < trained <= budget` for every rung and batch size.
+    """
+    if algo == "ppo":
+        prefill = 0
+        unit = int(kwargs["batch_size"]) * int(kwargs["unroll_length"])
+        unit *= int(kwargs["num_minibatches"])
+    else:
+        envs = int(kwargs["num_envs"])
+        prefill, unit = -(-int(kwargs["min_replay_size"]) // envs) * envs, envs
+    units = max(1, (budget - prefill) // unit)
+    evals = max(d for d in range(1, min(wanted, units) + 1) if units % d == 0)
+    return prefill + units * unit, evals
+
+
 EpisodeFn = Callable[[Any, Any], tuple[Any, Any, Any]]
 
 
@@ -203,13 +226,17 @@ class BraxTrainer:
         start = time.perf_counter()
         shaped = make_brax_env(spec.env, spec.env.reward.effective_weights)
         evaluations = _Evaluations(spec, objective, make_brax_env(spec.env, None))
+        kwargs = to_brax_kwargs(spec.algo)
+        steps, n_evals = brax_schedule(
+            spec.budget_steps, spec.algo.name, kwargs, evaluation_count(spec)
+        )
         common: dict[str, Any] = {
             "environment": shaped,
-            "num_timesteps": spec.budget_steps,
+            "num_timesteps": steps,
             "episode_length": spec.env.max_episode_steps,
-            "num_evals": evaluation_count(spec) + 1,  # Brax counts the one before training
+            "num_evals": n_evals + 1,  # Brax counts the one before training
             "seed": spec.seed,
-            **to_brax_kwargs(spec.algo),
+            **kwargs,
         }
         train = _train_ppo if spec.algo.name == "ppo" else _train_sac
         make_policy = train(common, evaluations)

@@ -52,6 +52,8 @@ def test_a_tiny_dehb_sweep_on_ant(tmp_path):
     assert len(records) == 4
     for path in records:
         record = json.loads(path.read_text())
-        assert record["environment"] == "ant" and record["env_steps"] >= record["budget_steps"]
+        assert record["environment"] == "ant"
+        # never past the trial's budget, short of it by less than one update (batch 16: 320)
+        assert record["env_steps"] <= record["budget_steps"] < record["env_steps"] + 320
     assert (sweep_dir / "incumbent.jsonl").is_file()
     assert any((tmp_path / "jax_cache").iterdir())  # the jobs shared the compilation cache

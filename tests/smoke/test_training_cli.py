@@ -224,7 +224,9 @@ def test_brax_training_writes_a_valid_run_record(tmp_path, env, algo):
     assert record["environment"] == env and record["direction"] == "maximize"
     evaluations = record["evaluations"]
     steps = [p["env_steps"] for p in evaluations]
-    assert steps == sorted(steps) and steps[-1] == record["env_steps"] >= record["budget_steps"]
+    # Brax trains exactly the budget here (whole units fit it: brax_schedule; every rung and
+    # batch choice of the paper's schedule is checked by tests/unit/test_brax_env.py)
+    assert steps == sorted(steps) and steps[-1] == record["env_steps"] == record["budget_steps"]
     assert len(evaluations) == 2
     assert all(len(p["o_goal"]) == 4 for p in evaluations)
     final = record["final_evaluation"]

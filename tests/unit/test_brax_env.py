@@ -160,3 +160,43 @@ def test_brax_kwargs_map_every_field_once_onto_upstream_arguments(spec_of, env, 
         assert kwargs["vf_loss_coefficient"] == 0.5 and kwargs["num_updates_per_batch"] == 4
     else:
         assert (kwargs["grad_updates_per_step"], kwargs["min_replay_size"]) == (8, 8192)
+
+
+def _brax_trains(algo, kwargs, num_timesteps, num_evals):
+    """Env steps Brax trains, by its own epoch arithmetic (brax/training/agents/*/train.py)."""
+    epochs = max(num_evals - 1, 1)
+    if algo == "ppo":
+        unit = kwargs["batch_size"] * kwargs["unroll_length"] * kwargs["num_minibatches"]
+        return epochs * -(-num_timesteps // (epochs * unit)) * unit
+    envs = kwargs["num_envs"]
+    prefill = -(-kwargs["min_replay_size"] // envs) * envs
+    return prefill + epochs * -(-(num_timesteps - prefill) // (epochs * envs)) * envs
+
+
+@pytest.mark.parametrize(
+    ("env", "algo"), [(e, a) for e in ("ant", "humanoid") for a in ("ppo", "sac")]
+)
+def test_brax_trains_within_one_unit_of_every_rung_and_batch_choice(spec_of, env, algo):
+    """At the paper budget, every rung of the schedule, every batch size of the search space."""
+    from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
+
+    from hpo_rs.algos.brax_trainer import brax_schedule, evaluation_count, to_brax_kwargs
+
+    base = spec_of(f"env={env}", f"algo={algo}")
+    hp = base.algo.hyperparameters
+    quantum = hp.rollout_steps  # what the sweeper's fidelity rounds to (conf: rollout_quantum)
+    schedule = make_schedule(base.budget_steps, None, 3, quantum)
+    for budget in schedule.budgets:
+        for batch in (hp.batch_size // 2, hp.batch_size, 2 * hp.batch_size):
+            spec = spec_of(
+                f"env={env}", f"algo={algo}", f"budget_steps={budget}", f"algo.batch_size={batch}"
+            )
+            kwargs = to_brax_kwargs(spec.algo)
+            steps, evals = brax_schedule(budget, algo, kwargs, evaluation_count(spec))
+            unit = (
+                batch * kwargs["unroll_length"] * kwargs["num_minibatches"]
+                if algo == "ppo"
+                else kwargs["num_envs"]
+            )
+            trained = _brax_trains(algo, kwargs, steps, evals + 1)
+            assert trained == steps and budget - unit < trained <= budget, (budget, batch, trained)
