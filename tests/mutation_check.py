@@ -91,6 +91,13 @@ BREAKS = [
         ("tests/plugin/test_loop.py",),
     ),
     Break(
+        "Brax gets the nominal budget (overshoots by up to one unit per evaluation epoch)",
+        "hpo_rs/algos/brax_trainer.py",
+        "    return prefill + units * unit, evals",
+        "    return budget, wanted",
+        ("tests/unit/test_brax_env.py",),
+    ),
+    Break(
         "duplicates are not avoided",
         f"{PLUGIN}/_optimizer.py",
         "return (rung, config_key(vector_to_config(self.space, vector))) not in self._asked",
