@@ -162,6 +162,7 @@ def run_sweep(
     make_launcher: Callable[[], Any],
     write_final_config: Callable[[list[str]], None],
     task_config: DictConfig | None = None,
+    params_without: Callable[[str], dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Validate everything, write the schedule, then run (or resume) the sweep.
 
@@ -173,7 +174,9 @@ def run_sweep(
     params = {**OmegaConf.to_container(conf.params, resolve=True), **cli_sweeps}  # type: ignore[dict-item]
     for override in fixed:
         key = override.split("=", 1)[0].lstrip("+~")
-        if key in params:
+        # a fixed value the space derives from (the baseline of a relative choice) matters;
+        # one the space ignores would be overridden in every job without a word
+        if key in params and (params_without is None or params_without(override) == params):
             raise SearchSpaceError(
                 f"`{key}` is in the search space, so its fixed value {override!r} would be "
                 f"ignored: drop the override, or take `{key}` out of hydra.sweeper.params"

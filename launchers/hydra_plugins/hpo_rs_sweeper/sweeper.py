@@ -65,6 +65,20 @@ class _HpoRsSweeper(Sweeper):
 
             write_atomic(sweep_dir / "final_config.yaml", OmegaConf.to_yaml(final))
 
+        def params_without(override: str) -> dict[str, Any]:
+            """The search space composed without one command-line override."""
+            from hydra_plugins.hpo_rs_sweeper._run import split_arguments
+
+            assert self.hydra_context is not None and self.config is not None
+            fixed, sweeps = split_arguments(arguments)
+            rest = [f for f in fixed if f != override]
+            composed = self.hydra_context.config_loader.load_sweep_config(self.config, rest)
+            space = composed.hydra.sweeper.params  # a resolver's dict, or a mapping node
+            if not isinstance(space, dict):
+                space = OmegaConf.to_container(space, resolve=True)
+            assert isinstance(space, dict)
+            return {**space, **sweeps}
+
         return run_sweep(
             self.algorithm,
             self.conf,
@@ -73,6 +87,7 @@ class _HpoRsSweeper(Sweeper):
             make_launcher,
             write_final_config,
             task_config=self.config,
+            params_without=params_without,
         )
 
 
