@@ -120,7 +120,8 @@ def brax_schedule(budget: int, algo: str, kwargs: dict[str, Any], wanted: int) -
     env; prefill: SAC's `min_replay_size` rounded up to whole env steps, PPO none), so the
     nominal budget can be overshot by up to `evals` units (1.25x at the paper's budget). Here
     the whole units that fit the budget are trained, in as many evaluation epochs as wanted
-    that divide them: `budget - unit < trained <= budget` for every rung and batch size.
+    that divide them: `budget - unit < trained <= budget` for every rung and batch size of
+    the paper's schedule. A budget below one unit trains one unit, the least Brax can.
     """
     if algo == "ppo":
         prefill = 0

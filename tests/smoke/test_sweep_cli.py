@@ -53,7 +53,9 @@ def test_a_tiny_dehb_sweep_on_ant(tmp_path):
     for path in records:
         record = json.loads(path.read_text())
         assert record["environment"] == "ant"
-        # never past the trial's budget, short of it by less than one update (batch 16: 320)
-        assert record["env_steps"] <= record["budget_steps"] < record["env_steps"] + 320
+        # within one update of the trial's budget (batch 16: 320 steps), never past it unless
+        # the budget is below one update, which is the least Brax can train
+        steps, budget = record["env_steps"], record["budget_steps"]
+        assert budget - 320 < steps <= max(budget, 320)
     assert (sweep_dir / "incumbent.jsonl").is_file()
     assert any((tmp_path / "jax_cache").iterdir())  # the jobs shared the compilation cache
