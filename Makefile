@@ -35,8 +35,8 @@ $(STAMP): pyproject.toml requirements.lock
 
 install: $(STAMP)  ## Create .venv with the pinned dependency set (idempotent)
 
-demo: install  ## The main job: a DEHB sweep of LunarLander SAC (combined search, multi objective, smoke budget)
-	$(PY) -m hpo_rs env=lunarlander algo=sac search=combined objective=multi budget=smoke -m
+demo: install  ## The main job: a DEHB sweep of LunarLander PPO (combined search, smoke budget), then its baseline, then one verdict line
+	$(PY) -m launchers.demo
 
 CAMPAIGN ?= smoke
 campaign: install  ## The experiment campaign CAMPAIGN (conf/campaign/<name>.yaml) into RESULTS; resumable
