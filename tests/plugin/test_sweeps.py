@@ -417,6 +417,36 @@ def test_a_timed_out_local_job_is_a_failed_trial_never_requeued(tmp_path):
     assert logs and "Requeued" not in logs[0].read_text()
 
 
+@pytest.mark.slow
+def test_async_jobs_in_flight_at_a_kill_are_reattached_or_rerun_to_the_same_trials(tmp_path):
+    """submitit_local, 2 workers: kill -9 the driver while jobs run, resume, and get the
+    uninterrupted run's trials, each (trial, seed) with exactly one finished job."""
+    common = (
+        "hydra/launcher=submitit_local",
+        "hydra.sweeper.n_workers=2",
+        "hydra.sweeper.limits.brackets=1",
+        "sleep_per_budget=0.02",
+    )
+    reference = _sweep(tmp_path / "ref", *common)
+    assert reference.returncode == 0, reference.stderr[-2000:]
+    events = tmp_path / "s" / "sweeper_events.jsonl"
+    proc = _sweep(tmp_path / "s", *common, wait=False)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (
+        events.exists() and events.read_text().count('"tell"') >= 3
+    ):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    resumed = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    trials = _trials(tmp_path / "s")
+    ref = _trials(tmp_path / "ref")
+    same = lambda ts: sorted((t["config"]["x"], t["budget"], t["value"]) for t in ts)  # noqa: E731
+    assert same(trials) == same(ref)
+    assert all(len(t["job_ids"]) == len(t["seed_values"]) == 2 for t in trials)
+
+
 def test_resume_without_a_journal_is_an_error_naming_the_folder(tmp_path):
     out = _sweep(tmp_path / "s", "hydra/launcher=basic", "hydra.sweeper.resume=true")
     assert out.returncode != 0
