@@ -171,3 +171,22 @@ def test_hyperparameter_dataclasses_are_frozen(compose_config):
     spec = build_run_spec(compose_config())
     with pytest.raises(dataclasses.FrozenInstanceError):
         spec.algo.hyperparameters.batch_size = 3  # type: ignore[misc]
+
+
+def test_the_tasks_infeasible_and_invalid_errors_reach_the_sweeper_as_such():
+    """hpo_rs's exceptions through the sweeper's reading of a Hydra job's return: an
+    infeasible configuration is never retried; a crash is."""
+    from hydra.core.utils import JobReturn, JobStatus
+    from hydra_plugins.hpo_rs_sweeper._impl import outcome_from_return
+
+    from hpo_rs.spec import InfeasibleConfig
+
+    def failed(error):
+        job = JobReturn()
+        job.status, job._return_value = JobStatus.FAILED, error
+        return outcome_from_return(job, 1)
+
+    infeasible = failed(InfeasibleConfig("unit_wiped_reward too small"))
+    assert (infeasible.ok, infeasible.retryable) == (False, False)
+    assert "InfeasibleConfig: unit_wiped_reward too small" == infeasible.error
+    assert failed(RuntimeError("nan")).retryable
