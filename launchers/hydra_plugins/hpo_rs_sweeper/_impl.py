@@ -7,6 +7,11 @@ optimizer (same seed, same ask/tell order, hence the same state), re-attaches or
 pending jobs and continues the job numbering. The derived outputs (trials.jsonl,
 incumbent.jsonl, optimization_results.yaml, final_config.yaml) are rewritten atomically after
 every tell.
+
+The journal opens with a `header` (what decides the trials: a resume must match it), spends
+each job number in an `intent` before the job exists, and is truncated to its last complete
+line before a resume appends. One driver holds a sweep at a time (`sweep_lock`); a signal
+asks the loop to stop cleanly (`stop_requested`), cancelling the jobs that would die with it.
 """
 
 from __future__ import annotations
