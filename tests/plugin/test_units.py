@@ -168,8 +168,8 @@ def _regret(opt, problem) -> float:
 def test_dehb_beats_random_search_at_the_same_budget_on_hartmann6():
     """Ten seeds, 30 brackets (80 full budgets) against 80 random full-budget trials.
 
-    Measured: DEHB median regret 0.47, random search 1.39, and a DEHB whose mutation returns a
-    uniform vector (no evolution) 1.59, so the margin separates search from sampling.
+    Measured: DEHB median regret 0.36, random search 1.39, and a DEHB whose mutation returns a
+    uniform vector (no evolution) 1.31, so the margin separates search from sampling.
     """
     problem = PROBLEMS["hartmann6"]
     space = {p[0]: "interval(0.0, 1.0)" for p in problem.params}
