@@ -50,6 +50,7 @@ CONF = ROOT / "conf"
 PRESETS = CONF / "campaign"
 RECORD = "run_record.json"
 DONE = "campaign_done.json"
+WORKERS = "hydra.sweeper.n_workers="  # a sweep's jobs in flight: what it holds of its pool
 
 EXPERIMENTS: dict[str, str] = {
     "base/base": "none",
@@ -353,15 +354,8 @@ class Campaign:
                 *cell.overrides(self.preset.budget),
                 *self.preset.overrides,
                 f"hydra/launcher={self.preset.launcher}",
-                *(
-                    []
-                    if any(
-                        o.startswith("hydra.sweeper.n_workers=")
-                        for o in self.preset.sweep_overrides
-                    )
-                    else [f"hydra.sweeper.n_workers={self.preset.sweep_workers}"]
-                ),
-                *self.preset.sweep_overrides,
+                f"{WORKERS}{self.sweep_slots()}",
+                *(o for o in self.preset.sweep_overrides if not o.startswith(WORKERS)),
                 f"hydra.sweeper.seed={seed}",
                 f"hydra.sweep.dir={folder}",
                 *(["hydra.sweeper.resume=true"] if resume else []),
@@ -491,7 +485,8 @@ class Campaign:
 
     def pool(self, cell: Cell) -> str:
         """The pool a cell's jobs count against."""
-        return "gpu" if self.preset.launcher == "slurm_gpu" and cell.env in BRAX_ENVS else "cpu"
+        trainer = OmegaConf.load(CONF / "env" / f"{cell.env}.yaml").trainer
+        return "gpu" if self.preset.launcher == "slurm_gpu" and trainer == "brax" else "cpu"
 
     def capacity(self) -> dict[str, float]:
         """Jobs in flight per pool: the preset's, else the cores locally, else no limit."""
@@ -585,12 +580,9 @@ class Campaign:
     def sweep_slots(self) -> int:
         """Jobs each sweep keeps in flight: `hydra.sweeper.n_workers` if the preset sets it."""
         for override in self.preset.sweep_overrides:
-            if override.startswith("hydra.sweeper.n_workers="):
-                return int(override.split("=", 1)[1])
+            if override.startswith(WORKERS):
+                return int(override.removeprefix(WORKERS))
         return self.preset.sweep_workers
-
-
-BRAX_ENVS = ("ant", "humanoid")
 
 
 @dataclass(frozen=True)

@@ -46,22 +46,16 @@ def _campaign_table(tmp_path):
     return path
 
 
+def _tables(evaluations, out, reps):
+    """`python -m analysis tables` on a table, its exit status."""
+    return main(
+        ["tables", "--input", str(evaluations), "--out", str(out), "--bootstrap-reps", str(reps)]
+    )
+
+
 def test_tables_command_writes_every_table(tmp_path):
     evaluations = _campaign_table(tmp_path)
-    assert (
-        main(
-            [
-                "tables",
-                "--input",
-                str(evaluations),
-                "--out",
-                str(tmp_path / "t"),
-                "--bootstrap-reps",
-                "50",
-            ]
-        )
-        == 0
-    )
+    assert _tables(evaluations, tmp_path / "t", reps=50) == 0
     perf = pd.read_csv(tmp_path / "t" / "task_performance.csv")
     assert list(perf.columns) == PERF_COLUMNS
     assert list(pd.read_csv(tmp_path / "t" / "default_shaped.csv").columns) == PERF_COLUMNS
@@ -115,20 +109,7 @@ def test_figures_and_report_commands(tmp_path):
         "ppo_boxplots_pooled.png",
         "ppo_boxplots_pooled.pdf",
     }
-    assert (
-        main(
-            [
-                "tables",
-                "--input",
-                str(evaluations),
-                "--out",
-                str(tmp_path / "t"),
-                "--bootstrap-reps",
-                "20",
-            ]
-        )
-        == 0
-    )
+    assert _tables(evaluations, tmp_path / "t", reps=20) == 0
     report = tmp_path / "report.md"
     assert (
         main(

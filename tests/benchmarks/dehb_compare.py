@@ -122,6 +122,7 @@ class SimulatedClusterBackend:
     """
 
     async_ = True
+    jobs_outlive_driver = False
 
     def __init__(self, problem: Problem, seed: int) -> None:
         self.problem = problem

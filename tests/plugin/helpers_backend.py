@@ -33,6 +33,7 @@ class FunctionBackend:
     """Each job: fn(parsed overrides, job_num) -> Outcome; finishes in a seeded random order."""
 
     async_ = True
+    jobs_outlive_driver = False
 
     def __init__(
         self,

@@ -16,12 +16,30 @@ import pytest
 APP = Path(__file__).resolve().parent / "app" / "app.py"
 
 
-def _sweep(sweep_dir: Path, *overrides: str, wait: bool = True, timeout: float = 300):
+def _sweep(
+    sweep_dir: Path, *overrides: str, wait: bool = True, timeout: float = 300, pipe: bool = False
+):
+    """Run the app's sweep; `wait=False`: the running process (its output piped if `pipe`)."""
     env = {**os.environ, "SWEEP_DIR": str(sweep_dir), "HYDRA_FULL_ERROR": "1"}
     cmd = [sys.executable, str(APP), "-m", *overrides]
     if not wait:
-        return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        out = subprocess.PIPE if pipe else subprocess.DEVNULL
+        return subprocess.Popen(cmd, env=env, stdout=out, stderr=out, text=True)
     return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def _wait_until(condition, timeout: float = 120, poll: float = 0.05) -> None:
+    """Poll `condition()` until it holds or `timeout` seconds pass (the assertions follow)."""
+    deadline = time.time() + timeout
+    while time.time() < deadline and not condition():
+        time.sleep(poll)
+
+
+def _kill_when(proc, condition) -> None:
+    """SIGKILL `proc` (a driver) once `condition()` holds."""
+    _wait_until(condition)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
 
 
 def _trials(sweep_dir: Path):
@@ -238,14 +256,10 @@ def test_kill_minus_nine_then_resume_equals_an_uninterrupted_run(tmp_path, kill_
     reference = _sweep(tmp_path / "ref", *common)
     assert reference.returncode == 0, reference.stderr[-2000:]
     events = tmp_path / "s" / "sweeper_events.jsonl"
-    proc = _sweep(tmp_path / "s", *common, wait=False)
-    deadline = time.time() + 120
-    while time.time() < deadline and (
-        not events.exists() or len(events.read_text().splitlines()) < kill_after_events
-    ):
-        time.sleep(0.01)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    _kill_when(
+        _sweep(tmp_path / "s", *common, wait=False),
+        lambda: events.exists() and len(events.read_text().splitlines()) >= kill_after_events,
+    )
     assert len(events.read_text().splitlines()) < 2 * 17 * 3  # it was killed mid-sweep
     resumed = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
@@ -268,9 +282,7 @@ def test_one_driver_per_sweep_and_a_dead_drivers_lock_is_taken_over(tmp_path):
     common = ("hydra/launcher=basic", "hydra.sweeper.limits.brackets=1", "sleep_per_budget=0.01")
     first = _sweep(tmp_path / "s", *common, wait=False)
     lock, events = tmp_path / "s" / ".lock", tmp_path / "s" / "sweeper_events.jsonl"
-    deadline = time.time() + 60
-    while time.time() < deadline and not (events.exists() and lock.read_text().strip()):
-        time.sleep(0.05)
+    _wait_until(lambda: events.exists() and bool(lock.read_text().strip()), timeout=60)
     second = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
     assert second.returncode != 0
     assert f"is in use by another driver (pid {first.pid} on" in second.stderr
@@ -297,9 +309,7 @@ def test_a_killed_local_job_and_a_nan_return_are_failed_trials(tmp_path):
         wait=False,
     )
     marker = tmp_path / "s" / "hang_1.id"
-    deadline = time.time() + 120
-    while time.time() < deadline and not (marker.exists() and marker.read_text()):
-        time.sleep(0.1)
+    _wait_until(lambda: marker.exists() and bool(marker.read_text()), poll=0.1)
     os.kill(int(marker.read_text()), signal.SIGKILL)
     assert proc.wait(timeout=300) == 0
     trials = _trials(tmp_path / "s")
@@ -317,18 +327,16 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def _start_with_two_hanging_jobs(sweep_dir: Path):
+def _start_with_two_hanging_jobs(sweep_dir: Path, pipe: bool = False):
     """A submitit-local sweep whose first two jobs hang; returns it and their task pids."""
     common = (
         "hydra/launcher=submitit_local",
         "hydra.sweeper.limits.brackets=1",
         "hydra.sweeper.poll_interval_s=0.05",
     )
-    proc = _sweep(sweep_dir, *common, "hang_jobs=[0,1]", wait=False)
+    proc = _sweep(sweep_dir, *common, "hang_jobs=[0,1]", wait=False, pipe=pipe)
     markers = [sweep_dir / f"hang_{n}.id" for n in (0, 1)]
-    deadline = time.time() + 120
-    while time.time() < deadline and not all(m.exists() and m.read_text() for m in markers):
-        time.sleep(0.1)
+    _wait_until(lambda: all(m.exists() and m.read_text() for m in markers), poll=0.1)
     return proc, [int(m.read_text()) for m in markers], common
 
 
@@ -336,45 +344,17 @@ def _start_with_two_hanging_jobs(sweep_dir: Path):
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_stops_the_driver_and_its_local_jobs_then_resume_finishes(tmp_path, sig):
     sweep_dir = tmp_path / "s"
-    env = {**os.environ, "SWEEP_DIR": str(sweep_dir), "HYDRA_FULL_ERROR": "1"}
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            str(APP),
-            "-m",
-            "hydra/launcher=submitit_local",
-            "hydra.sweeper.limits.brackets=1",
-            "hydra.sweeper.poll_interval_s=0.05",
-            "hang_jobs=[0,1]",
-        ],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    markers = [sweep_dir / f"hang_{n}.id" for n in (0, 1)]
-    deadline = time.time() + 120
-    while time.time() < deadline and not all(m.exists() and m.read_text() for m in markers):
-        time.sleep(0.1)
-    pids = [int(m.read_text()) for m in markers]
+    proc, pids, common = _start_with_two_hanging_jobs(sweep_dir, pipe=True)
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert f"stopped by {sig.name}" in stderr and "2 job(s) in flight cancelled" in stderr
     assert f"hydra.sweeper.resume=true hydra.sweep.dir={sweep_dir}" in stdout
-    deadline = time.time() + 30
-    while time.time() < deadline and any(map(_alive, pids)):
-        time.sleep(0.1)
+    _wait_until(lambda: not any(map(_alive, pids)), timeout=30, poll=0.1)
     assert not any(map(_alive, pids))  # no job process outlives its driver
     events = [json.loads(x) for x in (sweep_dir / "sweeper_events.jsonl").read_text().splitlines()]
     assert events[-1]["type"] == "stop" and events[-1]["reason"] == sig.name
-    resumed = _sweep(
-        sweep_dir,
-        "hydra/launcher=submitit_local",
-        "hydra.sweeper.limits.brackets=1",
-        "hang_jobs=[0,1]",
-        "hydra.sweeper.resume=true",
-    )
+    resumed = _sweep(sweep_dir, *common, "hang_jobs=[0,1]", "hydra.sweeper.resume=true")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     trials = _trials(sweep_dir)
     assert len(trials) == 13 and all(t["status"] == "ok" for t in trials)
@@ -430,14 +410,10 @@ def test_async_jobs_in_flight_at_a_kill_are_reattached_or_rerun_to_the_same_tria
     reference = _sweep(tmp_path / "ref", *common)
     assert reference.returncode == 0, reference.stderr[-2000:]
     events = tmp_path / "s" / "sweeper_events.jsonl"
-    proc = _sweep(tmp_path / "s", *common, wait=False)
-    deadline = time.time() + 120
-    while time.time() < deadline and not (
-        events.exists() and events.read_text().count('"tell"') >= 3
-    ):
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    _kill_when(
+        _sweep(tmp_path / "s", *common, wait=False),
+        lambda: events.exists() and events.read_text().count('"tell"') >= 3,
+    )
     resumed = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     trials = _trials(tmp_path / "s")

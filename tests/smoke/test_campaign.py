@@ -204,18 +204,17 @@ def test_tasks_run_side_by_side_within_their_pools():
     assert started.index("short") > started.index("long")  # one sweep at a time
 
 
+def _campaign(out):
+    """The campaign driver's command line for the smoke preset into `out`."""
+    return [sys.executable, "-m", "launchers.campaign", "--preset", "smoke", "--out", str(out)]
+
+
 @pytest.mark.slow
 def test_a_failed_training_is_logged_and_the_campaign_exits_non_zero(tmp_path):
     out = tmp_path / "campaign"
     done = subprocess.run(
         [
-            sys.executable,
-            "-m",
-            "launchers.campaign",
-            "--preset",
-            "smoke",
-            "--out",
-            str(out),
+            *_campaign(out),
             "experiments=[base/base]",
             "training_overrides=[algo.learning_rate=-1.0]",
         ],
@@ -235,13 +234,7 @@ def test_a_failed_training_is_logged_and_the_campaign_exits_non_zero(tmp_path):
 def test_a_stopped_campaign_resumes_its_interrupted_sweep(tmp_path):
     out = tmp_path / "campaign"
     command = [
-        sys.executable,
-        "-m",
-        "launchers.campaign",
-        "--preset",
-        "smoke",
-        "--out",
-        str(out),
+        *_campaign(out),
         *TINY,
         "experiments=[dehb/base]",
         "optimisation_seeds=[1]",

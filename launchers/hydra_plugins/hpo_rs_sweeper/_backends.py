@@ -184,6 +184,7 @@ class LauncherBackend:
     """Batches through any Hydra launcher (basic included): each batch waits for its slowest job."""
 
     async_ = False
+    jobs_outlive_driver = False  # in-process or the launcher's own batch: they end with us
 
     def __init__(self, launcher: Launcher, n_values: int) -> None:
         self.launcher = launcher

@@ -254,6 +254,7 @@ class Backend(Protocol):
     """Runs jobs; `async_` backends keep many in flight, batch backends run a list and return."""
 
     async_: bool
+    jobs_outlive_driver: bool  # True: left running on a stop, re-attached on resume (SLURM)
 
     def submit(self, overrides: list[str], job_num: int) -> str: ...
     def poll(self) -> list[tuple[str, Outcome]]: ...
@@ -522,7 +523,7 @@ class SweepLoop:
 
     def _stop(self) -> NoReturn:
         """Stop on request: cancel the jobs that would die with us, journal, say so, raise."""
-        kept = getattr(self.backend, "jobs_outlive_driver", False)  # SLURM: re-attached later
+        kept = self.backend.jobs_outlive_driver
         cancelled = 0
         for state in self.pending.values():
             for run in state.runs:

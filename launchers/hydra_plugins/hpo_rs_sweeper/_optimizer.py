@@ -48,6 +48,7 @@ import hashlib
 import json
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -111,6 +112,17 @@ RANDOM_FRACTION = 0.1  # of the lowest rung's evolved trials, drawn uniformly in
 def config_key(config: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
     """A hashable identity of a typed configuration (what a training actually receives)."""
     return tuple(sorted(config.items()))
+
+
+def draw_new(
+    rng: np.random.Generator, dim: int, is_new: Callable[[npt.NDArray[np.float64]], bool]
+) -> tuple[npt.NDArray[np.float64], bool]:
+    """A uniform vector that `is_new`, in up to `MAX_REDRAWS` draws; False: none was."""
+    for _ in range(MAX_REDRAWS):
+        vector = rng.random(dim)
+        if is_new(vector):
+            return vector, True
+    return vector, False
 
 
 @dataclass
@@ -331,11 +343,8 @@ class DEHB:
 
     def _fresh_random(self, rung: int, origin: str) -> tuple[npt.NDArray[np.float64], str]:
         """A uniform vector whose configuration is new at this rung (`exhausted` if none is)."""
-        for _ in range(MAX_REDRAWS):
-            vector = self.rng.random(self.dim)
-            if self._is_new(rung, vector):
-                return vector, origin
-        return vector, "exhausted"
+        vector, new = draw_new(self.rng, self.dim, lambda v: self._is_new(rung, v))
+        return vector, origin if new else "exhausted"
 
     def _evolve(
         self, bracket: _Bracket, k: int, rung: int, target: npt.NDArray[np.float64]
@@ -425,13 +434,13 @@ class RandomSearch:
         """A fresh random configuration at the maximum budget (None once `max_trials` asked)."""
         if self.max_trials is not None and len(self.trials) >= self.max_trials:
             return None
-        origin = "exhausted"  # a finite space with every configuration asked
-        for _ in range(MAX_REDRAWS):
-            vector = self.rng.random(self.dim)
-            config = vector_to_config(self.space, vector)
-            if config_key(config) not in self._asked:
-                origin = "random"
-                break
+        vector, new = draw_new(
+            self.rng,
+            self.dim,
+            lambda v: config_key(vector_to_config(self.space, v)) not in self._asked,
+        )
+        config = vector_to_config(self.space, vector)
+        origin = "random" if new else "exhausted"  # exhausted: a finite space, all asked
         self._asked.add(config_key(config))
         trial = Trial(
             len(self.trials),
