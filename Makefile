@@ -17,7 +17,7 @@ TABLES ?= tables
 FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-fast lint type format bench bench-dehb bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
+.PHONY: help install demo test test-fast test-sweeper-alone lint type format bench bench-dehb bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
@@ -51,6 +51,21 @@ test: install lint type  ## Lint, type-check and run every CPU test
 
 test-fast: install  ## Tests without the slow tier (real trainings, subprocesses)
 	$(PY) -m pytest -m "not slow and not gpu" -rs $(PYTEST_ARGS)
+
+# The sweeper as its own distribution (launchers/pyproject.toml) in a venv with nothing else:
+# its tests prove it needs neither hpo-rs nor the RL stack. `pytest` (not `python -m pytest`)
+# keeps the work tree off sys.path, so only the installed copy can be imported.
+SWEEPER_VENV ?= .cache/sweeper-venv
+SWEEPER_STAMP := $(SWEEPER_VENV)/.installed
+$(SWEEPER_STAMP): launchers/pyproject.toml requirements.lock
+	rm -rf $(SWEEPER_VENV) launchers/build  # a stale build/ would ship deleted modules
+	python3 -m venv $(SWEEPER_VENV)
+	$(SWEEPER_VENV)/bin/python -m pip install --quiet --upgrade 'pip>=24'
+	$(SWEEPER_VENV)/bin/python -m pip install --quiet -c requirements.lock ./launchers pytest
+	touch $@
+
+test-sweeper-alone: $(SWEEPER_STAMP)  ## The sweeper plugin's tests in a bare venv with only hydra-hpo-rs-sweeper installed
+	cd tests && ../$(SWEEPER_VENV)/bin/pytest plugin -c ../pyproject.toml --rootdir .. -rs -p no:cacheprovider $(PYTEST_ARGS)
 
 lint: install  ## ruff check and format check
 	$(VENV)/bin/ruff check .

@@ -125,6 +125,21 @@ def summary(record: dict[str, Any], path: Path) -> str:
     )
 
 
+def check_config(cfg: DictConfig) -> None:
+    """The sweeper's task check (`hydra.sweeper.validate_task`): a trial's config must build.
+
+    Called once by the driver with the first trial's composed config, before any job, so a
+    mistake in the fixed settings is one clear error instead of a sweep of failed jobs.
+
+    Raises:
+        ConfigError: naming the key and the allowed values.
+    """
+    config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
+    seeds = config["seed"] if isinstance(config["seed"], list) else [config["seed"]]
+    for seed in seeds:
+        prepare({**config, "seed": seed})
+
+
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 

@@ -23,17 +23,20 @@ T = TypeVar("T")
 
 
 class ConfigError(ValueError):
-    """A configuration value is invalid; the message names the key and what is allowed."""
+    """A configuration value is invalid; the message names the key and what is allowed.
+
+    The same configuration always fails the same way, so a sweeper never retries it
+    (`retryable` is the generic signal the hpo-rs sweeper reads).
+    """
+
+    retryable = False
 
 
 class InfeasibleConfig(ConfigError):
     """Valid values whose combination the environment cannot run (e.g. robosuite's assertions).
 
-    A defined failure, decided before any training: the same configuration always fails, so a
-    sweeper should record it without retrying (`retryable` is the generic signal it reads).
+    A defined failure, decided before any training: recorded as infeasible, never retried.
     """
-
-    retryable = False
 
 
 # --------------------------------------------------------------------------------------------

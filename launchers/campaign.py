@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hydra_plugins.hpo_rs_sweeper._impl import write_atomic  # the sweeper's own
+from hydra_plugins.hpo_rs_sweeper.files import write_atomic  # the sweeper's own
 from omegaconf import OmegaConf
 
 log = logging.getLogger("campaign")

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
-from hydra_plugins.hpo_rs_sweeper._impl import write_atomic  # the sweeper's own
+from hydra_plugins.hpo_rs_sweeper.files import write_atomic  # the sweeper's own
 from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)

@@ -31,8 +31,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from hydra_plugins.hpo_rs_sweeper._backends import Outcome
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome, SweepLoop
+from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, config_key
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from scipy.stats import mannwhitneyu
@@ -40,7 +41,7 @@ from scipy.stats import mannwhitneyu
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "plugin"))
-from helpers_backend import make_settings  # noqa: E402
+from helpers_backend import make_conf  # noqa: E402
 from mf_problems import PROBLEMS, Problem  # noqa: E402
 
 ROOT = HERE.parents[1]
@@ -121,7 +122,6 @@ class SimulatedClusterBackend:
     real rung); `poll` returns the job that finishes first and advances the clock.
     """
 
-    async_ = True
     jobs_outlive_driver = False
 
     def __init__(self, problem: Problem, seed: int) -> None:
@@ -166,9 +166,6 @@ class SimulatedClusterBackend:
     def attach(self, job_id: str) -> bool:
         return False
 
-    def run_batch(self, batch: Any) -> Any:
-        raise NotImplementedError
-
 
 def run_async(name: str, seed: int, brackets: int, workers: int = 8) -> Run:
     problem = PROBLEMS[name]
@@ -178,9 +175,8 @@ def run_async(name: str, seed: int, brackets: int, workers: int = 8) -> Run:
         loop = SweepLoop(
             opt,
             backend,  # type: ignore[arg-type]
-            make_settings(seeds=(0,), n_workers=workers, max_failure_rate=1.0),
+            make_conf(seeds=(0,), n_workers=workers, max_failure_rate=1.0),
             Path(tmp),
-            _schedule(),
             lambda overrides: None,
         )
         loop.run()

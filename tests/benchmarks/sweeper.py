@@ -23,9 +23,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "plugin"))
 
-from helpers_backend import FunctionBackend, make_settings
+from helpers_backend import FunctionBackend, make_conf
+from hydra_plugins.hpo_rs_sweeper._backends import Outcome
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome, SweepLoop
+from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 
@@ -85,7 +86,7 @@ def _spread(values: list[float]) -> str:
 def bench_overhead(brackets: int) -> None:
     space = to_configspace({f"p{i}": "interval(0.0, 1.0)" for i in range(8)}, seed=0)
     schedule = make_schedule(90, None, 3, 1)
-    settings = make_settings(seeds=(1, 2, 3), n_workers=4)
+    settings = make_conf(seeds=(1, 2, 3), n_workers=4)
     backend = FunctionBackend(
         lambda p, job: Outcome(True, values=(sum(v for k, v in p.items() if k[0] == "p"),))
     )
@@ -95,13 +96,12 @@ def bench_overhead(brackets: int) -> None:
             backend,
             settings,
             Path(tmp),
-            schedule,
             lambda o: None,
         )
         start = time.perf_counter()
         loop.run()
         elapsed = time.perf_counter() - start
-    n = len(loop.finished)
+    n = len(loop.state.trials)
     print(
         f"(b) driver overhead: {n} trials x 3 seeds in {elapsed:.2f} s = {1000 * elapsed / n:.2f} ms per trial "
         "(ask, 3 submits, 3 results, tell, fsync'd journal, outputs rewritten; goal < 10 ms)"

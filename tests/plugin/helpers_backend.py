@@ -7,11 +7,12 @@ cannot offer; the real backends are exercised by the subprocess tests in test_sw
 from __future__ import annotations
 
 import hashlib
-import math
 import random
 from collections.abc import Callable
 
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome, Settings
+from hydra_plugins.hpo_rs_sweeper._backends import Outcome
+from hydra_plugins.hpo_rs_sweeper.config import SweeperConf, typed_conf
+from omegaconf import OmegaConf
 
 
 def hash_text(text: str) -> str:
@@ -32,7 +33,6 @@ def parse(overrides: list[str]) -> dict[str, float]:
 class FunctionBackend:
     """Each job: fn(parsed overrides, job_num) -> Outcome; finishes in a seeded random order."""
 
-    async_ = True
     jobs_outlive_driver = False
 
     def __init__(
@@ -88,32 +88,47 @@ class FunctionBackend:
     def attach(self, job_id: str) -> bool:
         return False
 
-    def run_batch(self, batch):
-        raise NotImplementedError
+
+# flat test names -> the sweeper config's keys
+_KEYS = {
+    "direction": "direction",
+    "seeds": "seeds.values",
+    "seed_key": "seeds.key",
+    "seed_mode": "seeds.mode",
+    "fidelity_key": "fidelity.key",
+    "n_workers": "n_workers",
+    "brackets": "limits.brackets",
+    "max_trials": "limits.n_trials",
+    "max_env_steps": "limits.env_steps",
+    "max_wall_s": "limits.wall_time_s",
+    "on_exhaustion": "limits.on_exhaustion",
+    "max_retries": "failure.max_retries",
+    "failed_value": "failure.failed_value",
+    "max_failure_rate": "failure.max_failure_rate",
+    "min_trials_for_abort": "failure.min_trials",
+    "failed_fitness": "failed_fitness",
+    "poll_interval_s": "poll_interval_s",
+    "sweep_seed": "seed",
+    "random_weights": "random_weights",
+    "max_batch_size": "max_batch_size",
+    "incumbent": "incumbent",
+}
 
 
-def make_settings(**changes) -> Settings:
-    """Loop settings for tests and benchmarks; keyword arguments override the defaults."""
+def make_conf(**changes) -> SweeperConf:
+    """The typed DEHB sweeper config for tests and benchmarks; keyword arguments override."""
     base = dict(
-        direction="minimize",
-        seeds=(1, 2),
-        seed_key="seed",
-        seed_mode="per_seed",
+        seeds=[1, 2],
         fidelity_key="budget",
         n_workers=3,
-        max_trials=None,
-        max_env_steps=None,
-        max_wall_s=None,
-        on_exhaustion="drain",
-        max_retries=1,
-        failed_value="worst",
         max_failure_rate=0.5,
-        min_trials_for_abort=4,
-        failed_fitness=math.inf,
         poll_interval_s=0.0,
-        sweep_seed=0,
-        random_weights={},
-        max_batch_size=None,
+        brackets=None,
     )
     base.update(changes)
-    return Settings(**base)
+    if all(base.get(k) is None for k in ("brackets", "max_trials", "max_env_steps", "max_wall_s")):
+        base["brackets"] = 1_000  # the tests' optimizers carry their own bracket limit
+    conf = OmegaConf.create({"fidelity": {"max": 90}})
+    for key, value in base.items():
+        OmegaConf.update(conf, _KEYS[key], list(value) if isinstance(value, tuple) else value)
+    return typed_conf("dehb", conf)

@@ -13,16 +13,14 @@ import re
 import time
 
 import pytest
-from helpers_backend import FunctionBackend, make_settings
+from helpers_backend import FunctionBackend, make_conf
+from hydra_plugins.hpo_rs_sweeper._backends import Outcome, outcome_from_return
+from hydra_plugins.hpo_rs_sweeper._events import JournalError
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import (
-    JournalError,
-    Outcome,
-    SweepLoop,
-    outcome_from_return,
-)
+from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
+from hydra_plugins.hpo_rs_sweeper._state import ResumeMismatch
 from omegaconf import OmegaConf
 
 
@@ -39,7 +37,10 @@ def _loop(tmp_path, fn=ok, brackets=3, order_seed=0, backend_options=None, **set
     schedule = make_schedule(90, None, 3, 1)
     opt = DEHB(space, schedule, 0, max_brackets=brackets)
     backend = FunctionBackend(fn, order_seed=order_seed, **(backend_options or {}))
-    loop = SweepLoop(opt, backend, make_settings(**settings), tmp_path, schedule, lambda o: None)
+    total = settings.pop("planned_env_steps", None)
+    loop = SweepLoop(
+        opt, backend, make_conf(**settings), tmp_path, lambda o: None, total_env_steps=total
+    )
     return loop, backend
 
 
@@ -201,9 +202,9 @@ def test_resume_after_a_cancel_leaves_the_cancelled_trials_out(tmp_path):
     first.run()
     resumed, backend = _loop(tmp_path, brackets=None, max_trials=7, on_exhaustion="cancel")
     resumed.replay()
-    assert not resumed.pending  # cancelled trials are not resubmitted
+    assert not resumed.state.pending  # cancelled trials are not resubmitted
     resumed.run()
-    assert backend.submitted == [] and resumed.finished == first.finished
+    assert backend.submitted == [] and resumed.state.trials == first.state.trials
 
 
 def test_maximisation_is_negated_only_inside(tmp_path):
@@ -311,7 +312,7 @@ def test_replay_rebuilds_the_exact_state(tmp_path):
     assert [t.vector for t in replayed.opt.trials.values()] == [
         t.vector for t in first.opt.trials.values()
     ]
-    assert replayed.finished == first.finished and not replayed.pending
+    assert replayed.state.trials == first.state.trials and not replayed.state.pending
 
 
 def test_replay_refuses_a_changed_configuration(tmp_path):
@@ -322,12 +323,11 @@ def test_replay_refuses_a_changed_configuration(tmp_path):
     other = SweepLoop(
         DEHB(space, schedule, 0, max_brackets=1),
         FunctionBackend(ok),
-        make_settings(),
+        make_conf(),
         tmp_path,
-        schedule,
         lambda o: None,
     )
-    with pytest.raises(RuntimeError, match="resume mismatch"):
+    with pytest.raises(ResumeMismatch, match="resume mismatch at trial 0"):
         other.replay()
 
 
@@ -341,13 +341,13 @@ def test_crash_with_out_of_order_completions_then_resume_is_exact(tmp_path, cras
     )
     with pytest.raises(KeyboardInterrupt):
         crashed.run()
-    assert len(crashed.finished) < len(reference.finished)
+    assert len(crashed.state.trials) < len(reference.state.trials)
     resumed, _ = _loop(tmp_path / "s", brackets=3, backend_options=options)
     resumed.replay()
     resumed.run()
     key = lambda t: (t["trial_id"], t["config"], t["budget"], t["seed_values"], t["status"])  # noqa: E731
     assert [key(t) for t in _trials(tmp_path / "s")] == [key(t) for t in _trials(tmp_path / "ref")]
-    assert resumed.incumbents[-1]["trial_id"] == reference.incumbents[-1]["trial_id"]
+    assert resumed.state.incumbents[-1].trial_id == reference.state.incumbents[-1].trial_id
 
 
 @pytest.mark.parametrize(
@@ -413,9 +413,8 @@ def test_a_crash_between_launch_and_journal_never_reuses_a_job_number(tmp_path):
     loop = SweepLoop(
         DEHB(space, schedule, 0, max_brackets=1),
         first,
-        make_settings(),
+        make_conf(),
         tmp_path,
-        schedule,
         lambda o: None,
     )
     with pytest.raises(KeyboardInterrupt):
@@ -441,7 +440,7 @@ def test_one_job_for_all_seeds(tmp_path):
 
 
 def test_each_finished_trial_prints_one_readable_progress_line(tmp_path, caplog):
-    caplog.set_level("INFO", logger="hydra_plugins.hpo_rs_sweeper._impl")
+    caplog.set_level("INFO", logger="hydra_plugins.hpo_rs_sweeper._loop")
     loop, _ = _loop(tmp_path, brackets=1, planned_env_steps=2 * (9 * 10 + 3 * 30 + 90))
     loop.run()
     lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("[sweep]")]

@@ -447,9 +447,29 @@ def test_a_resume_with_other_settings_is_refused_and_changes_nothing(tmp_path, c
     out = _sweep(tmp_path / "s", *common, change, "hydra.sweeper.resume=true")
     assert out.returncode != 0 and f"resume refused: `{key}` was" in out.stderr
     after = {p.name: p.read_bytes() for p in (tmp_path / "s").iterdir() if p.is_file()}
-    assert {k: v for k, v in after.items() if k != "multirun.yaml"} == {
-        k: v for k, v in before.items() if k != "multirun.yaml"
-    }
+    assert after == before  # multirun.yaml included: it is written after the checks
+
+
+def test_a_folder_with_trials_but_no_journal_is_refused(tmp_path):
+    (tmp_path / "s").mkdir()
+    (tmp_path / "s" / "trials.jsonl").write_text('{"trial_id": 0}\n')
+    out = _sweep(tmp_path / "s", "hydra/launcher=basic")
+    assert out.returncode != 0 and "holds trials.jsonl but no sweeper_events.jsonl" in out.stderr
+    assert (tmp_path / "s" / "trials.jsonl").read_text() == '{"trial_id": 0}\n'
+
+
+def test_the_tasks_own_check_runs_once_before_any_job(tmp_path):
+    common = ("hydra/launcher=basic", "hydra.sweeper.limits.brackets=1")
+    out = _sweep(tmp_path / "s", *common, "hydra.sweeper.validate_task=app:check", "reject=1")
+    assert out.returncode != 0
+    assert "`reject` is 1; this task accepts only null" in out.stderr
+    assert "raised by hydra.sweeper.validate_task=app:check" in out.stderr
+    assert not (tmp_path / "s" / "sweeper_events.jsonl").exists()
+    assert not (tmp_path / "s" / "0").exists()
+    fine = _sweep(tmp_path / "t", *common, "hydra.sweeper.validate_task=app:check")
+    assert fine.returncode == 0, fine.stderr[-3000:]
+    missing = _sweep(tmp_path / "u", *common, "hydra.sweeper.validate_task=app:nothing")
+    assert "`hydra.sweeper.validate_task`: cannot import 'app:nothing'" in missing.stderr
 
 
 def test_a_resume_may_extend_the_limits(tmp_path):

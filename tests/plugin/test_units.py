@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import os
 import random
 import sys
@@ -14,15 +15,10 @@ import numpy as np
 import pytest
 from ConfigSpace import Categorical, Float, Integer
 from hydra_plugins.hpo_rs_sweeper._fidelity import FidelityError, make_schedule
-from hydra_plugins.hpo_rs_sweeper._impl import (
-    SweepLockedError,
-    draw_random_weights,
-    format_value,
-    sweep_lock,
-    write_atomic,
-)
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, derive_seed
+from hydra_plugins.hpo_rs_sweeper._plan import draw_random_weights, format_value
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
+from hydra_plugins.hpo_rs_sweeper.files import SweepLockedError, sweep_lock, write_atomic
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from mf_problems import PROBLEMS  # the benchmark's problems (no project imports)
@@ -402,3 +398,51 @@ def test_atomic_writes_honour_the_umask(tmp_path):
         os.umask(previous)
     assert (tmp_path / "shared.yaml").stat().st_mode & 0o777 == 0o644  # a colleague can read
     assert (tmp_path / "private.yaml").stat().st_mode & 0o777 == 0o600
+
+
+# ---- the typed journal -----------------------------------------------------------------------
+
+
+def test_every_event_kind_survives_its_journal_line():
+    from hydra_plugins.hpo_rs_sweeper._backends import Outcome
+    from hydra_plugins.hpo_rs_sweeper._events import (
+        KINDS,
+        Ask,
+        Cancel,
+        Header,
+        Intent,
+        Reserve,
+        Result,
+        Stop,
+        Submit,
+        Tell,
+        from_json,
+    )
+    from hydra_plugins.hpo_rs_sweeper._optimizer import Trial
+
+    trial = Trial(3, 1, 0, 10, (0.25, 0.5), {"x": 1.5, "c": "a"}, "mutation", target=2)
+    events = [
+        Header({"seeds": [1, 2], "space": {"x": "interval(0, 1)"}}, 1.0),
+        Ask(trial, ("x=1.5", "budget=10"), (1, (1, 2)), 30, 2.0),
+        Intent(7, ("x=1.5", "seed=1"), 3.0),
+        Submit(3, 1, "123", 7, 1, 4.0),
+        Result(3, 1, Outcome(False, (), "ValueError: no", "3/7", False), ("a", "b"), 5.0),
+        Result(3, 0, Outcome(True, (0.5, 0.75), None, None), (), 5.5),
+        Reserve(3, 10, 6.0, 1, "RuntimeError: killed"),
+        Tell(3, "infeasible", None, math.inf, (0.5,), ("a",), 7.0),
+        Cancel(3, 8.0),
+        Stop(9.5, 10.0, "SIGTERM"),
+    ]
+    assert {type(e) for e in events} == set(KINDS.values())  # every kind, so a new one is tested
+    for event in events:
+        line = json.dumps(event.to_json(), allow_nan=True)
+        assert from_json(json.loads(line)) == event
+
+
+def test_a_whole_line_that_is_no_event_is_an_error_naming_it(tmp_path):
+    from hydra_plugins.hpo_rs_sweeper._events import Journal, JournalError
+
+    path = tmp_path / "sweeper_events.jsonl"
+    path.write_text('{"type": "cancel", "trial_id": 1, "time": 2.0}\n{"type": "ask"}\n')
+    with pytest.raises(JournalError, match="line 2: not a sweeper event"):
+        Journal(path).read()

@@ -10,22 +10,94 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import os
 import signal
 import time
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from hydra.core.singleton import Singleton
 from hydra.core.utils import JobReturn
 from hydra.plugins.launcher import Launcher
-from hydra_plugins.hpo_rs_sweeper._impl import Outcome, outcome_from_return
 from omegaconf import OmegaConf
 
 log = logging.getLogger(__name__)
 
 _INIT_KEYS = {"submitit_folder", "max_num_timeout"}
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one job produced: its raw value(s), or the error that failed it."""
+
+    ok: bool
+    values: tuple[float, ...] = ()
+    error: str | None = None
+    job_dir: str | None = None
+    # False when the task said the configuration can never run (an exception whose
+    # `retryable` attribute is False): recorded as infeasible, never retried.
+    retryable: bool = True
+
+
+def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
+    """An Outcome from a Hydra `JobReturn`: failed on exception, wrong length, NaN or inf."""
+    from hydra.core.utils import JobStatus
+
+    job_dir = None
+    if job_return.hydra_cfg is not None:
+        job_dir = str(job_return.hydra_cfg.hydra.runtime.output_dir)
+    if job_return.status != JobStatus.COMPLETED:
+        error = job_return._return_value  # the exception run_job captured
+        return Outcome(
+            False,
+            error=f"{type(error).__name__}: {error}",
+            job_dir=job_dir,
+            retryable=getattr(error, "retryable", True) is not False,
+        )
+    raw = job_return.return_value
+    values = list(raw) if isinstance(raw, list | tuple) else [raw]
+    if len(values) != n_values:
+        return Outcome(
+            False, error=f"expected {n_values} value(s), the task returned {raw!r}", job_dir=job_dir
+        )
+    try:
+        floats = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        return Outcome(False, error=f"the task returned a non-number: {raw!r}", job_dir=job_dir)
+    if not all(math.isfinite(v) for v in floats):
+        return Outcome(
+            False, error=f"the task returned a non-finite value: {raw!r}", job_dir=job_dir
+        )
+    return Outcome(True, values=floats, job_dir=job_dir)
+
+
+class Backend(Protocol):
+    """Runs jobs: submit returns at once, `poll` reports what finished since the last call.
+
+    One protocol for both modes: an asynchronous backend keeps its jobs in flight between
+    polls; a batch backend queues its submits and runs them all inside the next `poll`.
+    """
+
+    jobs_outlive_driver: bool  # True: left running on a stop, re-attached on resume (SLURM)
+
+    def submit(self, overrides: list[str], job_num: int) -> str:
+        """Start (or queue) one job; returns its id."""
+        ...
+
+    def poll(self) -> list[tuple[str, Outcome]]:
+        """The jobs finished since the last poll, with their outcomes (failures included)."""
+        ...
+
+    def cancel(self, job_id: str) -> None:
+        """Cancel a job in flight (or queued)."""
+        ...
+
+    def attach(self, job_id: str) -> bool:
+        """Re-attach a job of an earlier driver (resume); False when it must be resubmitted."""
+        ...
 
 
 def is_submitit_launcher(launcher: Launcher) -> bool:
@@ -85,8 +157,6 @@ def _zombie(pid: int) -> bool:
 
 class SubmititBackend:
     """Keeps jobs in flight through submitit and reports each as it finishes."""
-
-    async_ = True
 
     def __init__(self, launcher: Any, n_values: int, fixed: Sequence[str] = ()) -> None:
         import submitit
@@ -175,46 +245,51 @@ class SubmititBackend:
         _stop_orphan(job_id)  # still running since its driver was killed: never run it twice
         return False
 
-    def run_batch(self, batch: list[tuple[list[str], int]]) -> list[Outcome]:
-        """Not used by an asynchronous backend."""
-        raise NotImplementedError("the submitit backend is asynchronous")
-
 
 class LauncherBackend:
-    """Batches through any Hydra launcher (basic included): each batch waits for its slowest job."""
+    """Batches through any Hydra launcher (basic included): each batch waits for its slowest job.
 
-    async_ = False
+    Submits are queued; `poll` launches the queue (consecutive job numbers in one launcher
+    call) and returns every outcome.
+    """
+
     jobs_outlive_driver = False  # in-process or the launcher's own batch: they end with us
 
     def __init__(self, launcher: Launcher, n_values: int) -> None:
         self.launcher = launcher
         self.n_values = n_values
-
-    def run_batch(self, batch: list[tuple[list[str], int]]) -> list[Outcome]:
-        """Launch the batch; job numbers are consecutive from the first one's."""
-        outcomes: list[Outcome] = []
-        start = 0
-        while start < len(batch):  # consecutive runs of job numbers go in one launch
-            end = start + 1
-            while end < len(batch) and batch[end][1] == batch[end - 1][1] + 1:
-                end += 1
-            returns = self.launcher.launch(
-                [o for o, _ in batch[start:end]], initial_job_idx=batch[start][1]
-            )
-            outcomes += [outcome_from_return(r, self.n_values) for r in returns]
-            start = end
-        return outcomes
+        self.queue: dict[str, tuple[list[str], int]] = {}
 
     def submit(self, overrides: list[str], job_num: int) -> str:
-        """Not used by a batch backend."""
-        raise NotImplementedError("the launcher backend runs batches")
+        """Queue one job for the next batch."""
+        job_id = f"batch_{job_num}"
+        self.queue[job_id] = (overrides, job_num)
+        return job_id
 
     def poll(self) -> list[tuple[str, Outcome]]:
-        """Not used by a batch backend."""
-        return []
+        """Run the queued jobs, in job-number order."""
+        jobs = sorted(self.queue.items(), key=lambda item: item[1][1])
+        self.queue.clear()
+        finished: list[tuple[str, Outcome]] = []
+        start = 0
+        while start < len(jobs):
+            end = start + 1
+            while end < len(jobs) and jobs[end][1][1] == jobs[end - 1][1][1] + 1:
+                end += 1
+            returns = self.launcher.launch(
+                [overrides for _, (overrides, _) in jobs[start:end]],
+                initial_job_idx=jobs[start][1][1],
+            )
+            finished += [
+                (job_id, outcome_from_return(r, self.n_values))
+                for (job_id, _), r in zip(jobs[start:end], returns, strict=True)
+            ]
+            start = end
+        return finished
 
     def cancel(self, job_id: str) -> None:
-        """Batches finish before control returns: nothing to cancel."""
+        """Drop a queued job (a launched batch finishes before control returns)."""
+        self.queue.pop(job_id, None)
 
     def attach(self, job_id: str) -> bool:
         """Batch jobs never outlive their driver: always resubmit."""

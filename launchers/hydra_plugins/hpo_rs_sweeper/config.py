@@ -1,9 +1,14 @@
 """Typed configuration of the hpo-rs sweepers, registered in Hydra's ConfigStore.
 
 `hydra/sweeper=dehb` (DEHB) and `hydra/sweeper=random` (random search with the same budget
-accounting, limits, failure policy, seeds and outputs). Light on purpose: Hydra imports this
-module during plugin discovery (through a loader that leaves it out of `sys.modules`, which
-is why it avoids `from __future__ import annotations`: dataclasses would fail to resolve).
+accounting, limits, failure policy, seeds and outputs). The sweep uses these dataclasses end
+to end (`typed_conf`: `OmegaConf.to_object` of the schema), and each one checks its own
+values on construction, naming the key, so nonsense never reaches a job. Choices are `str`
+checked against a tuple because omegaconf 2.3 has no `Literal` fields.
+
+Light on purpose: Hydra imports this module during plugin discovery (through a loader that
+leaves it out of `sys.modules`, which is why it avoids `from __future__ import annotations`:
+dataclasses would fail to resolve).
 """
 
 import math
@@ -11,12 +16,27 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+
+def _choice(key: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"`hydra.sweeper.{key}` is {value!r}; allowed: {', '.join(allowed)}")
+
+
+def _at_least(key: str, value: float | None, low: float, strict: bool = False) -> None:
+    if value is not None and (value <= low if strict else value < low):
+        raise ValueError(
+            f"`hydra.sweeper.{key}` is {value}; it must be {'>' if strict else '>='} {low}"
+        )
 
 
 @dataclass
 class FidelityConf:
-    """The fidelity: an integer override (training steps) with three rungs max/9, max/3, max."""
+    """The fidelity: an integer override (training steps) with three rungs max/9, max/3, max.
+
+    The range itself (min <= max, eta, quantum) is checked where the schedule is built.
+    """
 
     key: str = "budget_steps"  # override key the integer budget is written to
     max: int = MISSING  # the full budget (the baseline's training steps)
@@ -33,6 +53,21 @@ class SeedsConf:
     values: list[int] = field(default_factory=lambda: [5, 6, 7])
     mode: str = "per_seed"  # per_seed: one job per (configuration, seed); all: one job, list value
 
+    def __post_init__(self) -> None:
+        if not self.values:
+            raise ValueError("`hydra.sweeper.seeds.values` is empty; give at least one seed")
+        if len(set(self.values)) != len(self.values):
+            raise ValueError(
+                f"`hydra.sweeper.seeds.values` {list(self.values)} repeats a seed: every "
+                "configuration would train twice on it"
+            )
+        _choice("seeds.mode", self.mode, ("per_seed", "all"))
+
+    @property
+    def n_values(self) -> int:
+        """Values one job returns: one per seed with mode `all`, else one."""
+        return len(self.values) if self.mode == "all" else 1
+
 
 @dataclass
 class LimitsConf:
@@ -44,6 +79,13 @@ class LimitsConf:
     wall_time_s: float | None = None  # started jobs must be expected to finish by then
     on_exhaustion: str = "drain"  # drain: wait for in-flight jobs; cancel: cancel them
 
+    def __post_init__(self) -> None:
+        _at_least("limits.brackets", self.brackets, 1)
+        _at_least("limits.n_trials", self.n_trials, 1)
+        _at_least("limits.env_steps", self.env_steps, 1)
+        _at_least("limits.wall_time_s", self.wall_time_s, 0, strict=True)
+        _choice("limits.on_exhaustion", self.on_exhaustion, ("drain", "cancel"))
+
 
 @dataclass
 class FailureConf:
@@ -54,6 +96,23 @@ class FailureConf:
     max_failure_rate: float = 0.25  # abort the sweep when failed trials exceed this share ...
     min_trials: int = 4  # ... of at least this many finished trials
 
+    def __post_init__(self) -> None:
+        _at_least("failure.max_retries", self.max_retries, 0)
+        _at_least("failure.min_trials", self.min_trials, 1)
+        if not 0.0 <= self.max_failure_rate <= 1.0:
+            raise ValueError(
+                f"`hydra.sweeper.failure.max_failure_rate` is {self.max_failure_rate}; it must "
+                "be in [0, 1]"
+            )
+        if self.failed_value != "worst":
+            try:
+                float(self.failed_value)
+            except ValueError:
+                raise ValueError(
+                    f"`hydra.sweeper.failure.failed_value` is {self.failed_value!r}; "
+                    "allowed: worst or a number"
+                ) from None
+
 
 @dataclass
 class DEConf:
@@ -61,7 +120,15 @@ class DEConf:
 
     mutation_factor: float = 0.2
     crossover_prob: float = 0.5
-    strategy: str = "rand1_bin"
+    strategy: str = "rand1_bin"  # the protocol's; the only one implemented
+
+    def __post_init__(self) -> None:
+        _at_least("de.mutation_factor", self.mutation_factor, 0, strict=True)
+        if not 0.0 <= self.crossover_prob <= 1.0:
+            raise ValueError(
+                f"`hydra.sweeper.de.crossover_prob` is {self.crossover_prob}; it must be in [0, 1]"
+            )
+        _choice("de.strategy", self.strategy, ("rand1_bin",))
 
 
 @dataclass
@@ -88,6 +155,35 @@ class SweeperConf:
         default_factory=dict
     )  # drawn per configuration (DEHB/RS)
     failed_fitness: float = math.inf  # internal fitness told for failures when no value was seen
+    # "module:function" the task declares; called with the composed config of the first trial
+    # before any job starts (its exception ends the sweep there); the sweeper imports no task
+    validate_task: str | None = None
+
+    def __post_init__(self) -> None:
+        _choice("direction", self.direction, ("minimize", "maximize"))
+        _choice("mode", self.mode, ("auto", "async", "batch"))
+        _choice("incumbent", self.incumbent, ("full_budget", "any_fidelity"))
+        _at_least("n_workers", self.n_workers, 1)
+        _at_least("max_batch_size", self.max_batch_size, 1)
+        _at_least("poll_interval_s", self.poll_interval_s, 0)
+        limits = self.limits
+        if all(v is None for v in (limits.brackets, limits.n_trials, limits.env_steps)) and (
+            limits.wall_time_s is None
+        ):
+            raise ValueError(
+                "an endless sweep: set one of hydra.sweeper.limits.brackets, n_trials, "
+                "env_steps or wall_time_s"
+            )
+        if self.validate_task is not None and ":" not in self.validate_task:
+            raise ValueError(
+                f"`hydra.sweeper.validate_task` is {self.validate_task!r}; it must be "
+                "'module:function'"
+            )
+
+    @property
+    def sign(self) -> float:
+        """Internal fitness = sign * raw value (DEHB minimises)."""
+        return 1.0 if self.direction == "minimize" else -1.0
 
 
 @dataclass
@@ -103,6 +199,18 @@ class RandomSweeperConf(SweeperConf):
     """Random search at the full budget with DEHB's accounting."""
 
     _target_: str = "hydra_plugins.hpo_rs_sweeper.sweeper.RandomSweeper"
+
+
+SCHEMAS: dict[str, type[SweeperConf]] = {"dehb": DEHBSweeperConf, "random": RandomSweeperConf}
+
+
+def typed_conf(algorithm: str, conf: DictConfig | dict[str, Any]) -> SweeperConf:
+    """The sweeper config as its dataclass: merged onto the schema, resolved, validated."""
+    schema = SCHEMAS[algorithm]
+    merged = OmegaConf.merge(OmegaConf.structured(schema), {"_target_": schema._target_}, conf)
+    typed = OmegaConf.to_object(merged)
+    assert isinstance(typed, schema)
+    return typed
 
 
 ConfigStore.instance().store(

@@ -25,7 +25,6 @@ class _HpoRsSweeper(Sweeper):
         self.config: DictConfig | None = None
         self.hydra_context: HydraContext | None = None
         self.task_function: TaskFunction | None = None
-        self.launcher: Any = None
 
     def setup(
         self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig
@@ -37,42 +36,29 @@ class _HpoRsSweeper(Sweeper):
 
     def sweep(self, arguments: list[str]) -> Any:
         """Run (or, with `dry_run`, only plan) the sweep."""
+        from hydra_plugins.hpo_rs_sweeper._plan import split_arguments
         from hydra_plugins.hpo_rs_sweeper._run import run_sweep
 
-        assert (
-            self.config is not None
-            and self.hydra_context is not None
-            and self.task_function is not None
-        )
-        sweep_dir = Path(str(self.config.hydra.sweep.dir))
-        sweep_dir.mkdir(parents=True, exist_ok=True)
-        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
-
         context, task, config = self.hydra_context, self.task_function, self.config
+        assert context is not None and task is not None and config is not None
 
         def make_launcher() -> Any:
             return Plugins.instance().instantiate_launcher(
                 hydra_context=context, task_function=task, config=config
             )
 
-        def write_final_config(overrides: list[str]) -> None:
-            """The composed task config of the fixed overrides plus the incumbent's."""
-            assert self.hydra_context is not None and self.config is not None
-            final = self.hydra_context.config_loader.load_sweep_config(self.config, overrides)
-            with open_dict(final):
-                del final["hydra"]
-            from hydra_plugins.hpo_rs_sweeper._impl import write_atomic
-
-            write_atomic(sweep_dir / "final_config.yaml", OmegaConf.to_yaml(final))
+        def compose(overrides: list[str]) -> DictConfig:
+            """The task config of these overrides, as a job would get it (without `hydra`)."""
+            composed = context.config_loader.load_sweep_config(config, overrides)
+            with open_dict(composed):
+                del composed["hydra"]
+            return composed
 
         def params_without(override: str) -> dict[str, Any]:
             """The search space composed without one command-line override."""
-            from hydra_plugins.hpo_rs_sweeper._run import split_arguments
-
-            assert self.hydra_context is not None and self.config is not None
             fixed, sweeps = split_arguments(arguments)
             rest = [f for f in fixed if f != override]
-            composed = self.hydra_context.config_loader.load_sweep_config(self.config, rest)
+            composed = context.config_loader.load_sweep_config(config, rest)
             space = composed.hydra.sweeper.params  # a resolver's dict, or a mapping node
             if not isinstance(space, dict):
                 space = OmegaConf.to_container(space, resolve=True)
@@ -83,10 +69,10 @@ class _HpoRsSweeper(Sweeper):
             self.algorithm,
             self.conf,
             arguments,
-            sweep_dir,
+            Path(str(config.hydra.sweep.dir)),
             make_launcher,
-            write_final_config,
-            task_config=self.config,
+            compose,
+            task_config=config,
             params_without=params_without,
         )
 

@@ -22,6 +22,12 @@ def branin(x: float, y: float) -> float:
     )
 
 
+def check(cfg: DictConfig) -> None:
+    """The task's own config check (`hydra.sweeper.validate_task=app:check`)."""
+    if cfg.reject is not None:
+        raise ValueError(f"`reject` is {cfg.reject!r}; this task accepts only null")
+
+
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> float:
     job = HydraConfig.get().job.num

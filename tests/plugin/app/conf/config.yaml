@@ -14,6 +14,7 @@ hang_jobs: []
 hang_marker_dir: ${hydra:sweep.dir}
 sleep_per_budget: 0.0
 sleep_noise: 0.0
+reject: null  # anything else fails the task's own check (app.check)
 
 hydra:
   sweeper:

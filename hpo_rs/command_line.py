@@ -1,0 +1,78 @@
+"""The command line before Hydra sees it: two things Hydra's own handling gets wrong for us.
+
+- `--cfg hydra -p hydra.sweeper --resolve` cannot resolve: Hydra drops the task keys before
+  printing, and the sweeper's inputs interpolate them. Printing one `hydra.*` package of the
+  whole config (`--cfg all`) is the same output, resolved.
+- An override the shell split (spaces in an unquoted sweep such as `x=interval(0.1, 10)`)
+  fails in Hydra's parser with a grammar error; we say which quoting was meant.
+"""
+
+from __future__ import annotations
+
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import OverrideParseException
+
+# Hydra's options that take a value: the next argument is no override
+_VALUED = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
+           "--config-dir", "-cd", "--info", "-i", "--experimental-rerun"}  # fmt: skip
+
+
+class QuotingError(ValueError):
+    """An override Hydra cannot parse; the message shows how to quote it."""
+
+
+def _overrides(argv: list[str]) -> list[int]:
+    """Positions of the arguments that are overrides."""
+    positions, skip = [], False
+    for i, arg in enumerate(argv):
+        if skip:
+            skip = False
+        elif arg.startswith("-"):
+            skip = arg in _VALUED and arg not in ("--info", "-i")
+        else:
+            positions.append(i)
+    return positions
+
+
+def _parses(parser: OverridesParser, text: str) -> str | None:
+    """None when `text` is one valid override, else Hydra's message."""
+    try:
+        parser.parse_overrides([text])
+    except OverrideParseException as err:
+        lines = [x for x in str(err).strip().splitlines() if not x.startswith(("Error", "See"))]
+        return lines[0] if lines else str(err).strip()
+    return None
+
+
+def check_quoting(argv: list[str]) -> None:
+    """Raise QuotingError for an override Hydra cannot parse, showing the quoting it needs."""
+    parser = OverridesParser.create()
+    positions = _overrides(argv)
+    for n, i in enumerate(positions):
+        error = _parses(parser, argv[i])
+        if error is None:
+            continue
+        following = positions[n + 1 :]
+        for end in range(1, len(following) + 1):  # rejoin what the shell split at spaces
+            joined = " ".join(argv[j] for j in [i, *following[:end]])
+            if _parses(parser, joined) is None:
+                raise QuotingError(
+                    f"the shell split the override {joined!r} into {end + 1} arguments; "
+                    f"quote it as one: '{joined}'"
+                )
+        raise QuotingError(
+            f"cannot parse the override {argv[i]!r}: {error}. Quote an override with spaces, "
+            "parentheses or brackets as a whole, e.g. 'algo.learning_rate=tag(log, "
+            "interval(1e-5, 1e-3))'"
+        )
+
+
+def prepare_argv(argv: list[str]) -> list[str]:
+    """The arguments for Hydra: quoting checked, `--cfg hydra -p hydra.*` printed resolvable."""
+    check_quoting(argv)
+    out = list(argv)
+    package = next((out[i + 1] for i, a in enumerate(out[:-1]) if a in ("-p", "--package")), "")
+    for i, arg in enumerate(out[:-1]):
+        if arg in ("--cfg", "-c") and out[i + 1] == "hydra" and package.startswith("hydra"):
+            out[i + 1] = "all"  # the package alone is printed either way
+    return out

@@ -1,0 +1,298 @@
+"""The sweep loop: scheduling, limits and the failure policy, over a journal and a backend.
+
+Knows configurations, budgets, seeds, values and jobs; nothing about RL. Every change is an
+event appended to `sweeper_events.jsonl` before it is applied to the state (live = append,
+then apply; resume = apply each logged one), so a crash at any point loses nothing that
+finished. The derived outputs follow every tell.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+import numpy as np
+from hydra_plugins.hpo_rs_sweeper._backends import Backend, Outcome
+from hydra_plugins.hpo_rs_sweeper._events import (
+    EVENTS,
+    Ask,
+    Cancel,
+    Event,
+    Header,
+    Intent,
+    Journal,
+    Reserve,
+    Result,
+    Stop,
+    Submit,
+    Tell,
+)
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._plan import seed_override, trial_overrides, trial_seeds
+from hydra_plugins.hpo_rs_sweeper._records import Outputs, progress_line
+from hydra_plugins.hpo_rs_sweeper._state import Optimizer, SweepState, TrialState
+from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
+
+log = logging.getLogger(__name__)
+
+
+class DriverStopped(RuntimeError):
+    """SIGINT or SIGTERM stopped the driver; the journal holds everything to resume."""
+
+
+class SweepLoop:
+    """One sweep: the optimizer, a backend, the journal and the limits and failure policy."""
+
+    def __init__(
+        self,
+        optimizer: Optimizer,
+        backend: Backend,
+        conf: SweeperConf,
+        sweep_dir: Path,
+        write_final_config: Callable[[list[str]], None],
+        fixed_overrides: Sequence[str] = (),
+        header: dict[str, object] | None = None,
+        max_trials: int | None = None,
+        total_env_steps: int | None = None,
+        capacity: int | None = None,
+    ) -> None:
+        self.opt, self.backend, self.conf = optimizer, backend, conf
+        self.fixed_overrides = list(fixed_overrides)
+        self.max_trials = max_trials if max_trials is not None else conf.limits.n_trials
+        self.total_env_steps = total_env_steps or conf.limits.env_steps
+        self.capacity = capacity or conf.n_workers or os.cpu_count() or 1
+        self.state = SweepState(optimizer, sweep_dir, conf, header)
+        self.journal = Journal(sweep_dir / EVENTS)
+        name = "dehb" if isinstance(optimizer, DEHB) else "random"
+        self.outputs = Outputs(sweep_dir, name, conf.incumbent, conf.sign, write_final_config)
+        self.exhausted = False
+        self.stop_requested: str | None = None  # set by a signal handler: stop cleanly
+
+    def _log(self, event: Event) -> bool:
+        """Live: append the event, then apply it (True when the incumbent changed)."""
+        self.journal.append(event)
+        return self.state.apply(event)
+
+    def replay(self) -> None:
+        """Rebuild the state from the journal (resume), truncating a torn tail first."""
+        for event in self.journal.read(repair=True):
+            self.state.apply(event)
+        self._rewrite()  # the line files now match the log exactly
+        log.info(
+            "resumed %s: %d trials finished, %d pending, next job #%d",
+            self.state.sweep_dir,
+            len(self.state.trials),
+            len(self.state.pending),
+            self.state.next_job_num,
+        )
+
+    def run(self) -> None:
+        """Run until the optimizer is finished or a limit is reached; never hangs on failures.
+
+        Raises:
+            DriverStopped: after `stop_requested` was set (SIGINT, SIGTERM): journaled, local
+                jobs cancelled, so `resume=true` continues without a job running twice.
+        """
+        if self.state.header is not None and not self.journal.path.exists():
+            self._log(Header(self.state.header, time.time()))
+        if not self.state.trials:
+            self._rewrite()  # a fresh sweep: empty line files to append to
+        self._resume_pending()
+        while True:
+            if self.stop_requested:
+                self._stop()
+            self._fill()
+            self._check_failure_rate()
+            if any(r.outcome is None for st in self.state.pending.values() for r in st.runs):
+                self._collect()
+                self._check_failure_rate()
+                if self._wall_exceeded() and self.conf.limits.on_exhaustion == "cancel":
+                    self._cancel_all()
+                    break
+                continue
+            if self.exhausted or self.opt.next_budget() is None:
+                break
+        self._log(Stop(self.state.elapsed(time.time()), time.time()))
+        self._rewrite()
+
+    def _stop(self) -> NoReturn:
+        """Stop on request: cancel the jobs that would die with us, journal, say so, raise."""
+        kept = self.backend.jobs_outlive_driver
+        in_flight = [r for st in self.state.pending.values() for r in st.runs if r.in_flight]
+        for run in [] if kept else in_flight:
+            self.backend.cancel(run.job_id or "")
+        self._log(Stop(self.state.elapsed(time.time()), time.time(), self.stop_requested))
+        self._rewrite()
+        raise DriverStopped(
+            f"stopped by {self.stop_requested} with {len(self.state.trials)} trials finished: "
+            + (
+                "jobs in flight left running, to be re-attached"
+                if kept
+                else f"{len(in_flight)} job(s) in flight cancelled, to be run again"
+            )
+            + " on resume (hydra.sweeper.resume=true)"
+        )
+
+    def _n_in_flight(self) -> int:
+        return sum(r.in_flight for st in self.state.pending.values() for r in st.runs)
+
+    def _wall_exceeded(self) -> bool:
+        limit = self.conf.limits.wall_time_s
+        return limit is not None and self.state.elapsed(time.time()) >= limit
+
+    def _can_start(self, budget: int) -> bool:
+        limits = self.conf.limits
+        if self.max_trials is not None and len(self.opt.trials) >= self.max_trials:
+            return False
+        cost = budget * len(self.conf.seeds.values)
+        if limits.env_steps is not None and self.state.reserved_steps + cost > limits.env_steps:
+            return False
+        expected = self.state.seconds_per_step * budget
+        return limits.wall_time_s is None or (
+            self.state.elapsed(time.time()) + expected <= limits.wall_time_s
+        )
+
+    def _fill(self) -> None:
+        """Start work up to the worker limit: unsubmitted seeds first, then new trials."""
+        while self._n_in_flight() < self.capacity:
+            waiting = [
+                (st, i)
+                for _, st in sorted(self.state.pending.items())
+                for i, r in enumerate(st.runs)
+                if r.outcome is None and r.job_id is None
+            ]
+            if waiting:
+                self._submit(*waiting[0])
+                continue
+            budget = None if self.exhausted else self.opt.next_budget()
+            if budget is None:  # finished, or everything left waits for results in flight
+                return
+            if not self._can_start(budget):
+                self.exhausted = True
+                cancel = self.conf.limits.on_exhaustion == "cancel"
+                log.info("limit reached: no new trials; %s", "cancelling" if cancel else "draining")
+                if cancel:
+                    self._cancel_all()
+                return
+            trial = self.opt.ask()
+            assert trial is not None  # next_budget said one is ready
+            seeds = trial_seeds(self.conf)
+            reserved = trial.budget * len(self.conf.seeds.values)
+            overrides = tuple(trial_overrides(trial, self.conf))
+            self._log(Ask(trial, overrides, tuple(seeds), reserved, time.time()))
+
+    def _submit(self, state: TrialState, index: int) -> None:
+        run = state.runs[index]
+        job_num = self.state.next_job_num
+        overrides = [*self.fixed_overrides, *state.overrides, seed_override(self.conf, run.seed)]
+        # the number is spent before the job exists: a crash between launch and the submit
+        # event can never give one job number (and its dir) to two jobs
+        self._log(Intent(job_num, tuple(overrides), time.time()))
+        job_id = self.backend.submit(overrides, job_num)
+        self._log(Submit(state.trial.trial_id, index, job_id, job_num, run.attempt, time.time()))
+
+    def _collect(self) -> None:
+        finished = self.backend.poll()
+        if not finished:
+            time.sleep(self.conf.poll_interval_s)
+        for job_id, outcome in finished:
+            if job_id in self.state.job_to_run:
+                self._record(*self.state.job_to_run[job_id], outcome)
+
+    def _record(self, trial_id: int, index: int, outcome: Outcome) -> None:
+        """A job's outcome: a retry (the policy allows one) or the run's final result."""
+        state = self.state.pending[trial_id]
+        run = state.runs[index]
+        error = outcome.error or "unknown error"
+        failure = self.conf.failure
+        retry = (
+            not outcome.ok
+            and outcome.retryable
+            and run.attempt < failure.max_retries
+            and not (self.exhausted and self.conf.limits.on_exhaustion == "cancel")
+        )
+        if retry:
+            log.warning(
+                "trial %d seed %s failed (attempt %d): %s; retrying",
+                trial_id,
+                run.seed,
+                run.attempt + 1,
+                error,
+            )
+            steps = state.trial.budget * run.n_seeds  # a retry spends its budget again
+            self._log(Reserve(trial_id, steps, time.time(), index, error))
+            return
+        errors = (*run.errors, *(() if outcome.ok else (error,)))
+        self._log(Result(trial_id, index, outcome, errors, time.time()))
+        if state.done:
+            self._tell(state)
+
+    def _tell(self, state: TrialState) -> None:
+        outcomes = [r.outcome for r in state.runs if r.outcome is not None]
+        values = [v for o in outcomes if o.ok for v in o.values]
+        failed = [o for o in outcomes if not o.ok]
+        raw: float | None
+        if failed:
+            worst, given = self.state.worst_raw, self.conf.failure.failed_value
+            raw = worst if given == "worst" else float(given)
+            # Infeasible: the task refused the configuration itself; it says nothing about
+            # the health of the sweep, so it does not count towards the failure rate.
+            status = "failed" if any(o.retryable for o in failed) else "infeasible"
+        else:
+            raw, status = float(np.mean(values)), "ok"
+        fitness = self.conf.sign * raw if raw is not None else self.conf.failed_fitness
+        errors = tuple(e for r in state.runs for e in r.errors)
+        event = Tell(state.trial.trial_id, status, raw, fitness, tuple(values), errors, time.time())
+        changed = self._log(event)
+        trials, bests = self.state.trials, self.state.bests()
+        self.outputs.append(
+            trials[-1], self.state.incumbents[-1] if changed else None, bests, trials
+        )
+        elapsed = self.state.elapsed(time.time())
+        line = progress_line(
+            trials, bests, self.conf.sign, self._n_in_flight(), self.total_env_steps, elapsed
+        )
+        log.info("[sweep] %s", line)
+
+    def _resume_pending(self) -> None:
+        """Re-attach the jobs a killed driver left in flight, or resubmit them in their order.
+
+        Runs that were never submitted wait for `_fill`, as they did before the crash.
+        """
+        pending = self.state.pending.values()
+        runs = [
+            (r.job_num or 0, st, i) for st in pending for i, r in enumerate(st.runs) if r.in_flight
+        ]
+        for _, state, index in sorted(runs, key=lambda item: item[0]):
+            if not self.backend.attach(state.runs[index].job_id or ""):
+                self._submit(state, index)
+        for state in [s for s in self.state.pending.values() if s.done]:
+            self._tell(state)
+
+    def _cancel_all(self) -> None:
+        for state in list(self.state.pending.values()):
+            for run in state.runs:
+                if run.in_flight:
+                    self.backend.cancel(run.job_id or "")
+            self._log(Cancel(state.trial.trial_id, time.time()))
+
+    def _check_failure_rate(self) -> None:
+        failed = [r for r in self.state.trials if r.status == "failed"]
+        n, policy = len(self.state.trials), self.conf.failure
+        if n >= policy.min_trials and len(failed) > policy.max_failure_rate * n:
+            self._cancel_all()
+            self._rewrite()
+            details = "; ".join(
+                f"trial {r.trial_id}: {r.errors[-1] if r.errors else '?'}" for r in failed[:5]
+            )
+            raise RuntimeError(
+                f"sweep aborted: {len(failed)} of {n} trials failed, more than "
+                f"max_failure_rate={policy.max_failure_rate}: {details}"
+            )
+
+    def _rewrite(self) -> None:
+        self.outputs.rewrite(self.state.trials, self.state.incumbents, self.state.bests())

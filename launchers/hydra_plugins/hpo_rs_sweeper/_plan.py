@@ -1,0 +1,242 @@
+"""A sweep's plan, computed purely from its config and command line before anything runs.
+
+`plan(...)` validates every input (naming the key) and returns a `SweepPlan`: the fixed
+overrides, the search space, the fidelity schedule, the limits and the header a resume must
+match. The dry run prints it; the run executes it. Also here: how a trial becomes overrides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra_plugins.hpo_rs_sweeper._events import Seed
+from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, Trial, derive_seed
+from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
+from hydra_plugins.hpo_rs_sweeper.config import DEHBSweeperConf, SweeperConf
+from omegaconf import DictConfig, OmegaConf
+
+
+def split_arguments(arguments: list[str]) -> tuple[list[str], dict[str, str]]:
+    """Command-line overrides: fixed ones (passed to every job) and sweeps (added to the space)."""
+    parser = OverridesParser.create()
+    fixed, sweeps = [], {}
+    for override in parser.parse_overrides(arguments):
+        if override.is_sweep_override():
+            # the value as typed (Hydra cannot print a sweep back); the space parses it again
+            line = override.input_line or ""
+            sweeps[override.key_or_group] = line.split("=", 1)[1]
+        else:
+            fixed.append(override.input_line or "")
+    return fixed, sweeps
+
+
+def check_paths(config: DictConfig, names: list[str]) -> None:
+    """Every searched parameter must exist in the composed config (`+key` adds a new one)."""
+    missing = object()
+    for name in names:
+        if name.startswith("+"):
+            continue
+        if OmegaConf.select(config, name, default=missing, throw_on_missing=False) is missing:
+            raise SearchSpaceError(
+                f"`{name}`: no such key in the composed config; check the parameter path"
+            )
+
+
+def format_value(value: Any) -> str:
+    """A parameter value in Hydra's override grammar."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    text = str(value)
+    return (
+        text
+        if text.replace("_", "").replace(".", "").isalnum()
+        else "'" + text.replace("'", "\\'") + "'"
+    )
+
+
+def draw_random_weights(
+    spec: dict[str, Any], config: dict[str, Any], sweep_seed: int
+) -> dict[str, float]:
+    """Reward weights drawn uniformly in their ranges, seeded by the configuration (DEHB/RS).
+
+    `spec` maps a parameter path to `[low, high]`; the same hyperparameters always get the
+    same weights, whatever the seed or budget.
+    """
+    rng = np.random.default_rng(derive_seed(config, sweep_seed))
+    out = {}
+    for name in sorted(spec):
+        low, high = (float(x) for x in spec[name])
+        if low > high:
+            raise ValueError(f"`hydra.sweeper.random_weights.{name}`: low {low} > high {high}")
+        out[name] = float(rng.uniform(low, high))
+    return out
+
+
+def trial_overrides(trial: Trial, conf: SweeperConf) -> list[str]:
+    """A trial's own overrides: its parameters, its random weights, its budget."""
+    overrides = [f"{k}={format_value(v)}" for k, v in sorted(trial.config.items())]
+    if conf.random_weights:
+        weights = draw_random_weights(conf.random_weights, trial.config, conf.seed)
+        overrides += [f"{k}={format_value(v)}" for k, v in weights.items()]
+    return [*overrides, f"{conf.fidelity.key}={trial.budget}"]
+
+
+def trial_seeds(conf: SweeperConf) -> list[Seed]:
+    """A trial's runs: one per seed, or one with all seeds (seeds.mode=all)."""
+    seeds = tuple(conf.seeds.values)
+    return [seeds] if conf.seeds.mode == "all" else list(seeds)
+
+
+def seed_override(conf: SweeperConf, seed: Seed) -> str:
+    """The override that gives one run its seed(s)."""
+    text = "[" + ",".join(map(str, seed)) + "]" if isinstance(seed, tuple) else str(seed)
+    return f"{conf.seeds.key}={text}"
+
+
+def schedule_record(
+    schedule: Schedule, algorithm: str, n_brackets: int | None, n_trials: int | None, n_seeds: int
+) -> dict[str, Any]:
+    """What `fidelity_schedule.yaml` records, with the total cost of the limits given."""
+    record: dict[str, Any] = {
+        "algorithm": algorithm,
+        "eta": schedule.eta,
+        "rungs": [
+            f"max/{schedule.eta ** (schedule.s_max - r)}" if r < schedule.s_max else "max"
+            for r in range(schedule.s_max + 1)
+        ],
+        "budgets": list(schedule.budgets),
+        "bracket_sizes": {
+            f"s={s}": list(schedule.bracket_sizes(s)) for s in range(schedule.s_max, -1, -1)
+        },
+        "n_seeds": n_seeds,
+    }
+    if algorithm == "dehb" and n_brackets is not None:
+        steps = sum(schedule.bracket_steps(schedule.bracket_s(i)) for i in range(n_brackets))
+        record.update(
+            n_brackets=n_brackets,
+            total_full_budget_equivalents=schedule.total_full_budget_equivalents(n_brackets),
+            total_env_steps=steps * n_seeds,
+        )
+    elif algorithm == "random" and n_trials is not None:
+        record.update(
+            n_trials=n_trials,
+            total_full_budget_equivalents=float(n_trials),
+            total_env_steps=n_trials * schedule.budgets[-1] * n_seeds,
+        )
+    return record
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """Everything a sweep will do, decided before it starts."""
+
+    algorithm: str
+    conf: SweeperConf
+    fixed: tuple[str, ...]  # command-line overrides every job gets
+    params: dict[str, Any]  # the search space, command-line sweeps included
+    schedule: Schedule
+    n_trials: int | None  # random search's trial limit (DEHB: the configured one)
+    record: dict[str, Any]  # fidelity_schedule.yaml
+
+    @property
+    def total_env_steps(self) -> int | None:
+        """The whole sweep's cost when its limits fix it (for the ETA)."""
+        planned: int | None = self.record.get("total_env_steps")
+        limit = self.conf.limits.env_steps
+        return min(t for t in (planned, limit) if t) if (planned or limit) else None
+
+    @property
+    def text(self) -> str:
+        """The schedule as YAML (the dry run's output)."""
+        return OmegaConf.to_yaml(OmegaConf.create(self.record))
+
+    @property
+    def header(self) -> dict[str, Any]:
+        """What decides the trials: a resume must match it exactly (limits may change)."""
+        conf = self.conf
+        return {
+            "algorithm": self.algorithm,
+            "fixed_overrides": list(self.fixed),
+            "space": self.params,
+            "random_weights": conf.random_weights,
+            "seeds": list(conf.seeds.values),
+            "seed_key": conf.seeds.key,
+            "seed_mode": conf.seeds.mode,
+            "direction": conf.direction,
+            "fidelity_key": conf.fidelity.key,
+            "budgets": list(self.schedule.budgets),
+            "sweep_seed": conf.seed,
+            "de": vars(conf.de) if isinstance(conf, DEHBSweeperConf) else None,
+        }
+
+    def new_optimizer(self) -> DEHB | RandomSearch:
+        """A fresh optimizer of this plan (same seed: the same trials in the same order)."""
+        space = to_configspace(self.params, seed=self.conf.seed)
+        if isinstance(self.conf, DEHBSweeperConf):
+            return DEHB(
+                space,
+                self.schedule,
+                self.conf.seed,
+                mutation_factor=self.conf.de.mutation_factor,
+                crossover_prob=self.conf.de.crossover_prob,
+                max_brackets=self.conf.limits.brackets,
+            )
+        return RandomSearch(space, self.schedule, self.conf.seed, max_trials=self.n_trials)
+
+
+def plan(
+    algorithm: str,
+    conf: SweeperConf,
+    arguments: list[str],
+    task_config: DictConfig | None = None,
+    params_without: Callable[[str], dict[str, Any]] | None = None,
+) -> SweepPlan:
+    """Validate the sweep's inputs and plan it; nothing is written or launched.
+
+    Raises:
+        SearchSpaceError, FidelityError, ValueError: naming the offending key.
+    """
+    fixed, cli_sweeps = split_arguments(arguments)
+    params = {**conf.params, **cli_sweeps}
+    for override in fixed:
+        key = override.split("=", 1)[0].lstrip("+~")
+        # a fixed value the space derives from (the baseline of a relative choice) matters;
+        # one the space ignores would be overridden in every job without a word
+        if key in params and (params_without is None or params_without(override) == params):
+            raise SearchSpaceError(
+                f"`{key}` is in the search space, so its fixed value {override!r} would be "
+                f"ignored: drop the override, or take `{key}` out of hydra.sweeper.params"
+            )
+    to_configspace(params, seed=conf.seed)  # the space's own errors, before anything else
+    if task_config is not None:
+        check_paths(task_config, [*params, *conf.random_weights])
+    overlap = sorted(set(params) & set(conf.random_weights))
+    if overlap:
+        raise SearchSpaceError(
+            f"{overlap}: a parameter cannot be both searched and drawn at random"
+        )
+    fidelity = conf.fidelity
+    schedule = make_schedule(fidelity.max, fidelity.min, fidelity.eta, fidelity.quantum)
+    n_seeds = len(conf.seeds.values)
+    one_trial = schedule.budgets[0] * n_seeds
+    if conf.limits.env_steps is not None and conf.limits.env_steps < one_trial:
+        raise ValueError(
+            f"`hydra.sweeper.limits.env_steps` ({conf.limits.env_steps}) is less than one trial "
+            f"at the lowest budget ({schedule.budgets[0]} x {n_seeds} seeds = {one_trial}): "
+            "the sweep would run nothing"
+        )
+    n_trials = conf.limits.n_trials
+    if algorithm == "random" and n_trials is None and conf.limits.brackets is not None:
+        # as many full-budget trials as the bracket limit would cost DEHB
+        n_trials = round(schedule.total_full_budget_equivalents(conf.limits.brackets))
+    record = schedule_record(schedule, algorithm, conf.limits.brackets, n_trials, n_seeds)
+    return SweepPlan(algorithm, conf, tuple(fixed), params, schedule, n_trials, record)

@@ -1,0 +1,258 @@
+"""The state of a sweep as a function of its journal: `SweepState.apply(event)`.
+
+Live, the loop appends an event and then applies it; a resume applies each logged event to a
+fresh state with a fresh optimizer (same seed, same ask/tell order, hence the same state).
+Nothing else changes the state, so a resumed sweep is the sweep that was interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, assert_never
+
+from hydra_plugins.hpo_rs_sweeper._backends import Outcome
+from hydra_plugins.hpo_rs_sweeper._events import (
+    Ask,
+    Cancel,
+    Event,
+    Header,
+    Intent,
+    Reserve,
+    Result,
+    Seed,
+    Stop,
+    Submit,
+    Tell,
+)
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, Trial
+from hydra_plugins.hpo_rs_sweeper._records import IncumbentRecord, TrialRecord
+from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
+
+Optimizer = DEHB | RandomSearch
+RULES = ("full_budget", "any_fidelity")
+
+
+class ResumeMismatch(ValueError):
+    """A resume with settings that differ from the journal's sweep; the message names one."""
+
+
+@dataclass
+class SeedRun:
+    """One (trial, seed) unit of work: a job per attempt."""
+
+    seed: Seed
+    attempt: int = 0
+    job_id: str | None = None
+    job_num: int | None = None
+    outcome: Outcome | None = None
+    started: float | None = None
+    finished: float | None = None
+    errors: list[str] = field(default_factory=list)
+
+    @property
+    def n_seeds(self) -> int:
+        """Seeds this run trains (all of them in one job with seeds.mode=all)."""
+        return len(self.seed) if isinstance(self.seed, tuple) else 1
+
+    @property
+    def in_flight(self) -> bool:
+        """Submitted and not finished."""
+        return self.outcome is None and self.job_id is not None
+
+
+@dataclass
+class TrialState:
+    """A trial between ask and tell."""
+
+    trial: Trial
+    overrides: list[str]
+    runs: list[SeedRun]
+    asked_at: float
+
+    @property
+    def done(self) -> bool:
+        """Every run has its final outcome."""
+        return all(r.outcome is not None for r in self.runs)
+
+
+class SweepState:
+    """Pending trials, records, counters: everything a journal determines."""
+
+    def __init__(
+        self,
+        optimizer: Optimizer,
+        sweep_dir: Path,
+        conf: SweeperConf,
+        header: dict[str, Any] | None = None,
+    ) -> None:
+        self.opt = optimizer
+        self.sweep_dir = sweep_dir
+        self.direction, self.sign, self.incumbent_rule = conf.direction, conf.sign, conf.incumbent
+        # everything that decides the trials, as JSON would give it back
+        self.header = json.loads(json.dumps(header)) if header is not None else None
+        self.pending: dict[int, TrialState] = {}
+        self.job_to_run: dict[str, tuple[int, int]] = {}
+        self.trials: list[TrialRecord] = []
+        self.incumbents: list[IncumbentRecord] = []
+        self.next_job_num = 0
+        self.reserved_steps = 0
+        self.worst_raw: float | None = None  # of the ok values, in the task's direction
+        self.seconds_per_step = 0.0  # the slowest seen: what a new job is expected to take
+        self.elapsed_before = 0.0  # driver time of the sessions that ended with a stop
+        self.session_start: float | None = None
+
+    def apply(self, event: Event) -> bool:
+        """Apply one event; True when it changed the incumbent (a tell can)."""
+        if event.time and self.session_start is None:
+            self.session_start = event.time
+        match event:
+            case Header():
+                self._check_header(event.sweep)
+            case Ask():
+                self._ask(event)
+            case Intent():
+                self.next_job_num = max(self.next_job_num, event.job_num + 1)
+            case Submit():
+                self._submit(event)
+            case Result():
+                self._result(event)
+            case Reserve():
+                self._reserve(event)
+            case Tell():
+                return self._tell(event)
+            case Cancel():
+                state = self.pending.pop(event.trial_id, None)
+                for run in state.runs if state else []:
+                    self.job_to_run.pop(run.job_id or "", None)
+            case Stop():
+                self.elapsed_before, self.session_start = event.elapsed_s, None
+            case _:
+                assert_never(event)
+        return False
+
+    def elapsed(self, now: float) -> float:
+        """Driver wall time of the sweep so far, over all its sessions."""
+        start = self.session_start if self.session_start is not None else now
+        return self.elapsed_before + now - start
+
+    def _check_header(self, logged: dict[str, Any]) -> None:
+        """Refuse to continue a different sweep, naming the first setting that differs."""
+        if self.header is None:
+            return
+        for key in sorted(set(logged) | set(self.header)):
+            if logged.get(key) != self.header.get(key):
+                raise ResumeMismatch(
+                    f"resume refused: `{key}` was {logged.get(key)!r} in the journal of "
+                    f"{self.sweep_dir}, now {self.header.get(key)!r}. A resume continues the "
+                    "same sweep (only limits may change); start a new hydra.sweep.dir for "
+                    "different settings"
+                )
+
+    def _ask(self, event: Ask) -> None:
+        # live, the loop asked just before; on replay the optimizer asks now, and must agree
+        trial = self.opt.trials.get(event.trial.trial_id) or self.opt.ask()
+        if trial != event.trial:
+            raise ResumeMismatch(
+                f"resume mismatch at trial {event.trial.trial_id}: the optimizer asks "
+                f"{trial} where the journal has {event.trial}; the sweep configuration or code "
+                "changed since the journal was written"
+            )
+        runs = [SeedRun(seed) for seed in event.seeds]
+        self.pending[trial.trial_id] = TrialState(trial, list(event.overrides), runs, event.time)
+        self.reserved_steps += event.reserved_steps
+
+    def _submit(self, event: Submit) -> None:
+        run = self.pending[event.trial_id].runs[event.run]
+        run.job_id, run.job_num, run.attempt = event.job_id, event.job_num, event.attempt
+        run.started = event.time
+        self.job_to_run[event.job_id] = (event.trial_id, event.run)
+        self.next_job_num = max(self.next_job_num, event.job_num + 1)
+
+    def _reserve(self, event: Reserve) -> None:
+        self.reserved_steps += event.steps
+        if event.run is not None:  # the retry: the run waits to be submitted again
+            run = self.pending[event.trial_id].runs[event.run]
+            run.errors.append(event.error or "unknown error")
+            run.attempt += 1
+            self.job_to_run.pop(run.job_id or "", None)
+            run.job_id = None
+
+    def _result(self, event: Result) -> None:
+        run = self.pending[event.trial_id].runs[event.run]
+        run.outcome, run.finished, run.errors = event.outcome, event.time, list(event.errors)
+        self.job_to_run.pop(run.job_id or "", None)
+        budget = self.pending[event.trial_id].trial.budget
+        if event.outcome.ok and run.started is not None and budget > 0:
+            per_step = (event.time - run.started) / budget
+            self.seconds_per_step = max(self.seconds_per_step, per_step)
+
+    def best(self, rule: str | None = None) -> tuple[Trial, float] | None:
+        """The incumbent under `rule` (default: the sweep's `hydra.sweeper.incumbent`)."""
+        return self.opt.incumbent(any_fidelity=(rule or self.incumbent_rule) == "any_fidelity")
+
+    def bests(self) -> dict[str, tuple[Trial, float] | None]:
+        """The incumbent under each rule."""
+        return {rule: self.best(rule) for rule in RULES}
+
+    def _tell(self, event: Tell) -> bool:
+        state = self.pending.pop(event.trial_id)
+        for run in state.runs:
+            self.job_to_run.pop(run.job_id or "", None)
+        self.opt.tell(state.trial.trial_id, event.fitness)
+        if event.status == "ok" and event.value is not None:
+            raw = event.value
+            worse = max if self.sign > 0 else min
+            self.worst_raw = raw if self.worst_raw is None else worse(self.worst_raw, raw)
+        trial = state.trial
+        self.trials.append(
+            TrialRecord(
+                trial_id=trial.trial_id,
+                config=trial.config,
+                bracket=trial.bracket,
+                rung=trial.rung,
+                budget=trial.budget,
+                origin=trial.origin,
+                seeds=[list(r.seed) if isinstance(r.seed, tuple) else r.seed for r in state.runs],
+                seed_values=list(event.seed_values),
+                value=event.value,
+                fitness=event.fitness,
+                direction=self.direction,
+                cost=trial.budget * sum(r.n_seeds for r in state.runs),
+                status=event.status,
+                errors=list(event.errors),
+                retries=sum(r.attempt for r in state.runs),
+                job_ids=[r.job_id for r in state.runs],
+                job_nums=[r.job_num for r in state.runs],
+                job_dirs=[
+                    self._relative(r.outcome.job_dir if r.outcome else None) for r in state.runs
+                ],
+                asked_at=state.asked_at,
+                told_at=event.time,
+                overrides=state.overrides,
+            )
+        )
+        best = self.best()
+        if best is None or (self.incumbents and self.incumbents[-1].trial_id == best[0].trial_id):
+            return False
+        self.incumbents.append(
+            IncumbentRecord(
+                trial_id=best[0].trial_id,
+                config=best[0].config,
+                value=self.sign * best[1],
+                fitness=best[1],
+                budget=best[0].budget,
+                cumulative_cost=sum(r.cost for r in self.trials),
+                wall_s=self.elapsed(event.time),
+                n_trials=len(self.trials),
+            )
+        )
+        return True
+
+    def _relative(self, job_dir: str | None) -> str | None:
+        """A job dir inside the sweep dir as a path relative to it: a moved sweep keeps it."""
+        if job_dir is None:
+            return None
+        path, root = Path(job_dir).resolve(), self.sweep_dir.resolve()
+        return str(path.relative_to(root)) if path.is_relative_to(root) else job_dir

@@ -1,0 +1,52 @@
+"""The command line before Hydra: quoting hints and a resolvable `--cfg hydra -p hydra.*`."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from hpo_rs.command_line import QuotingError, prepare_argv
+
+
+def test_an_override_the_shell_split_is_shown_quoted():
+    argv = ["-m", "algo.learning_rate=tag(log,", "interval(1e-5,", "1e-3))", "env=ant"]
+    with pytest.raises(QuotingError) as err:
+        prepare_argv(argv)
+    assert (
+        "into 3 arguments; quote it as one: 'algo.learning_rate=tag(log, interval(1e-5, 1e-3))'"
+        in str(err.value)
+    )
+
+
+def test_an_unparsable_override_names_itself_and_the_quoting_rule():
+    with pytest.raises(
+        QuotingError, match=r"cannot parse the override 'x=interval\(0.1, 1': .*Quote an override"
+    ):
+        prepare_argv(["-m", "x=interval(0.1, 1"])
+
+
+def test_valid_command_lines_pass_unchanged_and_option_values_are_not_overrides():
+    argv = ["-m", "x=interval(0.1, 1.0)", "y=1,2", "--config-name", "config", "-p", "algo"]
+    assert prepare_argv(argv) == argv
+    assert prepare_argv(["--cfg", "hydra"]) == ["--cfg", "hydra"]  # no package: Hydra's own
+    assert prepare_argv(["--cfg", "hydra", "-p", "hydra.sweeper", "--resolve"]) == [
+        "--cfg",
+        "all",
+        "-p",
+        "hydra.sweeper",
+        "--resolve",
+    ]
+
+
+def test_the_sweeper_config_prints_resolved():
+    out = subprocess.run(
+        [sys.executable, "-m", "hpo_rs", "--cfg", "hydra", "-p", "hydra.sweeper", "--resolve"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.startswith("# @package hydra.sweeper")
+    assert "max: 500000" in out.stdout and "${" not in out.stdout  # the task's values, resolved
