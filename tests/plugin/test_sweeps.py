@@ -497,3 +497,30 @@ def test_refuses_to_overwrite_a_sweep_without_resume(tmp_path):
     assert first.returncode == 0
     again = _sweep(tmp_path / "s", "hydra/launcher=basic", "hydra.sweeper.limits.brackets=1")
     assert again.returncode != 0 and "hydra.sweeper.resume=true" in again.stderr
+
+
+@pytest.mark.slow
+def test_a_full_disk_stops_the_driver_with_a_clear_word_and_resume_loses_nothing(tmp_path):
+    small = tmp_path / "small"
+    small.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=120k", "tmpfs", str(small)],
+        capture_output=True,
+        text=True,
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here (needs root): {mounted.stderr.strip()}")
+    try:
+        common = ("hydra/launcher=basic", "hydra.sweeper.limits.brackets=1")
+        full = _sweep(small / "s", *common)
+        assert full.returncode != 0
+        assert f"no space left on the device of {small / 's'}" in full.stderr
+        assert "continue with hydra.sweeper.resume=true" in full.stderr
+        subprocess.run(["mount", "-o", "remount,size=16m", str(small)], check=True)
+        resumed = _sweep(small / "s", *common, "hydra.sweeper.resume=true")
+        assert resumed.returncode == 0, resumed.stderr[-3000:]
+        reference = _sweep(tmp_path / "ref", *common)
+        assert reference.returncode == 0
+        assert _key(_trials(small / "s")) == _key(_trials(tmp_path / "ref"))
+    finally:
+        subprocess.run(["umount", "-l", str(small)], check=False)

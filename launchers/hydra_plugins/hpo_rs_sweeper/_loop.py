@@ -36,6 +36,7 @@ from hydra_plugins.hpo_rs_sweeper._plan import seed_override, trial_overrides, t
 from hydra_plugins.hpo_rs_sweeper._records import Outputs, progress_line
 from hydra_plugins.hpo_rs_sweeper._state import Optimizer, SweepState, TrialState
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
+from hydra_plugins.hpo_rs_sweeper.files import naming_a_full_disk
 
 log = logging.getLogger(__name__)
 
@@ -101,7 +102,13 @@ class SweepLoop:
             self._log(Header(self.state.header, time.time()))
         if not self.state.trials:
             self._rewrite()  # a fresh sweep: empty line files to append to
-        self._resume_pending()
+        with naming_a_full_disk(self.state.sweep_dir, "its files or a job's"):
+            self._resume_pending()
+            self._loop()
+        self._log(Stop(self.state.elapsed(time.time()), time.time()))
+        self._rewrite()
+
+    def _loop(self) -> None:
         while True:
             if self.stop_requested:
                 self._stop()
@@ -116,8 +123,6 @@ class SweepLoop:
                 continue
             if self.exhausted or self.opt.next_budget() is None:
                 break
-        self._log(Stop(self.state.elapsed(time.time()), time.time()))
-        self._rewrite()
 
     def _stop(self) -> NoReturn:
         """Stop on request: cancel the jobs that would die with us, journal, say so, raise."""
@@ -208,21 +213,15 @@ class SweepLoop:
         state = self.state.pending[trial_id]
         run = state.runs[index]
         error = outcome.error or "unknown error"
-        failure = self.conf.failure
         retry = (
             not outcome.ok
             and outcome.retryable
-            and run.attempt < failure.max_retries
+            and run.attempt < self.conf.failure.max_retries
             and not (self.exhausted and self.conf.limits.on_exhaustion == "cancel")
         )
         if retry:
-            log.warning(
-                "trial %d seed %s failed (attempt %d): %s; retrying",
-                trial_id,
-                run.seed,
-                run.attempt + 1,
-                error,
-            )
+            attempt = f"trial {trial_id} seed {run.seed} attempt {run.attempt + 1}"
+            log.warning("%s failed: %s; retrying", attempt, error)
             steps = state.trial.budget * run.n_seeds  # a retry spends its budget again
             self._log(Reserve(trial_id, steps, time.time(), index, error))
             return

@@ -36,7 +36,7 @@ def naming_a_full_disk(path: Path, what: str) -> Iterator[None]:
     try:
         yield
     except OSError as err:
-        if err.errno not in (errno.ENOSPC, errno.EDQUOT):
+        if isinstance(err, DiskFullError) or err.errno not in (errno.ENOSPC, errno.EDQUOT):
             raise
         raise DiskFullError(
             err.errno,
