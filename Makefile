@@ -75,8 +75,9 @@ format: install  ## Auto-format and auto-fix
 	$(VENV)/bin/ruff format .
 	$(VENV)/bin/ruff check --fix .
 
-type: install  ## mypy (strict) on hpo_rs, analysis, launchers
+type: install  ## mypy (strict) on hpo_rs, analysis, launchers; the sweeper plugin from its own folder
 	$(VENV)/bin/mypy
+	cd launchers && $(CURDIR)/$(VENV)/bin/mypy
 
 results:
 	@if [ -e "$(RESULTS)" ]; then echo "$(RESULTS)" > .results; \

@@ -1,15 +1,19 @@
-"""The `python -m analysis tables|figures|report` commands.
+"""The `python -m analysis tables|figures|report|collect` commands.
 
-They are what `make tables`, `make figures` and `make report` run.
+They are what `make tables`, `make figures` and `make report` run; `collect` is what the
+campaign driver runs to rebuild a campaign folder's `evaluations.csv` and `incumbents.csv`.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import fcntl
 import logging
 import os
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pandas as pd
@@ -17,9 +21,12 @@ import pandas as pd
 from analysis.figures import boxplot_figures, incumbent_figures, landscape_figures
 from analysis.intervals import iqm_table
 from analysis.io import (
+    CAMPAIGN_ENTRY,
     PUBLISHED_INCUMBENTS,
     PUBLISHED_LANDSCAPES,
     published_root,
+    read_campaign,
+    read_campaign_incumbents,
     read_evaluations,
     read_incumbent_table,
     read_incumbents,
@@ -45,6 +52,31 @@ def _write(path: Path, text: str) -> None:
     with os.fdopen(fd, "w") as handle:
         handle.write(text)
     Path(tmp).replace(path)
+
+
+@contextlib.contextmanager
+def _exclusive(path: Path) -> Iterator[None]:
+    """Hold an exclusive flock on `path` (waiting for it): one collector at a time."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        yield
+
+
+def collect(folder: Path, out: Path) -> list[Path]:
+    """A campaign folder's tidy tables from every record under it, written atomically.
+
+    Several campaign drivers may share a folder: each collects when it ends, one at a time
+    (a lock), and each reads every record there, so the last one writes the whole table.
+    """
+    with _exclusive(folder / ".collect.lock"):
+        evaluations = read_campaign(folder, allow_empty=True)
+        incumbents = read_campaign_incumbents(folder)
+        paths = [out / "evaluations.csv", out / "incumbents.csv"]
+        _write(paths[0], evaluations.to_csv(index=False))
+        _write(paths[1], incumbents.to_csv(index=False))
+    log.info("%d evaluation trainings, %d incumbent steps", len(evaluations), len(incumbents))
+    return paths
 
 
 def _write_table(
@@ -97,7 +129,10 @@ def write_figures(evaluations: Path, out: Path) -> list[Path]:
         incumbents = read_incumbents(published) if published.is_file() else None
     else:
         ours = folder / "incumbents.csv"
-        incumbents = read_incumbent_table(ours) if ours.is_file() else None
+        if next(folder.rglob(CAMPAIGN_ENTRY), None) is not None:
+            incumbents = read_campaign_incumbents(folder)
+        else:
+            incumbents = read_incumbent_table(ours) if ours.is_file() else None
     if incumbents is not None and len(incumbents):
         paths += incumbent_figures(incumbents, out)
     landscape_dir = (root / PUBLISHED_LANDSCAPES) if root else (folder / "landscapes")
@@ -133,16 +168,20 @@ def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run one command."""
     parser = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in ("tables", "figures", "report"):
+    for name in ("tables", "figures", "report", "collect"):
         p = sub.add_parser(name)
         p.add_argument(
             "--input",
             type=Path,
             required=True,
-            help="evaluation table (CSV) or a folder holding one",
+            help="a campaign folder, an evaluation table (CSV) or a folder holding one "
+            "(report: the tables folder)",
         )
         p.add_argument(
-            "--out", type=Path, required=True, help="output folder (report: output file)"
+            "--out",
+            type=Path,
+            required=name != "collect",
+            help="output folder (report: output file; collect: default the input folder)",
         )
         if name == "tables":
             p.add_argument(
@@ -171,6 +210,9 @@ def main(argv: list[str] | None = None) -> int:
         )
     elif args.command == "figures":
         paths = write_figures(args.input, args.out)
+    elif args.command == "collect":
+        args.out = args.out or args.input
+        paths = collect(args.input, args.out)
     else:
         paths = [write_report(args.input, args.figures, args.out)]
     log.info("wrote %d files to %s in %.1f s", len(paths), args.out, time.perf_counter() - start)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.schema import InputTableError, Source, validate
+from analysis.schema import ALL_COLUMNS, CELL_KEYS, InputTableError, Source, validate
 
 log = logging.getLogger(__name__)
 
@@ -111,17 +111,135 @@ def read_published_evaluations(path: Path) -> pd.DataFrame:
     return validate(tidy, source)
 
 
-def read_evaluations(path: Path) -> pd.DataFrame:
-    """Read an evaluation table: ours (tidy CSV), the published CSV, or a folder holding either.
+CAMPAIGN_ENTRY = "campaign_entry.json"
+"""A campaign's manifest entry, one per training and per sweep folder (launchers.campaign)."""
+RECORD_NAME = "run_record.json"
 
-    A folder is searched for `evaluations.csv` (a campaign's output) and then for the
-    published layout (`optimisation_experiments/optimisation_evaluation_results.csv`).
+
+def campaign_entries(folder: Path) -> list[tuple[Path, dict[str, Any]]]:
+    """Every manifest entry under a campaign folder, with the folder it describes."""
+    entries = []
+    for path in sorted(folder.rglob(CAMPAIGN_ENTRY)):
+        try:
+            entries.append((path.parent, json.loads(path.read_text())))
+        except json.JSONDecodeError as err:
+            raise InputTableError(f"{path}: not a campaign entry ({err})") from err
+    return entries
+
+
+def _cell(entry: dict[str, Any], path: Path) -> dict[str, Any]:
+    try:
+        return {key: entry[key] for key in (*CELL_KEYS, "optimisation_seed")}
+    except KeyError as err:
+        raise InputTableError(f"{path / CAMPAIGN_ENTRY}: missing key {err}") from err
+
+
+def _tidy_row(entry: dict[str, Any], record: dict[str, Any], path: Path) -> dict[str, Any]:
+    """One tidy row: the entry's cell and seeds, the record's results (one place for both)."""
+    config = record.get("config", {})
+    try:
+        return {
+            **_cell(entry, path),
+            "direction": record["direction"],
+            "evaluation_seed": entry["evaluation_seed"],
+            "o_goal_mean": record["o_goal_mean"],
+            "o_goal_std": record["o_goal_std"],
+            "default_return_mean": record["default_return_mean"],
+            "default_return_std": record["default_return_std"],
+            "budget": record["budget_steps"],
+            "n_episodes": record["n_episodes"],
+            "env_steps": record["env_steps"],
+            "wall_s": record["wall_s"],
+            "config_json": json.dumps(config, sort_keys=True),
+            "code_version": record.get("git_revision") or "",
+            # Brax SAC's reward scaling (Table 4): set by conf/reward_scaling, absent elsewhere
+            "scaling": config.get("env", {}).get("reward", {}).get("scaling"),
+        }
+    except KeyError as err:
+        raise InputTableError(f"{path / RECORD_NAME}: missing field {err}") from err
+
+
+def read_campaign(folder: Path, allow_empty: bool = False) -> pd.DataFrame:
+    """The tidy evaluation table of a campaign folder: its manifest entries and run records.
+
+    Trainings without a record yet (running, failed) and records of refused configurations
+    are left out and counted in the log; the table is validated like any other input.
+
+    Raises:
+        InputTableError: for a malformed entry or record, or when no training has finished.
+    """
+    rows, missing, refused = [], 0, 0
+    for where, entry in campaign_entries(folder):
+        if entry.get("kind") != "training":
+            continue
+        path = where / entry.get("record", RECORD_NAME)
+        if not path.is_file():
+            missing += 1
+            continue
+        record = json.loads(path.read_text())
+        if record.get("status", "ok") != "ok":
+            refused += 1
+            continue
+        rows.append(_tidy_row(entry, record, where))
+    log.info(
+        "%s: %d finished trainings, %d without a record, %d refused",
+        folder,
+        len(rows),
+        missing,
+        refused,
+    )
+    if not rows and allow_empty:
+        return pd.DataFrame(columns=list(ALL_COLUMNS))
+    table = pd.DataFrame(rows)
+    if "scaling" in table.columns and table["scaling"].isna().all():
+        table = table.drop(columns="scaling")
+    return validate(table, Source(str(folder / CAMPAIGN_ENTRY)))
+
+
+def incumbent_curve(sweep_dir: Path) -> list[float]:
+    """A sweep's incumbent value (task units) after each finished trial, from its first one."""
+    n_trials = len((sweep_dir / "trials.jsonl").read_text().splitlines())
+    changes = [
+        json.loads(line) for line in (sweep_dir / "incumbent.jsonl").read_text().splitlines()
+    ]
+    curve: list[float] = []
+    current: float | None = None
+    pending = iter(changes)  # in the order the sweeper found them: n_trials increases
+    change = next(pending, None)
+    for step in range(1, n_trials + 1):
+        while change is not None and change["n_trials"] <= step:
+            current = float(change["value"])
+            change = next(pending, None)
+        if current is not None:
+            curve.append(current)
+    return curve
+
+
+def read_campaign_incumbents(folder: Path) -> pd.DataFrame:
+    """The incumbent curves of a campaign folder's finished sweeps, one row per step."""
+    rows = [
+        {**_cell(entry, where), "step": step, "incumbent_value": value}
+        for where, entry in campaign_entries(folder)
+        if entry.get("kind") == "sweep" and (where / "optimization_results.yaml").is_file()
+        for step, value in enumerate(incumbent_curve(where))
+    ]
+    return pd.DataFrame(rows, columns=list(INCUMBENT_COLUMNS))
+
+
+def read_evaluations(path: Path) -> pd.DataFrame:
+    """Read an evaluation table: a campaign folder, ours (tidy CSV), or the published CSV.
+
+    A folder is read as a campaign (its manifest entries and records) when it has entries,
+    else searched for `evaluations.csv` and then for the published layout
+    (`optimisation_experiments/optimisation_evaluation_results.csv`).
 
     Raises:
         FileNotFoundError: when nothing readable is there.
         InputTableError: for malformed content.
     """
     if path.is_dir():
+        if next(path.rglob(CAMPAIGN_ENTRY), None) is not None:
+            return read_campaign(path)
         for candidate in (path / "evaluations.csv", path / PUBLISHED_EVALUATIONS):
             if candidate.is_file():
                 return read_evaluations(candidate)

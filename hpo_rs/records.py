@@ -8,14 +8,15 @@ from __future__ import annotations
 import dataclasses
 import enum
 import json
+import os
 import subprocess
+import tempfile
 from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hydra_plugins.hpo_rs_sweeper.files import write_atomic  # the one atomic write (umask kept)
 
 from hpo_rs.algos.base import EvalPoint, TrainResult
 from hpo_rs.objectives import Objective
@@ -186,4 +187,14 @@ def build_infeasible_record(
 
 def write_record(path: Path, record: Mapping[str, Any]) -> None:
     """Write `record` as JSON atomically: a reader sees the old file or the whole new one."""
-    write_atomic(path, json.dumps(record, indent=2, allow_nan=True))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            json.dump(record, handle, indent=2, allow_nan=True)
+            handle.flush()
+            os.fsync(handle.fileno())
+        Path(tmp).replace(path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -129,7 +129,9 @@ def check_config(cfg: DictConfig) -> None:
     """The sweeper's task check (`hydra.sweeper.validate_task`): a trial's config must build.
 
     Called once by the driver with the first trial's composed config, before any job, so a
-    mistake in the fixed settings is one clear error instead of a sweep of failed jobs.
+    mistake in the fixed settings is one clear error instead of a sweep of failed jobs. A
+    sampled configuration the environment cannot run (InfeasibleConfig) is no such mistake:
+    that trial is recorded as infeasible when it runs.
 
     Raises:
         ConfigError: naming the key and the allowed values.
@@ -137,7 +139,10 @@ def check_config(cfg: DictConfig) -> None:
     config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     seeds = config["seed"] if isinstance(config["seed"], list) else [config["seed"]]
     for seed in seeds:
-        prepare({**config, "seed": seed})
+        try:
+            prepare({**config, "seed": seed})
+        except InfeasibleConfig:
+            pass  # valid settings the env cannot run together: that trial's outcome, no error
 
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf"

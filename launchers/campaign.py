@@ -4,27 +4,29 @@
 algorithm x objective x experiment), one DEHB sweep per optimisation seed through
 `python -m hpo_rs ... -m` (side by side, within the preset's pools), retrains each sweep's final
 incumbent on every evaluation seed at the full budget as soon as the sweep is done, trains the
-baseline (base/base) on the evaluation seeds, and writes the tidy
-evaluation table `evaluations.csv` (one row per training; design.md's schema) that
-`make tables RESULTS=<out>` reads. It knows no RL: it composes command lines, reads the JSON and
-YAML files the task and the sweeper write, and never imports `hpo_rs` or `analysis`.
+baseline (base/base) on the evaluation seeds. Each training and sweep folder gets a manifest
+entry (`campaign_entry.json`: cell, optimisation seed, evaluation seed, record); at the end
+`python -m analysis collect` rebuilds `evaluations.csv` and `incumbents.csv` from every record
+under `--out` (analysis owns the results format: `make tables RESULTS=<out>` reads the folder
+itself). It knows no RL: it composes command lines, reads the sweeper's result file for the
+incumbent's overrides, never a record's fields, and never imports `hpo_rs` or `analysis`.
 
 Resumable: a finished sweep (its `campaign_done.json` marker) is skipped, an unfinished one is
-resumed (`hydra.sweeper.resume=true`), a training with a record is not rerun, and the table is
-rebuilt from all records each time, atomically. A failed training is logged in
-`failures.jsonl` with its command and error, never dropped silently; the campaign goes on and
-exits non-zero.
+resumed (`hydra.sweeper.resume=true`), a training with a record is not rerun. Several drivers
+may share one `--out` (for example with different `--only`): every sweep and training folder
+is locked while a driver works on it, and another driver leaves it alone. A failed training is
+logged in `failures.jsonl` with its command and error, never dropped silently; the campaign
+goes on and exits non-zero.
 """
 
 from __future__ import annotations
 
 import argparse
 import concurrent.futures
-import csv
+import contextlib
 import dataclasses
 import fnmatch
 import functools
-import io
 import itertools
 import json
 import logging
@@ -40,7 +42,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hydra_plugins.hpo_rs_sweeper.files import write_atomic  # the sweeper's own
+from hydra_plugins.hpo_rs_sweeper.files import (  # the sweeper's own
+    SweepLockedError,
+    sweep_lock,
+    write_atomic,
+)
 from omegaconf import OmegaConf
 
 log = logging.getLogger("campaign")
@@ -50,6 +56,8 @@ CONF = ROOT / "conf"
 PRESETS = CONF / "campaign"
 RECORD = "run_record.json"
 DONE = "campaign_done.json"
+ENTRY = "campaign_entry.json"  # the manifest entry of a folder (read by analysis)
+LOCK = ".campaign.lock"  # held by the driver working on a folder
 WORKERS = "hydra.sweeper.n_workers="  # a sweep's jobs in flight: what it holds of its pool
 
 EXPERIMENTS: dict[str, str] = {
@@ -60,28 +68,6 @@ EXPERIMENTS: dict[str, str] = {
     "dehb/dehb": "combined",
 }
 """Experiment (hpo/rpo, the paper's labels) -> the `search` option of its sweeps."""
-
-COLUMNS = (
-    "environment",
-    "algorithm",
-    "objective",
-    "hpo",
-    "rpo",
-    "direction",
-    "optimisation_seed",
-    "evaluation_seed",
-    "o_goal_mean",
-    "o_goal_std",
-    "default_return_mean",
-    "default_return_std",
-    "budget",
-    "n_episodes",
-    "env_steps",
-    "wall_s",
-    "config_json",
-    "code_version",
-)
-"""The tidy evaluation table's columns (design.md; `analysis.schema` validates them)."""
 
 
 class CampaignError(ValueError):
@@ -142,6 +128,20 @@ class Cell:
         """A folder name for the cell."""
         return f"{self.env}_{self.algo}_{self.objective}_{self.hpo}-{self.rpo}"
 
+    def entry(self, kind: str, opt_seed: int | None, eval_seed: int | None) -> dict[str, Any]:
+        """A manifest entry: which cell, run and seed a folder belongs to."""
+        return {
+            "kind": kind,
+            "environment": self.env,
+            "algorithm": self.algo,
+            "objective": self.objective,
+            "hpo": self.hpo,
+            "rpo": self.rpo,
+            "optimisation_seed": opt_seed,
+            "evaluation_seed": eval_seed,
+            "record": RECORD,
+        }
+
     def overrides(self, budget: str) -> list[str]:
         """The task overrides every job of this cell shares."""
         return [
@@ -173,6 +173,12 @@ class Training:
         """The run record the training writes."""
         return self.run_dir / RECORD
 
+    def write_entry(self) -> None:
+        """Its manifest entry, before it runs (analysis finds the record through it)."""
+        if not (self.run_dir / ENTRY).is_file():
+            entry = self.cell.entry("training", self.optimisation_seed, self.evaluation_seed)
+            write_atomic(self.run_dir / ENTRY, json.dumps(entry))
+
 
 @dataclass
 class Outcome:
@@ -180,6 +186,7 @@ class Outcome:
 
     sweeps_run: int = 0
     sweeps_skipped: int = 0
+    left_to_others: int = 0  # folders another driver was working on
     trainings_run: int = 0
     trainings_skipped: int = 0
     failures: list[dict[str, Any]] = field(default_factory=list)
@@ -256,8 +263,11 @@ def _max_jobs(pool: str, value: Any) -> int:
     return jobs
 
 
-def cells(preset: Preset, only: Sequence[str] = ()) -> list[Cell]:
-    """The preset's cells that the study runs (an (env, algo) baseline exists), `--only` applied."""
+def cells(preset: Preset, only: Sequence[str] = (), exclude: Sequence[str] = ()) -> list[Cell]:
+    """The preset's cells that the study runs (an (env, algo) baseline exists).
+
+    `only` and `exclude` are globs over `env/algo/objective/hpo/rpo`.
+    """
     out = []
     for env, algo, objective, experiment in itertools.product(
         preset.environments, preset.algorithms, preset.objectives, preset.experiments
@@ -267,9 +277,13 @@ def cells(preset: Preset, only: Sequence[str] = ()) -> list[Cell]:
         cell = Cell(env, algo, objective, experiment)
         if only and not any(fnmatch.fnmatch(cell.label, pattern) for pattern in only):
             continue
+        if any(fnmatch.fnmatch(cell.label, pattern) for pattern in exclude):
+            continue
         out.append(cell)
     if not out:
-        raise CampaignError(f"no experiment cell selected (--only {list(only)})")
+        raise CampaignError(
+            f"no experiment cell selected (--only {list(only)}, --exclude {list(exclude)})"
+        )
     return out
 
 
@@ -332,8 +346,6 @@ class Campaign:
         self.out = out
         self.cells = selected
         self.outcome = Outcome()
-        self.finished_sweeps: list[tuple[Cell, int, Path]] = []
-        self.trainings: list[Training] = []  # every evaluation training known so far
         self.lock = threading.Lock()  # tasks run in threads: counters and lists under it
         self.children = Children()
 
@@ -341,13 +353,37 @@ class Campaign:
         """Where the optimisation run with `seed` of `cell` lives."""
         return self.out / "sweeps" / cell.folder / f"run_{seed}"
 
+    @contextlib.contextmanager
+    def claim(self, folder: Path) -> Iterator[bool]:
+        """Hold `folder` for this driver while it works there; False: another driver does."""
+        with contextlib.ExitStack() as stack:
+            try:
+                stack.enter_context(sweep_lock(folder, LOCK))
+            except SweepLockedError as err:
+                log.info("left to another driver: %s", err)
+                with self.lock:
+                    self.outcome.left_to_others += 1
+                yield False
+                return
+            yield True
+
     def sweep(self, cell: Cell, seed: int) -> Path | None:
-        """Run (or resume, or skip) one optimisation run; its sweep dir, None if it failed."""
+        """Run (or resume, or skip) one optimisation run; its sweep dir, or None.
+
+        None: it failed, or another driver runs it (and then its evaluations too).
+        """
         folder = self.sweep_dir(cell, seed)
         if (folder / DONE).is_file():
             with self.lock:
                 self.outcome.sweeps_skipped += 1
             return folder
+        with self.claim(folder) as mine:
+            return self._run_sweep(cell, seed, folder) if mine else None
+
+    def _run_sweep(self, cell: Cell, seed: int, folder: Path) -> Path | None:
+        if (folder / DONE).is_file():  # finished by another driver just before we claimed it
+            return folder
+        write_atomic(folder / ENTRY, json.dumps(cell.entry("sweep", seed, None)))
         resume = (folder / "sweeper_events.jsonl").is_file()
         command = _task_command(
             [
@@ -403,7 +439,15 @@ class Campaign:
         ]
 
     def train(self, training: Training) -> None:
-        """One evaluation training in a subprocess of this machine."""
+        """One evaluation training in a subprocess of this machine.
+
+        Unless another driver holds its folder, or finished it meanwhile.
+        """
+        with self.claim(training.run_dir) as mine:
+            if mine and not training.record.is_file():
+                self._train(training)
+
+    def _train(self, training: Training) -> None:
         command = _task_command(
             [
                 *training.overrides,
@@ -426,6 +470,12 @@ class Campaign:
         (hydra-submitit-launcher) submits them as one SLURM array with its time limit and
         resources; each seed writes into its own `seed_<s>` folder, as locally.
         """
+        with self.claim(group[0].group_dir) as mine:
+            pending = [t for t in group if not t.record.is_file()]
+            if mine and pending:
+                self._train_array(pending)
+
+    def _train_array(self, group: list[Training]) -> None:
         first = group[0]
         command = _task_command(
             [
@@ -499,8 +549,6 @@ class Campaign:
             folder = self.sweep(cell, seed)
             if folder is None:
                 return []
-            with self.lock:
-                self.finished_sweeps.append((cell, seed, folder))
             return self._training_tasks(
                 self.evaluation_trainings(cell, seed, self.incumbent_overrides(folder))
             )
@@ -516,8 +564,8 @@ class Campaign:
 
     def _training_tasks(self, trainings: list[Training]) -> list[Task]:
         """Trainings to run: one task each locally, one array per group on a cluster."""
-        with self.lock:
-            self.trainings.extend(trainings)
+        for training in trainings:
+            training.write_entry()
         pending = [t for t in trainings if not t.record.is_file()]  # resume: records are final
         with self.lock:
             self.outcome.trainings_skipped += len(trainings) - len(pending)
@@ -573,9 +621,16 @@ class Campaign:
                 slots = self.sweep_slots()
                 tasks += [self._sweep_task(cell, s, slots) for s in self.preset.optimisation_seeds]
         run_side_by_side(tasks, self.capacity(), self.preset.max_sweeps)
-        write_table(self.out / "evaluations.csv", self.trainings)
-        write_incumbents(self.out / "incumbents.csv", self.finished_sweeps)
+        self.collect()
         return self.outcome
+
+    def collect(self) -> None:
+        """Rebuild the tables from every record under `out` (analysis owns their format)."""
+        command = [sys.executable, "-m", "analysis", "collect", "--input", str(self.out)]
+        log_path = self.out / "collect.log"
+        if self.children.run(command, log_path) != 0 and not self.children.stopping:
+            log.error("the tables could not be rebuilt: %s", _tail(log_path, 5))
+            self.outcome.failures.append({"kind": "tables", "log": str(log_path)})
 
     def sweep_slots(self) -> int:
         """Jobs each sweep keeps in flight: `hydra.sweeper.n_workers` if the preset sets it."""
@@ -597,35 +652,62 @@ class Task:
     run: Callable[[], list[Task]]  # runs it; returns the tasks it makes ready
 
 
-def run_side_by_side(tasks: list[Task], capacity: dict[str, float], max_sweeps: int) -> None:
-    """Run tasks in threads as soon as their pool has room, highest priority first.
+class Scheduler:
+    """Which task starts next: the one rule for the real driver and for the simulation.
 
-    A task that finishes frees its slots and may add tasks (a sweep: its trainings). A
-    task bigger than its whole pool runs alone in it. The driver itself only waits.
+    Highest priority first, as soon as its pool has room (a task bigger than its whole pool
+    runs alone in it), at most `max_sweeps` sweeps at once; a finished task frees its slots
+    and adds the tasks it made ready.
     """
-    queue = sorted(tasks, key=lambda t: -t.priority)
-    free = dict(capacity)
+
+    def __init__(self, tasks: list[Task], capacity: dict[str, float], max_sweeps: int) -> None:
+        self.queue = sorted(tasks, key=lambda t: -t.priority)
+        self.free = dict(capacity)
+        self.max_sweeps = max_sweeps
+        self.running: list[Task] = []
+
+    def start(self) -> list[Task]:
+        """The tasks that start now (taken from the queue, their slots taken)."""
+        started = []
+        for task in list(self.queue):
+            n_sweeps = sum(t.kind == "sweep" for t in self.running)
+            if task.kind == "sweep" and self.max_sweeps and n_sweeps >= self.max_sweeps:
+                continue
+            alone = not any(t.pool == task.pool for t in self.running)
+            if self.free[task.pool] >= task.slots or alone:
+                self.queue.remove(task)
+                self.free[task.pool] -= task.slots
+                self.running.append(task)
+                started.append(task)
+        return started
+
+    def finish(self, task: Task, ready: list[Task]) -> None:
+        """`task` ended and made `ready` runnable."""
+        self.running.remove(task)
+        self.free[task.pool] += task.slots
+        self.queue = sorted([*self.queue, *ready], key=lambda t: -t.priority)
+
+    @property
+    def done(self) -> bool:
+        """Nothing queued, nothing running."""
+        return not self.queue and not self.running
+
+
+def run_side_by_side(tasks: list[Task], capacity: dict[str, float], max_sweeps: int) -> None:
+    """Run tasks in threads as the Scheduler says; the driver itself only waits."""
+    scheduler = Scheduler(tasks, capacity, max_sweeps)
     running: dict[concurrent.futures.Future[list[Task]], Task] = {}
     with concurrent.futures.ThreadPoolExecutor(max_workers=256) as executor:
-        while queue or running:
-            for task in list(queue):
-                n_sweeps = sum(t.kind == "sweep" for t in running.values())
-                if task.kind == "sweep" and max_sweeps and n_sweeps >= max_sweeps:
-                    continue
-                alone = not any(t.pool == task.pool for t in running.values())
-                if free[task.pool] >= task.slots or alone:
-                    queue.remove(task)
-                    free[task.pool] -= task.slots
-                    running[executor.submit(task.run)] = task
-                    log.info("started %s (%s pool: %g free)", task.name, task.pool, free[task.pool])
+        while not scheduler.done:
+            for task in scheduler.start():
+                running[executor.submit(task.run)] = task
+                free = scheduler.free[task.pool]
+                log.info("started %s (%s pool: %g free)", task.name, task.pool, free)
             done, _ = concurrent.futures.wait(
                 running, return_when=concurrent.futures.FIRST_COMPLETED
             )
             for future in done:
-                task = running.pop(future)
-                free[task.pool] += task.slots
-                queue += future.result()
-            queue.sort(key=lambda t: -t.priority)
+                scheduler.finish(running.pop(future), future.result())
 
 
 def expected_hours(cell: Cell, preset: Preset) -> float:
@@ -647,102 +729,6 @@ def expected_hours(cell: Cell, preset: Preset) -> float:
     return steps / rate / 3600 / preset.sweep_workers
 
 
-def table_row(training: Training, record: dict[str, Any]) -> dict[str, Any]:
-    """One tidy row from a run record."""
-    cell = training.cell
-    return {
-        "environment": cell.env,
-        "algorithm": cell.algo,
-        "objective": cell.objective,
-        "hpo": cell.hpo,
-        "rpo": cell.rpo,
-        "direction": record["direction"],
-        "optimisation_seed": ""
-        if training.optimisation_seed is None
-        else training.optimisation_seed,
-        "evaluation_seed": training.evaluation_seed,
-        "o_goal_mean": record["o_goal_mean"],
-        "o_goal_std": record["o_goal_std"],
-        "default_return_mean": record["default_return_mean"],
-        "default_return_std": record["default_return_std"],
-        "budget": record["budget_steps"],
-        "n_episodes": record["n_episodes"],
-        "env_steps": record["env_steps"],
-        "wall_s": record["wall_s"],
-        "config_json": json.dumps(record["config"], sort_keys=True),
-        "code_version": record.get("git_revision") or "",
-    }
-
-
-def _write_csv(path: Path, columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> int:
-    """Write a CSV table atomically (the sweeper's write_atomic); returns its row count."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer)
-    writer.writerow(columns)
-    count = 0
-    for row in rows:
-        writer.writerow(row)
-        count += 1
-    write_atomic(path, buffer.getvalue())
-    return count
-
-
-def write_table(path: Path, trainings: Sequence[Training]) -> int:
-    """Write the tidy table of every finished training atomically; returns its row count."""
-
-    def rows() -> Iterator[list[Any]]:
-        for training in trainings:
-            if training.record.is_file():
-                record = json.loads(training.record.read_text())
-                if record.get("status", "ok") == "ok":
-                    row = table_row(training, record)
-                    yield [row[c] for c in COLUMNS]
-
-    return _write_csv(path, COLUMNS, rows())
-
-
-INCUMBENT_COLUMNS = (
-    "environment",
-    "algorithm",
-    "objective",
-    "hpo",
-    "rpo",
-    "optimisation_seed",
-    "step",
-    "incumbent_value",
-)
-"""The tidy incumbent table (one row per optimisation step; `analysis` draws the curves)."""
-
-
-def incumbent_curve(sweep_dir: Path) -> list[float]:
-    """The incumbent's value (task units) after each finished trial, from its first incumbent."""
-    n_trials = len((sweep_dir / "trials.jsonl").read_text().splitlines())
-    changes = [
-        json.loads(line) for line in (sweep_dir / "incumbent.jsonl").read_text().splitlines()
-    ]
-    curve: list[float] = []
-    current: float | None = None
-    pending = iter(changes)  # in the order the sweeper found them: n_trials increases
-    change = next(pending, None)
-    for step in range(1, n_trials + 1):
-        while change is not None and change["n_trials"] <= step:
-            current = float(change["value"])
-            change = next(pending, None)
-        if current is not None:
-            curve.append(current)
-    return curve
-
-
-def write_incumbents(path: Path, sweeps: Sequence[tuple[Cell, int, Path]]) -> int:
-    """Write every finished sweep's incumbent curve atomically; returns its row count."""
-    rows = (
-        (cell.env, cell.algo, cell.objective, cell.hpo, cell.rpo, seed, step, value)
-        for cell, seed, folder in sweeps
-        for step, value in enumerate(incumbent_curve(folder))
-    )
-    return _write_csv(path, INCUMBENT_COLUMNS, rows)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Parse the command line, run the campaign, print a summary; non-zero on failures."""
     parser = argparse.ArgumentParser(prog="python -m launchers.campaign", description=__doc__)
@@ -751,13 +737,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--only", action="append", default=[], help="glob over env/algo/objective/hpo/rpo"
     )
+    parser.add_argument(
+        "--exclude", action="append", default=[], help="glob over env/algo/objective/hpo/rpo"
+    )
     parser.add_argument("--dry-run", action="store_true", help="list the cells and stop")
+    parser.add_argument(
+        "--simulate",
+        metavar="cpu=N,gpu=M",
+        help="with --dry-run: simulate the whole campaign on a cluster with these job slots",
+    )
     parser.add_argument("set", nargs="*", help="preset overrides, key=value (OmegaConf dotlist)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s] %(message)s")
     try:
         preset = load_preset(args.preset, args.set)
-        selected = cells(preset, args.only)
+        selected = cells(preset, args.only, args.exclude)
     except CampaignError as err:
         parser.error(str(err))
     n_opt = sum(c.experiment != "base/base" for c in selected) * len(preset.optimisation_seeds)
@@ -776,6 +770,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         for cell in selected
     ]
     sys.stdout.write("\n".join(lines) + "\n")
+    if args.simulate and not args.dry_run:
+        parser.error("--simulate goes with --dry-run")
+    if args.simulate:
+        from launchers.simulation import parse_pools, simulate
+
+        try:
+            report, _ = simulate(preset, selected, parse_pools(args.simulate))
+        except CampaignError as err:
+            parser.error(str(err))
+        sys.stdout.write(report + "\n")
     if args.dry_run:
         return 0
     campaign = Campaign(preset, args.out, selected)
@@ -791,8 +795,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     sys.stdout.write(
         f"campaign {preset.name} in {args.out}: sweeps {outcome.sweeps_run} run, "
         f"{outcome.sweeps_skipped} already done; trainings {outcome.trainings_run} run, "
-        f"{outcome.trainings_skipped} already done; {len(outcome.failures)} failed "
-        f"(failures.jsonl); table {args.out / 'evaluations.csv'}\n"
+        f"{outcome.trainings_skipped} already done; {outcome.left_to_others} folder(s) left to "
+        f"another driver; {len(outcome.failures)} failed (failures.jsonl); tables from every "
+        f"record under {args.out}: {args.out / 'evaluations.csv'}\n"
     )
     return 1 if outcome.failures else 0
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -12,10 +13,7 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
-from analysis import io as analysis_io
-from analysis import schema
-from analysis.io import read_evaluations, read_incumbent_table
-from launchers import campaign
+from analysis.io import read_campaign, read_evaluations, read_incumbent_table
 from launchers.campaign import (
     CampaignError,
     cells,
@@ -25,10 +23,12 @@ from launchers.campaign import (
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_the_campaigns_tables_have_the_columns_analysis_reads():
-    # the driver imports nothing from analysis (layering), so the two copies are checked here
-    assert set(campaign.COLUMNS) == set(schema.ALL_COLUMNS)
-    assert campaign.INCUMBENT_COLUMNS == analysis_io.INCUMBENT_COLUMNS
+def test_no_module_outside_analysis_lists_the_tidy_columns():
+    """analysis owns the results format: the campaign writes manifest entries, never rows."""
+    tidy_only = ("config_json", "code_version", "incumbent_value")
+    for path in [*(ROOT / "launchers").rglob("*.py"), *(ROOT / "hpo_rs").rglob("*.py")]:
+        text = path.read_text()
+        assert not any(f'"{name}"' in text for name in tidy_only), path
 
 
 def test_presets_load_and_the_paper_preset_is_the_whole_study():
@@ -65,6 +65,11 @@ def test_bad_presets_are_refused_with_the_key(overrides, message):
         load_preset("huge")
     with pytest.raises(CampaignError, match="no experiment cell selected"):
         cells(load_preset("smoke"), ["humanoid/*"])
+    with pytest.raises(CampaignError, match="no experiment cell selected"):
+        cells(load_preset("smoke"), [], ["*"])
+    smoke = load_preset("smoke")
+    kept = cells(smoke, [], ["*/base/base"])
+    assert kept and not any(c.experiment == "base/base" for c in kept)
 
 
 # A real campaign at a tiny scale: LunarLander SAC, the baseline and DEHB-free random search
@@ -90,8 +95,18 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
         [*command, *TINY], cwd=ROOT, capture_output=True, text=True, timeout=1200
     )
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
-    table = read_evaluations(out)  # analysis validates the schema
+    table = read_evaluations(out)  # from the manifest and the records; analysis validates
     assert len(table) == 6
+    written = read_evaluations(out / "evaluations.csv")  # what `analysis collect` wrote
+    assert (
+        written.sort_values(["hpo", "optimisation_seed", "evaluation_seed"])
+        .reset_index(drop=True)
+        .equals(
+            read_campaign(out)
+            .sort_values(["hpo", "optimisation_seed", "evaluation_seed"])
+            .reset_index(drop=True)
+        )
+    )
     baseline = table[table["hpo"] == "base"]
     assert len(baseline) == 2 and baseline["optimisation_seed"].isna().all()
     optimised = table[table["hpo"] == "dehb"]
@@ -257,3 +272,34 @@ def test_a_stopped_campaign_resumes_its_interrupted_sweep(tmp_path):
     assert "resuming sweep" in again.stderr + again.stdout
     trials = (events.parent / "trials.jsonl").read_text().splitlines()
     assert len(trials) == 4 and len(read_evaluations(out)) == 2
+
+
+@pytest.mark.slow
+def test_two_drivers_on_one_out_share_the_work_and_one_table_has_it_all(tmp_path):
+    """Driver A runs every cell, driver B (started at once) only the optimisation runs: they
+    overlap, so each sweep and training is run by one of them and left alone by the other."""
+    out = tmp_path / "campaign"
+    a = subprocess.Popen([*_campaign(out), *TINY], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    b = subprocess.Popen(
+        [*_campaign(out), "--only", "*/dehb/base", *TINY],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    out_a, _ = a.communicate(timeout=1500)
+    out_b, _ = b.communicate(timeout=1500)
+    assert a.returncode == 0 and b.returncode == 0, out_a[-2000:] + out_b[-2000:]
+    left = [
+        int(re.search(r"(\d+) folder\(s\) left to another driver", o)[1]) for o in (out_a, out_b)
+    ]
+    assert sum(left) >= 1  # they did meet
+    table = read_evaluations(out / "evaluations.csv")  # the last collector saw every record
+    assert len(table) == 6
+    sweeps = list((out / "sweeps").glob("*/run_*/sweeper_events.jsonl"))
+    assert len(sweeps) == 2
+    for events in sweeps:  # one driver per sweep: one header, one stop
+        kinds = [json.loads(x)["type"] for x in events.read_text().splitlines()]
+        assert kinds.count("header") == 1 and kinds.count("stop") == 1
+    logs = list((out / "evaluations").glob("*/*/seed_*/training.log"))
+    assert len(logs) == 6
+    assert all(p.read_text().count("=== ") == 1 for p in logs)  # no training ran twice

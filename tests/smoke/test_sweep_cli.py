@@ -59,3 +59,31 @@ def test_a_tiny_dehb_sweep_on_ant(tmp_path):
         assert budget - 320 < steps <= max(budget, 320)
     assert (sweep_dir / "incumbent.jsonl").is_file()
     assert any((tmp_path / "jax_cache").iterdir())  # the jobs shared the compilation cache
+
+
+@pytest.mark.slow
+def test_an_invalid_fixed_setting_is_one_error_before_any_training(tmp_path):
+    """hpo_rs declares its check (`validate_task: hpo_rs.run:check_config`): the driver builds
+    the first trial's run spec before any job, so a bad value is one error naming the key."""
+    sweep_dir = tmp_path / "sweep"
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hpo_rs",
+            "-m",
+            "env=lunarlander",
+            "algo=ppo",
+            "algo.n_epochs=0",
+            f"hydra.sweep.dir={sweep_dir}",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "JAX_PLATFORMS": "cpu"},
+        timeout=300,
+    )
+    assert out.returncode != 0
+    assert "`algo.n_epochs` (0) must be >= 1" in out.stderr
+    assert "validate_task=hpo_rs.run:check_config" in out.stderr
+    assert not sweep_dir.exists() or not any(p.is_dir() for p in sweep_dir.iterdir())  # no job

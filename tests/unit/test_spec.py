@@ -175,11 +175,11 @@ def test_hyperparameter_dataclasses_are_frozen(compose_config):
 
 def test_the_tasks_infeasible_and_invalid_errors_reach_the_sweeper_as_such():
     """hpo_rs's exceptions through the sweeper's reading of a Hydra job's return: an
-    infeasible configuration is never retried; a crash is."""
+    infeasible or invalid configuration is never retried; a crash is."""
     from hydra.core.utils import JobReturn, JobStatus
     from hydra_plugins.hpo_rs_sweeper._backends import outcome_from_return
 
-    from hpo_rs.spec import InfeasibleConfig
+    from hpo_rs.spec import ConfigError, InfeasibleConfig
 
     def failed(error):
         job = JobReturn()
@@ -189,4 +189,5 @@ def test_the_tasks_infeasible_and_invalid_errors_reach_the_sweeper_as_such():
     infeasible = failed(InfeasibleConfig("unit_wiped_reward too small"))
     assert (infeasible.ok, infeasible.retryable) == (False, False)
     assert "InfeasibleConfig: unit_wiped_reward too small" == infeasible.error
+    assert not failed(ConfigError("`algo.n_steps` must be > 0")).retryable
     assert failed(RuntimeError("nan")).retryable

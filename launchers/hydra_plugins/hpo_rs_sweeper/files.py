@@ -71,14 +71,14 @@ class SweepLockedError(RuntimeError):
 
 
 @contextlib.contextmanager
-def sweep_lock(folder: Path) -> Iterator[None]:
-    """One driver per folder: an exclusive `flock` on `<folder>/.lock` while it runs.
+def sweep_lock(folder: Path, name: str = ".lock") -> Iterator[None]:
+    """One driver per folder: an exclusive `flock` on `<folder>/<name>` while it runs.
 
     The file names the holder (pid, host, start). The kernel releases the lock when its
     process dies however it dies, so a lock left by a killed or requeued driver is simply
     taken over; only a live holder refuses the newcomer.
     """
-    path = folder / ".lock"
+    path = folder / name
     folder.mkdir(parents=True, exist_ok=True)
     handle = path.open("a+")
     try:

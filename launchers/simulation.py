@@ -1,0 +1,302 @@
+"""A discrete-event simulation of a whole campaign before spending it (`--dry-run --simulate`).
+
+The campaign's own `Scheduler` decides what starts when; each sweep is the real sweep loop
+(`SweepLoop` over DEHB or random search, its rungs from the sweep's own dry run, its seeds,
+its asynchronous workers) on a simulated clock, and every job lasts its budget over
+`job_resources.steps_per_s` (conf/config.yaml) times seeded lognormal noise. Nothing trains;
+it prints per cell the sweep and evaluation hours and the core- and GPU-hours, then
+`makespan <H> h (lower bound <L> h), sequential <S> h`.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import logging
+import os
+import random
+import statistics
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from hydra_plugins.hpo_rs_sweeper._backends import Outcome
+from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
+from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch
+from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
+from hydra_plugins.hpo_rs_sweeper.config import typed_conf
+from omegaconf import OmegaConf
+
+from launchers.campaign import (
+    CONF,
+    ROOT,
+    WORKERS,
+    CampaignError,
+    Cell,
+    Preset,
+    Scheduler,
+    Task,
+    _task_command,
+    expected_hours,
+)
+
+log = logging.getLogger("campaign")
+NOISE_SIGMA = 0.25  # lognormal spread of a job's duration around budget / steps_per_s
+
+
+class ClockBackend:
+    """Jobs on a simulated clock: each lasts its budget over the rate, with seeded noise."""
+
+    jobs_outlive_driver = False
+
+    def __init__(self, rate: float, budget_key: str, rng: random.Random) -> None:
+        self.rate, self.budget_key, self.rng = rate, budget_key, rng
+        self.now = 0.0
+        self.busy_s = 0.0  # job-seconds: what the sweep costs its pool
+        self.queue: list[tuple[float, int, str]] = []
+
+    def submit(self, overrides: list[str], job_num: int) -> str:
+        """Start a job now; it ends at its simulated duration."""
+        budget = next(int(o.split("=")[1]) for o in overrides if o.startswith(self.budget_key))
+        duration = budget / self.rate * self.rng.lognormvariate(0.0, NOISE_SIGMA)
+        self.busy_s += duration
+        heapq.heappush(self.queue, (self.now + duration, job_num, f"j{job_num}"))
+        return f"j{job_num}"
+
+    def poll(self) -> list[tuple[str, Outcome]]:
+        """The next job to end, the clock moved to its end."""
+        if not self.queue:
+            return []
+        self.now, _, job_id = heapq.heappop(self.queue)
+        return [(job_id, Outcome(True, (self.rng.random(),)))]
+
+    def cancel(self, job_id: str) -> None:
+        """Nothing to cancel: no limit of a simulated sweep cancels."""
+
+    def attach(self, job_id: str) -> bool:
+        """A simulation is never resumed."""
+        return False
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a cell's sweeps do, from the sweep's own dry run."""
+
+    algorithm: str  # dehb | random
+    budgets: tuple[int, ...]
+    n_brackets: int | None
+    n_trials: int | None
+    seeds: tuple[int, ...]
+    fidelity_key: str
+
+
+def cell_plan(cell: Cell, preset: Preset, folder: Path) -> Plan:
+    """Run the sweep's dry run (it writes fidelity_schedule.yaml) and read its plan."""
+    sweep_dir = folder / cell.folder
+    command = _task_command(
+        [
+            *cell.overrides(preset.budget),
+            *preset.overrides,
+            *preset.sweep_overrides,
+            "hydra.sweeper.dry_run=true",
+            f"hydra.sweep.dir={sweep_dir}",
+        ],
+        multirun=True,
+    )
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise CampaignError(f"the dry run of {cell.label} failed: {done.stderr[-2000:]}")
+    record = OmegaConf.to_container(OmegaConf.load(sweep_dir / "fidelity_schedule.yaml"))
+    assert isinstance(record, dict)
+    sweeper = OmegaConf.load(sweep_dir / "multirun.yaml").hydra.sweeper
+    return Plan(
+        str(record["algorithm"]),
+        tuple(int(b) for b in record["budgets"]),
+        record.get("n_brackets"),
+        record.get("n_trials"),
+        tuple(int(s) for s in sweeper.seeds["values"]),
+        str(sweeper.fidelity.key),
+    )
+
+
+def _plans(preset: Preset, optimised: list[Cell]) -> dict[tuple[str, str, str], Plan]:
+    """Every optimised experiment's plan; one dry run per (env, algo, experiment), in parallel."""
+    first = {(c.env, c.algo, c.experiment): c for c in optimised}
+    with tempfile.TemporaryDirectory() as folder, ThreadPoolExecutor(os.cpu_count()) as pool:
+        futures = {k: pool.submit(cell_plan, c, preset, Path(folder)) for k, c in first.items()}
+        return {key: future.result() for key, future in futures.items()}
+
+
+def rate(cell: Cell) -> float:
+    """Env steps per second of one training job of the cell (`job_resources.steps_per_s`)."""
+    rates = OmegaConf.load(CONF / "config.yaml").job_resources.steps_per_s
+    keys = (f"{cell.env}_{cell.algo}", cell.env, cell.algo, "default")
+    return float(next(rates[k] for k in keys if k in rates))
+
+
+def cpus(cell: Cell) -> int:
+    """Cores one job of the cell takes (`job_resources.cpus`)."""
+    table = OmegaConf.load(CONF / "config.yaml").job_resources.cpus
+    return int(next(table[k] for k in (cell.env, "default") if k in table))
+
+
+def simulate_sweep(cell: Cell, plan: Plan, seed: int, workers: int) -> tuple[float, float]:
+    """One sweep on the simulated clock: (its hours, its job-hours)."""
+    lines = [
+        "direction=minimize",
+        f"seed={seed}",
+        f"fidelity.key={plan.fidelity_key}",
+        f"fidelity.max={plan.budgets[-1]}",
+        f"seeds.values=[{','.join(map(str, plan.seeds))}]",
+        f"n_workers={workers}",
+        "poll_interval_s=0",
+        f"limits.brackets={plan.n_brackets if plan.n_brackets is not None else 'null'}",
+        f"limits.n_trials={plan.n_trials if plan.n_trials is not None else 'null'}",
+    ]
+    conf = typed_conf(plan.algorithm, OmegaConf.from_dotlist(lines))
+    schedule = Schedule(plan.budgets, 3)
+    space = to_configspace({"x": "interval(0.0, 1.0)"}, seed=seed)  # timing ignores the space
+    optimizer = (
+        DEHB(space, schedule, seed, max_brackets=plan.n_brackets)
+        if plan.algorithm == "dehb"
+        else RandomSearch(space, schedule, seed, max_trials=plan.n_trials)
+    )
+    backend = ClockBackend(rate(cell), f"{plan.fidelity_key}=", random.Random(f"{cell}|{seed}"))
+    with tempfile.TemporaryDirectory(dir="/dev/shm" if Path("/dev/shm").is_dir() else None) as tmp:
+        loop = SweepLoop(optimizer, backend, conf, Path(tmp), lambda o: None, capacity=workers)
+        loop.run()
+    return backend.now / 3600, backend.busy_s / 3600
+
+
+@dataclass
+class _Totals:
+    """What the schedule is measured against."""
+
+    durations: dict[str, float]  # task name -> hours
+    busy: dict[str, float]  # pool -> slot-hours held
+    longest: float = 0.0  # the longest sweep plus its evaluations
+    sequential: float = 0.0  # every sweep and evaluation one after another
+
+    def task(
+        self,
+        name: str,
+        kind: str,
+        pool: str,
+        slots: int,
+        hours: float,
+        priority: float = float("inf"),
+        follow: tuple[Task, ...] = (),
+    ) -> Task:
+        """A task of the real scheduler, its simulated hours and slot-hours counted."""
+        self.durations[name] = hours
+        self.busy[pool] += slots * hours
+        self.sequential += hours
+        return Task(name, kind, pool, slots, priority, lambda: list(follow))
+
+
+def simulate(
+    preset: Preset, selected: list[Cell], capacity: dict[str, float]
+) -> tuple[str, dict[str, float]]:
+    """The campaign's schedule on a simulated cluster: the report and its three figures."""
+    logging.getLogger("hydra_plugins").setLevel(logging.WARNING)  # no per-trial lines
+    workers = next(
+        (int(o.removeprefix(WORKERS)) for o in preset.sweep_overrides if o.startswith(WORKERS)),
+        preset.sweep_workers,
+    )
+    n_eval = len(preset.evaluation_seeds)
+    plans = _plans(preset, [c for c in selected if c.experiment != "base/base"])
+    totals = _Totals({}, {pool: 0.0 for pool in capacity})
+    tasks: list[Task] = []
+    rows: list[str] = []
+    for cell in selected:
+        trainer = OmegaConf.load(CONF / "env" / f"{cell.env}.yaml").trainer
+        pool = "gpu" if trainer == "brax" and "gpu" in capacity else "cpu"
+        full = _full_budget(cell, plans)
+        rng = random.Random(f"{cell}|evaluations")
+        runs = [None] if cell.experiment == "base/base" else list(preset.optimisation_seeds)
+        sweep_hours, job_hours, eval_hours = [], 0.0, 0.0
+        for seed in runs:
+            evals = [
+                full / rate(cell) / 3600 * rng.lognormvariate(0.0, NOISE_SIGMA)
+                for _ in range(n_eval)
+            ]
+            job_hours += sum(evals)
+            eval_hours = max(eval_hours, max(evals))
+            follow = totals.task(
+                f"evaluations {cell.label} {seed}", "training", pool, n_eval, max(evals)
+            )
+            if seed is None:
+                tasks.append(follow)
+                totals.longest = max(totals.longest, max(evals))
+                continue
+            hours, busy = simulate_sweep(
+                cell, plans[(cell.env, cell.algo, cell.experiment)], seed, workers
+            )
+            sweep_hours.append(hours)
+            job_hours += busy
+            name = f"sweep {cell.label} run {seed}"
+            tasks.append(
+                totals.task(
+                    name, "sweep", pool, workers, hours, expected_hours(cell, preset), (follow,)
+                )
+            )
+            totals.longest = max(totals.longest, hours + max(evals))
+        unit = "GPU" if pool == "gpu" else "core"
+        cost = job_hours * (1 if pool == "gpu" else cpus(cell))
+        sweep = f"sweep {statistics.median(sweep_hours):7.1f} h" if sweep_hours else " " * 15
+        rows.append(
+            f"  {cell.label:40s} {sweep}  evaluations {eval_hours:6.1f} h  "
+            f"{cost:10,.0f} {unit}-hours"
+        )
+    makespan = _run(tasks, capacity, preset.max_sweeps, totals.durations)
+    bound = max(totals.longest, *(totals.busy[p] / capacity[p] for p in capacity))
+    rows.append(
+        f"makespan {makespan:.0f} h (lower bound {bound:.0f} h), "
+        f"sequential {totals.sequential:.0f} h"
+    )
+    return "\n".join(rows), {"makespan": makespan, "bound": bound, "sequential": totals.sequential}
+
+
+def _full_budget(cell: Cell, plans: dict[tuple[str, str, str], Plan]) -> int:
+    """The full budget of the cell's trainings: its pair's sweeps' top rung."""
+    plan = next((p for (e, a, _), p in plans.items() if (e, a) == (cell.env, cell.algo)), None)
+    if plan is None:
+        raise CampaignError(f"{cell.label}: simulate it with an optimised experiment of its pair")
+    return plan.budgets[-1]
+
+
+def _run(
+    tasks: list[Task], capacity: dict[str, float], max_sweeps: int, durations: dict[str, float]
+) -> float:
+    """Discrete-event run of the Scheduler: the hours until the last task ends."""
+    scheduler = Scheduler(tasks, capacity, max_sweeps)
+    now = 0.0
+    ends: list[tuple[float, int, Task]] = []
+    order = itertools.count()
+    while not scheduler.done:
+        for task in scheduler.start():
+            heapq.heappush(ends, (now + durations[task.name], next(order), task))
+        now, _, task = heapq.heappop(ends)
+        scheduler.finish(task, task.run())
+    return now
+
+
+def parse_pools(text: str) -> dict[str, float]:
+    """`cpu=256,gpu=32` -> {"cpu": 256.0, "gpu": 32.0}."""
+    pools: dict[str, float] = {}
+    for part in text.split(","):
+        name, _, value = part.partition("=")
+        if name not in ("cpu", "gpu") or not value.isdigit() or int(value) < 1:
+            raise CampaignError(f"--simulate {text!r}: give pools as cpu=<jobs>,gpu=<jobs>")
+        pools[name] = float(value)
+    if "cpu" not in pools:
+        raise CampaignError(f"--simulate {text!r}: the cpu pool is required")
+    return pools
+
+
+if __name__ == "__main__":
+    sys.exit("run it through the campaign: python -m launchers.campaign --dry-run --simulate ...")
