@@ -97,6 +97,7 @@ report: tables figures  ## One-page Markdown report (report.md) with tables and 
 bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/run.py $(BENCH_ARGS)
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/sweeper.py
+	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/campaign.py
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/wipe.py
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/brax_adapter.py
 	$(MAKE) bench-dehb

@@ -14,7 +14,7 @@ import tempfile
 from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -109,6 +109,53 @@ def _point(point: EvalPoint, objective: Objective) -> dict[str, Any]:
     }
 
 
+@dataclasses.dataclass(frozen=True)
+class RunRecord:
+    """A finished training's record (`run_record.json`): the one declaration of its fields.
+
+    `analysis` reads these files (through the campaign's manifest); a change of a field's
+    meaning or name bumps SCHEMA_VERSION.
+    """
+
+    schema_version: int
+    status: str  # ok (an infeasible configuration writes build_infeasible_record's record)
+    environment: str
+    algorithm: str
+    objective: str
+    baseline: str
+    seed: int
+    evaluation_seeds: list[int]
+    final_evaluation_seeds: list[int]
+    budget: str  # the budget group's name
+    budget_steps: int | None  # the fidelity a sweep asked for; None: the full budget
+    max_budget_steps: int
+    objective_value: float  # what the sweeper is told (the selected checkpoint's fresh value)
+    direction: str
+    o_goal_mean: float  # the final, fresh evaluation
+    o_goal_std: float
+    default_return_mean: float
+    default_return_std: float
+    n_episodes: int
+    env_steps: int
+    wall_s: float
+    train_wall_s: float
+    eval_wall_s: float
+    selected_checkpoint: dict[str, Any]
+    final_evaluation: dict[str, Any]
+    evaluations: list[dict[str, Any]]
+    overrides: list[str]
+    config: dict[str, Any]  # the resolved config
+    spec: dict[str, Any]
+    gamma: float
+    reward: dict[str, Any]
+    versions: dict[str, str | None]
+    git_revision: str | None
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of `run_record.json`."""
+        return cast(dict[str, Any], to_jsonable(self))
+
+
 def build_record(
     config: Mapping[str, Any],
     spec: RunSpec,
@@ -124,50 +171,50 @@ def build_record(
     weights), recorded beside the weights as configured.
     """
     final = _point(result.final, objective)
-    return {
-        "schema_version": SCHEMA_VERSION,
-        "status": "ok",
-        "environment": spec.env.name,
-        "algorithm": spec.algo.name,
-        "objective": spec.objective.name,
-        "baseline": spec.baseline,
-        "seed": spec.seed,
-        "evaluation_seeds": list(spec.evaluation.eval_seeds),
-        "final_evaluation_seeds": list(spec.evaluation.final_seeds),
-        "budget": spec.budget_name,
-        "budget_steps": spec.budget_steps,
-        "max_budget_steps": spec.max_budget_steps,
-        "objective_value": final["objective_value"],
-        "direction": objective.direction.value,
-        "o_goal_mean": final["o_goal_mean"],
-        "o_goal_std": final["o_goal_std"],
-        "default_return_mean": final["default_return_mean"],
-        "default_return_std": final["default_return_std"],
-        "n_episodes": final["n_episodes"],
-        "env_steps": result.env_steps,
-        "wall_s": wall_s,
-        "train_wall_s": result.wall_s,
-        "eval_wall_s": result.eval_wall_s,
-        "selected_checkpoint": {
+    return RunRecord(
+        schema_version=SCHEMA_VERSION,
+        status="ok",
+        environment=spec.env.name,
+        algorithm=spec.algo.name,
+        objective=spec.objective.name,
+        baseline=spec.baseline,
+        seed=spec.seed,
+        evaluation_seeds=list(spec.evaluation.eval_seeds),
+        final_evaluation_seeds=list(spec.evaluation.final_seeds),
+        budget=spec.budget_name,
+        budget_steps=spec.budget_steps,
+        max_budget_steps=spec.max_budget_steps,
+        objective_value=final["objective_value"],
+        direction=objective.direction.value,
+        o_goal_mean=final["o_goal_mean"],
+        o_goal_std=final["o_goal_std"],
+        default_return_mean=final["default_return_mean"],
+        default_return_std=final["default_return_std"],
+        n_episodes=final["n_episodes"],
+        env_steps=result.env_steps,
+        wall_s=wall_s,
+        train_wall_s=result.wall_s,
+        eval_wall_s=result.eval_wall_s,
+        selected_checkpoint={
             "index": result.selected_index,
             "rule": spec.evaluation.select,
             **_point(result.selected, objective),
         },
-        "final_evaluation": final,
-        "evaluations": [_point(p, objective) for p in result.evaluations],
-        "overrides": overrides,
-        "config": to_jsonable(config),
-        "spec": to_jsonable(spec),
-        "gamma": spec.algo.gamma,
-        "reward": {
+        final_evaluation=final,
+        evaluations=[_point(p, objective) for p in result.evaluations],
+        overrides=overrides,
+        config=to_jsonable(config),
+        spec=to_jsonable(spec),
+        gamma=spec.algo.gamma,
+        reward={
             "weights": dict(spec.env.reward.weights),
             "scale": spec.env.reward.scale,
             "normalization": spec.env.reward.normalization,
             **reward_facts,
         },
-        "versions": package_versions(),
-        "git_revision": git_revision(),
-    }
+        versions=package_versions(),
+        git_revision=git_revision(),
+    ).to_json()
 
 
 def build_infeasible_record(

@@ -32,6 +32,7 @@ import json
 import logging
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -334,6 +335,35 @@ class Children:
             proc.send_signal(signal.SIGTERM)
 
 
+ARRAY_POLL_S = 10.0  # how often a re-attached array is looked at
+
+
+def wait_for_arrays_left_running(group_dir: Path) -> bool:
+    """Wait for SLURM arrays of this folder that a stopped driver left queued or running.
+
+    Their ids are the folder names submitit keeps beside the trainings
+    (`.submitit/<array>_<task>`); `squeue` says which are still alive. Submitting the array
+    again instead would train each seed twice into the same folder. True if there was one.
+    """
+    ids = sorted({p.name.split("_")[0] for p in (group_dir / ".submitit").glob("[0-9]*_[0-9]*")})
+    waited = False
+    while shutil.which("squeue") and (alive := [i for i in ids if _queued(i)]):
+        waited, ids = True, alive
+        time.sleep(ARRAY_POLL_S)
+    return waited
+
+
+def _queued(job_id: str) -> bool:
+    """Whether SLURM still has the job queued or running (an unknown id is long gone)."""
+    listed = subprocess.run(
+        ["squeue", "--noheader", "--format=%i", f"--jobs={job_id}"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    return listed.returncode == 0 and bool(listed.stdout.strip())
+
+
 def _tail(path: Path, n: int = 20) -> str:
     return "\n".join(path.read_text(errors="replace").splitlines()[-n:]) if path.is_file() else ""
 
@@ -471,6 +501,8 @@ class Campaign:
         resources; each seed writes into its own `seed_<s>` folder, as locally.
         """
         with self.claim(group[0].group_dir) as mine:
+            if mine and wait_for_arrays_left_running(group[0].group_dir):
+                log.info("re-attached to the array a stopped driver left in %s", group[0].group_dir)
             pending = [t for t in group if not t.record.is_file()]
             if mine and pending:
                 self._train_array(pending)

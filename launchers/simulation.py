@@ -176,8 +176,9 @@ def simulate_sweep(cell: Cell, plan: Plan, seed: int, workers: int) -> tuple[flo
 class _Totals:
     """What the schedule is measured against."""
 
+    capacity: dict[str, float]  # pool -> job slots
     durations: dict[str, float]  # task name -> hours
-    busy: dict[str, float]  # pool -> slot-hours held
+    busy: dict[str, float]  # pool -> slot-hours held (a task bigger than its pool: the pool)
     longest: float = 0.0  # the longest sweep plus its evaluations
     sequential: float = 0.0  # every sweep and evaluation one after another
 
@@ -193,7 +194,7 @@ class _Totals:
     ) -> Task:
         """A task of the real scheduler, its simulated hours and slot-hours counted."""
         self.durations[name] = hours
-        self.busy[pool] += slots * hours
+        self.busy[pool] += min(slots, self.capacity[pool]) * hours
         self.sequential += hours
         return Task(name, kind, pool, slots, priority, lambda: list(follow))
 
@@ -209,7 +210,7 @@ def simulate(
     )
     n_eval = len(preset.evaluation_seeds)
     plans = _plans(preset, [c for c in selected if c.experiment != "base/base"])
-    totals = _Totals({}, {pool: 0.0 for pool in capacity})
+    totals = _Totals(capacity, {}, {pool: 0.0 for pool in capacity})
     tasks: list[Task] = []
     rows: list[str] = []
     for cell in selected:

@@ -60,3 +60,16 @@ def sacct_states(env: dict[str, str], job_ids: list[str]) -> dict[str, str]:
         check=True,
     )
     return dict(line.split("|", 1) for line in out.stdout.splitlines() if line)
+
+
+def sacct_windows(env: dict[str, str], job_ids: list[str]) -> dict[str, tuple[str, str]]:
+    """SLURM's start and end time of each job (ISO strings, which sort as times)."""
+    out = subprocess.run(
+        ["sacct", "-n", "-P", "-X", "-o", "JobID,Start,End", "-j", ",".join(job_ids)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    rows = (line.split("|") for line in out.stdout.splitlines() if line)
+    return {job: (start, end) for job, start, end in rows}

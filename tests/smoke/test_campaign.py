@@ -303,3 +303,25 @@ def test_two_drivers_on_one_out_share_the_work_and_one_table_has_it_all(tmp_path
     logs = list((out / "evaluations").glob("*/*/seed_*/training.log"))
     assert len(logs) == 6
     assert all(p.read_text().count("=== ") == 1 for p in logs)  # no training ran twice
+
+
+def test_the_simulation_runs_the_real_scheduler_between_its_bounds():
+    """The smoke preset on simulated clusters: never below the lower bound, never above the
+    sequential sum, one slot is sequential, more slots are faster."""
+    from launchers.simulation import parse_pools, simulate
+
+    preset = load_preset("smoke", ["optimisation_seeds=[1,2,3]"])
+    selected = cells(preset)
+    report, one = simulate(preset, selected, parse_pools("cpu=1"))
+    _, many = simulate(preset, selected, parse_pools("cpu=16"))
+    for figures in (one, many):
+        assert figures["bound"] <= figures["makespan"] * (1 + 1e-9)
+        assert figures["makespan"] <= figures["sequential"] * (1 + 1e-9)
+    assert one["makespan"] == pytest.approx(one["sequential"])
+    assert many["makespan"] < one["makespan"] / 2  # three sweeps side by side
+    assert re.search(
+        r"^makespan \d+(\.\d+)? h \(lower bound \d+(\.\d+)? h\), sequential", report, re.M
+    )
+    assert "lunarlander/ppo/single/dehb/dehb" in report and "core-hours" in report
+    with pytest.raises(CampaignError, match="cpu=<jobs>,gpu=<jobs>"):
+        parse_pools("tpu=4")
