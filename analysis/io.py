@@ -350,20 +350,32 @@ def read_incumbent_table(path: Path) -> pd.DataFrame:
     return df
 
 
+LANDSCAPE_COLUMNS = ("hyperparameter", "weight", "hp_value", "weight_value", "seed", "o_goal")
+
+
 def read_landscape(path: Path) -> pd.DataFrame:
     """A landscape grid, one row per (hyperparameter value, weight value, seed).
 
-    Header `<hp>,<weight>,final_mean_return`; the last column is a Python-literal list of
-    per-seed mean landing times.
+    Ours (launchers.landscape) is already long (LANDSCAPE_COLUMNS); the published layout
+    (`<hp>,<weight>,final_mean_return`, the last a Python-literal list of per-seed means) is
+    unfolded here, its seeds numbered by position.
 
     Raises:
-        InputTableError: for a wrong header or an unparsable list.
+        InputTableError: for a wrong header, a non-number or an unparsable list.
     """
     source = Source(str(path))
     raw = pd.read_csv(path)
+    if tuple(raw.columns) == LANDSCAPE_COLUMNS:
+        for column in LANDSCAPE_COLUMNS[2:]:
+            bad = pd.to_numeric(raw[column], errors="coerce").isna()
+            if bad.any():
+                row = int(bad.to_numpy().nonzero()[0][0])
+                raise InputTableError(f"{path}, line {row + 2}, column `{column}`: not a number")
+        return raw.astype({"hp_value": float, "weight_value": float, "seed": int, "o_goal": float})
     if raw.shape[1] != 3 or raw.columns[2] != "final_mean_return":
         raise InputTableError(
-            f"{path}, column `final_mean_return`: expected `<hp>,<weight>,final_mean_return`"
+            f"{path}, column `final_mean_return`: expected `<hp>,<weight>,final_mean_return` "
+            f"(the published layout) or {', '.join(LANDSCAPE_COLUMNS)}"
         )
     hp, weight = raw.columns[0], raw.columns[1]
     rows = []

@@ -2,9 +2,10 @@
 
 `experiment=landscape/<hp>_<weight>` sweeps Hydra's basic sweeper over a (hyperparameter,
 reward weight, seed) grid; when the multirun ends, this callback reads every job's run record
-and writes the table `analysis` plots, in the study's published layout (`<hp>,<weight>,
-final_mean_return`, the last a list of per-seed o_goal means; `gamma` holds 1 - gamma). It reads
-JSON files only, so it imports nothing from `hpo_rs`.
+and writes the table `analysis` plots: long rows, one per training (`hyperparameter, weight,
+hp_value, weight_value, seed, o_goal`; for `gamma` the configured 1 - gamma). Only analysis's
+adapter for the published data reads the study's list-in-a-cell layout. It reads JSON files
+only, so it imports nothing from `hpo_rs`.
 
 A point whose trainings did not all finish keeps the seeds that did, and the callback lists
 the missing ones in `<table>.missing.csv` (the job folder of each), never dropping them
@@ -44,7 +45,7 @@ class LandscapeTable(Callback):
         self, table: str, hyperparameter: str, weight: str, value_key: str = "o_goal_mean"
     ) -> None:
         self.table = Path(table)
-        self.columns = (hyperparameter, weight, "final_mean_return")
+        self.names = (hyperparameter, weight)
         self.value_key = value_key
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
@@ -59,7 +60,8 @@ class LandscapeTable(Callback):
         seeds = [int(s) for s in OmegaConf.select(config, "landscape.seeds", default=[])]
         rows, missing = self.gather(sweep_dir, axes[0], axes[1], seeds)
         self.table.parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(self.table, _csv([self.columns, *rows]))
+        header = ("hyperparameter", "weight", "hp_value", "weight_value", "seed", "o_goal")
+        write_atomic(self.table, _csv([header, *rows]))
         missing_path = self.table.with_suffix(".missing.csv")
         if missing:
             write_atomic(missing_path, _csv([("hp_value", "weight_value", "seed"), *missing]))
@@ -76,7 +78,7 @@ class LandscapeTable(Callback):
     def gather(
         self, sweep_dir: Path, hyperparameter_key: str, weight_key: str, seeds: list[int]
     ) -> tuple[list[tuple[Any, ...]], list[tuple[Any, ...]]]:
-        """Rows (hp, weight, [per-seed values]) and the (hp, weight, seed) that are missing."""
+        """One row per finished training, and the (hp, weight, seed) that are missing."""
         points: dict[tuple[float, float], dict[int, float]] = defaultdict(dict)
         for path in sorted(sweep_dir.glob(f"*/{RECORD}")):
             record = json.loads(path.read_text())
@@ -91,10 +93,8 @@ class LandscapeTable(Callback):
                 points.setdefault(key, {})
         rows, missing = [], []
         for (hp, weight), by_seed in sorted(points.items()):
-            values = [by_seed[s] for s in sorted(by_seed)]
             missing += [(hp, weight, s) for s in seeds if s not in by_seed]
-            if values:
-                rows.append((hp, weight, str(values)))
+            rows += [(*self.names, hp, weight, s, by_seed[s]) for s in sorted(by_seed)]
         return rows, missing
 
 

@@ -155,6 +155,16 @@ def test_landscape_reader(tmp_path):
     bad.write_text("gamma,w,values\n0.1,1,2\n")
     with pytest.raises(InputTableError, match=r"bad\.csv, column `final_mean_return`"):
         read_landscape(bad)
+    ours = tmp_path / "ours.csv"  # launchers.landscape's long rows
+    ours.write_text(
+        "hyperparameter,weight,hp_value,weight_value,seed,o_goal\n"
+        "gamma,distance,0.01,1.0,5,200.0\ngamma,distance,0.01,1.0,6,300.0\n"
+    )
+    long = read_landscape(ours)
+    assert long["seed"].tolist() == [5, 6] and long["o_goal"].tolist() == [200.0, 300.0]
+    ours.write_text("hyperparameter,weight,hp_value,weight_value,seed,o_goal\ngamma,d,x,1,5,2\n")
+    with pytest.raises(InputTableError, match=r"ours\.csv, line 2, column `hp_value`"):
+        read_landscape(ours)
 
 
 def test_missing_input_folder(tmp_path):

@@ -6,7 +6,6 @@ The basic sweeper trains every point, the callback writes the published layout t
 
 from __future__ import annotations
 
-import ast
 import csv
 import json
 import subprocess
@@ -43,7 +42,7 @@ def test_a_miniature_landscape_writes_the_table_analysis_plots(tmp_path):
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
     rows = list(csv.reader(table.read_text().splitlines()))
-    assert rows[0] == ["gae_lambda", "velocity", "final_mean_return"]
+    assert rows[0] == ["hyperparameter", "weight", "hp_value", "weight_value", "seed", "o_goal"]
     records = [json.loads(p.read_text()) for p in sorted(sweep.glob("*/run_record.json"))]
     assert len(records) == 8
     expected = {}
@@ -54,9 +53,10 @@ def test_a_miniature_landscape_writes_the_table_analysis_plots(tmp_path):
         )
         expected.setdefault(key, {})[r["config"]["seed"]] = r["o_goal_mean"]
     assert {(0.8, 0.0), (0.8, 10.0), (1.0, 0.0), (1.0, 10.0)} == set(expected)
-    for hp, weight, values in rows[1:]:
-        by_seed = expected[(float(hp), float(weight))]
-        assert ast.literal_eval(values) == [by_seed[0], by_seed[1]]
+    assert len(rows) == 1 + 8  # long rows: one per training
+    for name, weight_name, hp, weight, seed, value in rows[1:]:
+        assert (name, weight_name) == ("gae_lambda", "velocity")
+        assert float(value) == expected[(float(hp), float(weight))][int(seed)]
     grid = read_landscape(table)  # analysis reads it as it reads the published grids
     assert len(grid) == 8 and set(grid["weight"]) == {"velocity"}
     (tmp_path / "figures").mkdir()
