@@ -11,6 +11,7 @@ import contextlib
 import fcntl
 import logging
 import os
+import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -32,6 +33,7 @@ from analysis.io import (
     read_incumbents,
     read_landscape,
 )
+from analysis.schema import InputTableError
 from analysis.stats import GROUPINGS
 from analysis.tables import (
     best_configurations,
@@ -90,7 +92,13 @@ def _write_table(
 
 
 def write_tables(
-    evaluations: Path, out: Path, grouping: str, decimals: int, reps: int, seed: int
+    evaluations: Path,
+    out: Path,
+    grouping: str,
+    decimals: int,
+    reps: int,
+    seed: int,
+    baselines_compete: bool = False,
 ) -> list[Path]:
     """Every table of the paper (and the interval table beyond it) into `out`."""
     df = read_evaluations(evaluations)
@@ -98,7 +106,7 @@ def write_tables(
     paths: list[Path] = []
     lme_parts = []
     for metric, name in (("o_goal", "task_performance"), ("default_return", "default_shaped")):
-        perf, lme = column_tests(df, metric, grouping, decimals)
+        perf, lme = column_tests(df, metric, grouping, decimals, baselines_compete)
         lme_parts.append(lme)
         paths += _write_table(
             perf, out, name, render_markdown(perf, decimals), render_latex(perf, decimals)
@@ -197,23 +205,43 @@ def main(argv: list[str] | None = None) -> int:
                 default=0,
                 help="rounding of medians when choosing the best cell",
             )
+            p.add_argument(
+                "--baselines-compete",
+                action="store_true",
+                help="let the baseline be the best cell and be tested (the paper: never)",
+            )
             p.add_argument("--bootstrap-reps", type=int, default=1000)
             p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
         if name == "report":
             p.add_argument("--figures", type=Path, required=True)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if args.command in ("tables", "figures") and args.out.exists() and not args.out.is_dir():
+        parser.error(f"--out {args.out} is a file; give a folder")
     start = time.perf_counter()
-    if args.command == "tables":
-        paths = write_tables(
-            args.input, args.out, args.grouping, args.decimals, args.bootstrap_reps, args.seed
-        )
-    elif args.command == "figures":
-        paths = write_figures(args.input, args.out)
-    elif args.command == "collect":
-        args.out = args.out or args.input
-        paths = collect(args.input, args.out)
-    else:
-        paths = [write_report(args.input, args.figures, args.out)]
+    try:
+        paths = _run(args)
+    except (InputTableError, FileNotFoundError, IsADirectoryError, NotADirectoryError) as err:
+        sys.stderr.write(f"error: {err}\n")  # one line: the file, line and column are in it
+        return 2
     log.info("wrote %d files to %s in %.1f s", len(paths), args.out, time.perf_counter() - start)
     return 0
+
+
+def _run(args: argparse.Namespace) -> list[Path]:
+    if args.command == "tables":
+        return write_tables(
+            args.input,
+            args.out,
+            args.grouping,
+            args.decimals,
+            args.bootstrap_reps,
+            args.seed,
+            args.baselines_compete,
+        )
+    if args.command == "figures":
+        return write_figures(args.input, args.out)
+    if args.command == "collect":
+        args.out = args.out or args.input
+        return collect(args.input, args.out)
+    return [write_report(args.input, args.figures, args.out)]

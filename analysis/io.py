@@ -47,6 +47,21 @@ PUBLISHED_DIRECTIONS = {
 PUBLISHED_EPISODES = 128
 
 
+def read_csv(path: Path, **options: Any) -> pd.DataFrame:
+    """`pandas.read_csv`, with an empty, binary or unparsable file as an InputTableError."""
+    try:
+        table: pd.DataFrame = pd.read_csv(path, **options)
+    except pd.errors.EmptyDataError:
+        raise InputTableError(f"{path}: the file is empty (no header line)") from None
+    except UnicodeDecodeError as err:
+        raise InputTableError(
+            f"{path}: not a text CSV (byte {err.start} is not UTF-8); is it the right file?"
+        ) from None
+    except pd.errors.ParserError as err:
+        raise InputTableError(f"{path}: not a CSV table ({str(err).strip()})") from None
+    return table
+
+
 def _literal(text: Any, source: Source, row: int, column: str) -> Any:
     try:
         return ast.literal_eval(str(text))
@@ -67,7 +82,7 @@ def read_published_evaluations(path: Path) -> pd.DataFrame:
         InputTableError: for a missing column, an unparsable config, or any schema violation.
     """
     source = Source(str(path))
-    raw = pd.read_csv(path, dtype={"single_obj": str})
+    raw = read_csv(path, dtype={"single_obj": str})
     missing = [c for c in PUBLISHED_COLUMNS if c not in raw.columns]
     if missing:
         raise InputTableError(f"{path}, column `{missing[0]}`: missing column(s) {missing}")
@@ -244,10 +259,10 @@ def read_evaluations(path: Path) -> pd.DataFrame:
             if candidate.is_file():
                 return read_evaluations(candidate)
         raise FileNotFoundError(f"{path} holds neither evaluations.csv nor {PUBLISHED_EVALUATIONS}")
-    header = pd.read_csv(path, nrows=0).columns
+    header = read_csv(path, nrows=0).columns
     if "single_obj" in header:
         return read_published_evaluations(path)
-    return validate(pd.read_csv(path), Source(str(path)))
+    return validate(read_csv(path), Source(str(path)))
 
 
 def published_root(path: Path) -> Path | None:
@@ -275,7 +290,7 @@ def read_incumbents(path: Path, directions: dict[str, str] | None = None) -> pd.
     """
     directions = directions or PUBLISHED_DIRECTIONS
     source = Source(str(path))
-    raw = pd.read_csv(path, header=None, skiprows=1, dtype=str)
+    raw = read_csv(path, header=None, skiprows=1, dtype=str)
     if raw.shape[1] < 13:
         raise InputTableError(
             f"{path}, column 13: expected 13 columns by position, found {raw.shape[1]}"
@@ -341,7 +356,7 @@ def read_incumbent_table(path: Path) -> pd.DataFrame:
     Raises:
         InputTableError: naming the first missing column.
     """
-    df = pd.read_csv(path)
+    df = read_csv(path)
     missing = [c for c in INCUMBENT_COLUMNS if c not in df.columns]
     if missing:
         raise InputTableError(
@@ -364,7 +379,7 @@ def read_landscape(path: Path) -> pd.DataFrame:
         InputTableError: for a wrong header, a non-number or an unparsable list.
     """
     source = Source(str(path))
-    raw = pd.read_csv(path)
+    raw = read_csv(path)
     if tuple(raw.columns) == LANDSCAPE_COLUMNS:
         for column in LANDSCAPE_COLUMNS[2:]:
             bad = pd.to_numeric(raw[column], errors="coerce").isna()

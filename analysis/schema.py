@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 
 EXPERIMENT_ORDER: tuple[tuple[str, str], ...] = (
@@ -86,6 +87,15 @@ def _coerce_numeric(out: pd.DataFrame, source: Source) -> None:
         if bad.any():
             row = int(bad.to_numpy().nonzero()[0][0])
             raise _fail(source, row, column, f"not a number: {out[column].iloc[row]!r}")
+        infinite = numeric.notna() & ~np.isfinite(numeric.astype(float))
+        if infinite.any():
+            row = int(infinite.to_numpy().nonzero()[0][0])
+            raise _fail(source, row, column, f"not a finite number: {out[column].iloc[row]}")
+        if column in ("evaluation_seed", "optimisation_seed"):
+            fractional = numeric.notna() & (numeric.astype(float) % 1 != 0)
+            if fractional.any():
+                row = int(fractional.to_numpy().nonzero()[0][0])
+                raise _fail(source, row, column, f"not an integer: {out[column].iloc[row]}")
         out[column] = numeric
 
 

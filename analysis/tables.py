@@ -69,9 +69,17 @@ def _groups(rows: pd.DataFrame, grouping: str, cell_label: str) -> list[str]:
 
 
 def column_tests(
-    df: pd.DataFrame, metric: str, grouping: str, decimals: int = 0
+    df: pd.DataFrame,
+    metric: str,
+    grouping: str,
+    decimals: int = 0,
+    baselines_compete: bool = False,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Performance rows and LME rows of `metric` for every (environment, algorithm, objective).
+
+    The paper's rule: the best cell is the best optimisation experiment of the column, tested
+    against each other optimisation experiment; the baseline (base/base) is shown but never
+    best, bold or tested, unless `baselines_compete`.
 
     Raises:
         ValueError: for an unknown grouping.
@@ -86,7 +94,9 @@ def column_tests(
         ["environment", "algorithm", "objective"], sort=False
     ):
         direction = metric_direction(metric, str(column["direction"].iloc[0]))
-        best = best_cell(column, direction, decimals)
+        baseline = (column["hpo"] == "base") & (column["rpo"] == "base")
+        competing = column if baselines_compete or baseline.all() else column[~baseline]
+        best = best_cell(competing, direction, decimals)
         best_hpo, best_rpo = column.loc[best, "hpo"], column.loc[best, "rpo"]
         in_column = rows[
             (rows["environment"] == env)
@@ -95,7 +105,7 @@ def column_tests(
         ]
         best_rows = in_column[(in_column["hpo"] == best_hpo) & (in_column["rpo"] == best_rpo)]
         column = column.assign(best=column.index == best, p_value=np.nan)
-        for index, cell in column.iterrows():
+        for index, cell in competing.iterrows():
             if index == best:
                 continue
             other = in_column[(in_column["hpo"] == cell["hpo"]) & (in_column["rpo"] == cell["rpo"])]
@@ -124,7 +134,7 @@ def column_tests(
                     "significant": test.p_value < SIGNIFICANCE,
                 }
             )
-        column["bold"] = column["best"] | (column["p_value"] >= SIGNIFICANCE)
+        column["bold"] = column["best"] | (column["p_value"] >= SIGNIFICANCE)  # NaN: not bold
         perf_parts.append(column)
     perf = pd.concat(perf_parts, ignore_index=True)
     perf["objective"] = pd.Categorical(perf["objective"], OBJECTIVES)

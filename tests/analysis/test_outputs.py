@@ -61,7 +61,8 @@ def test_tables_command_writes_every_table(tmp_path):
     assert list(pd.read_csv(tmp_path / "t" / "default_shaped.csv").columns) == PERF_COLUMNS
     lme = pd.read_csv(tmp_path / "t" / "lme.csv")
     assert list(lme.columns) == LME_COLUMNS and set(lme["grouping"]) == {"run"}
-    assert len(perf) == 6 and perf["p_value"].isna().sum() == 2  # the best cell of each column
+    # untested: the best cell and the baseline (which never competes) of each column
+    assert len(perf) == 6 and perf["p_value"].isna().sum() == 4
     for name in (
         "task_performance",
         "default_shaped",

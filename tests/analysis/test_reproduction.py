@@ -56,6 +56,27 @@ def test_calibration_cells(paper_tables):
         assert single["median"] == multi["median"] and multi["n_evaluations"] == 10
 
 
+def test_the_paper_bold_rule_never_lets_the_baseline_compete(published, paper_tables):
+    """The paper bolds the best optimisation experiment of a column and those not
+    significantly worse; the baseline is printed but never bold (the three cells where the
+    baseline was bolded before: LunarLander PPO single and multi 273, Ant SAC single 8054)."""
+    perf, lme = paper_tables
+    baselines = perf[(perf["hpo"] == "base") & (perf["rpo"] == "base")]
+    assert len(baselines) and not baselines["bold"].any() and not baselines["best"].any()
+    assert not ((lme["hpo"] == "base") & (lme["rpo"] == "base")).any()  # never tested
+    for env, algo, objective in (
+        ("lunar", "ppo", "single"),
+        ("lunar", "ppo", "multi"),
+        ("ant", "sac", "single"),
+    ):
+        assert not _cell(perf, env, algo, objective, "base", "base")["bold"]
+    best = perf[perf["best"]]
+    assert len(best) == perf.groupby(["environment", "algorithm", "objective"]).ngroups
+    # on request the baseline competes again: it is then best where its median is
+    old, _ = column_tests(published, "o_goal", "paper", baselines_compete=True)
+    assert _cell(old, "ant", "sac", "single", "base", "base")["bold"]
+
+
 def test_calibration_lme(paper_tables):
     _, lme = paper_tables
     row = lme[

@@ -189,3 +189,73 @@ def test_the_scaling_column_is_kept_checked_and_feeds_table_4(tmp_path):
     with pytest.raises(InputTableError, match=r"literal, line 4, column `scaling`: unknown value"):
         validate(bad, Source("literal"))
     assert "scaling" not in validate(tidy_rows({("base", "base"): [[1.0]]}), Source("x")).columns
+
+
+HEADER = (
+    "environment,algorithm,objective,hpo,rpo,direction,optimisation_seed,evaluation_seed,"
+    "o_goal_mean,o_goal_std,default_return_mean,default_return_std\n"
+)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"", r"bad\.csv: the file is empty \(no header line\)"),
+        (b"\x89PNG\r\n\x1a\n\x00\xff\xfe", r"bad\.csv: not a text CSV \(byte \d+ is not UTF-8\)"),
+        (
+            (HEADER + "lunar,ppo,single,base,base,minimize,,1,inf,1,1,1\n").encode(),
+            r"bad\.csv, line 2, column `o_goal_mean`: not a finite number: inf",
+        ),
+        (
+            (HEADER + "lunar,ppo,single,base,base,minimize,,1.5,3,1,1,1\n").encode(),
+            r"bad\.csv, line 2, column `evaluation_seed`: not an integer: 1.5",
+        ),
+    ],
+    ids=["empty", "binary", "inf", "fractional-seed"],
+)
+def test_a_malformed_input_is_one_line_naming_file_line_and_column(tmp_path, content, message):
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.csv"
+    bad.write_bytes(content)
+    with pytest.raises(InputTableError, match=message):
+        read_evaluations(bad)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "analysis",
+            "tables",
+            "--input",
+            str(bad),
+            "--out",
+            str(tmp_path / "t"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert out.stderr.startswith("error: ") and "Traceback" not in out.stderr
+
+
+def test_out_pointing_at_a_file_is_refused_before_reading(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "afile").write_text("x")
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "analysis",
+            "tables",
+            "--input",
+            str(tmp_path),
+            "--out",
+            str(tmp_path / "afile"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 2 and "is a file; give a folder" in out.stderr

@@ -17,15 +17,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-TINY = [
-    "algorithms=[sac]",
-    "experiments=[dehb/base]",
-    "optimisation_seeds=[1,2,3]",
-    "evaluation_seeds=[11]",
-    "overrides=[budget.step_scale.sac=0.002,algo.eval_every_steps=250000,"
-    "budget.eval_episodes=2,budget.final_eval_episodes=2]",
-    "sweep_overrides=[hydra/sweeper=random,hydra.sweeper.limits.n_trials=2]",
-]
+sys.path.insert(0, str(ROOT / "tests" / "smoke"))
+from helpers_campaign import TINY  # noqa: E402  (the campaign tests' miniature)
+
+BENCH = [*TINY, "experiments=[dehb/base]", "optimisation_seeds=[1,2,3]", "evaluation_seeds=[11]"]
 
 
 def wall_time(max_sweeps: int) -> float:
@@ -34,7 +29,7 @@ def wall_time(max_sweeps: int) -> float:
         command = [sys.executable, "-m", "launchers.campaign", "--preset", "smoke", "--out", out]
         start = time.perf_counter()
         done = subprocess.run(
-            [*command, *TINY, f"max_sweeps={max_sweeps}"],
+            [*command, *BENCH, f"max_sweeps={max_sweeps}"],
             cwd=ROOT,
             capture_output=True,
             text=True,

@@ -50,26 +50,26 @@ def slurm_env() -> dict[str, str]:
     return env
 
 
-def sacct_states(env: dict[str, str], job_ids: list[str]) -> dict[str, str]:
-    """SLURM's accounting state of each job (the allocation, not its steps)."""
+def sacct(env: dict[str, str], job_ids: list[str], fields: list[str]) -> dict[str, list[str]]:
+    """SLURM's accounting `fields` of each job (the allocation, not its steps)."""
     out = subprocess.run(
-        ["sacct", "-n", "-P", "-X", "-o", "JobID,State", "-j", ",".join(job_ids)],
-        env=env,
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    return dict(line.split("|", 1) for line in out.stdout.splitlines() if line)
-
-
-def sacct_windows(env: dict[str, str], job_ids: list[str]) -> dict[str, tuple[str, str]]:
-    """SLURM's start and end time of each job (ISO strings, which sort as times)."""
-    out = subprocess.run(
-        ["sacct", "-n", "-P", "-X", "-o", "JobID,Start,End", "-j", ",".join(job_ids)],
+        ["sacct", "-n", "-P", "-X", "-o", ",".join(["JobID", *fields]), "-j", ",".join(job_ids)],
         env=env,
         capture_output=True,
         text=True,
         check=True,
     )
     rows = (line.split("|") for line in out.stdout.splitlines() if line)
-    return {job: (start, end) for job, start, end in rows}
+    return {row[0]: row[1:] for row in rows}
+
+
+def sacct_states(env: dict[str, str], job_ids: list[str]) -> dict[str, str]:
+    """SLURM's accounting state of each job."""
+    return {job: state for job, (state,) in sacct(env, job_ids, ["State"]).items()}
+
+
+def sacct_windows(env: dict[str, str], job_ids: list[str]) -> dict[str, tuple[str, str]]:
+    """SLURM's start and end time of each job (ISO strings, which sort as times)."""
+    return {
+        job: (start, end) for job, (start, end) in sacct(env, job_ids, ["Start", "End"]).items()
+    }

@@ -15,20 +15,17 @@ import pytest
 
 from analysis.io import read_evaluations
 from tests.slurm.conftest import sacct_states, sacct_windows
+from tests.smoke.helpers_campaign import TINY
 
 pytestmark = [pytest.mark.slurm, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[2]
 
 TINY_ON_SLURM = [
-    "algorithms=[sac]",
-    "experiments=[base/base,dehb/base]",
-    "optimisation_seeds=[1,2]",
-    "evaluation_seeds=[11,12]",
+    *TINY,
     "launcher=slurm",
     "overrides=[budget.step_scale.sac=0.002,algo.eval_every_steps=250000,"
     "budget.eval_episodes=2,budget.final_eval_episodes=2,hydra.launcher.mem_gb=3]",
-    "sweep_overrides=[hydra/sweeper=random,hydra.sweeper.limits.n_trials=2]",
 ]
 
 

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers_campaign import TINY
 from omegaconf import OmegaConf
 
 from analysis.io import read_campaign, read_evaluations, read_incumbent_table
@@ -70,21 +71,6 @@ def test_bad_presets_are_refused_with_the_key(overrides, message):
     smoke = load_preset("smoke")
     kept = cells(smoke, [], ["*/base/base"])
     assert kept and not any(c.experiment == "base/base" for c in kept)
-
-
-# A real campaign at a tiny scale: LunarLander SAC, the baseline and DEHB-free random search
-# over hyperparameters (2 trials at the full, tiny budget), 2 optimisation runs side by side,
-# 2 evaluation seeds. Every number is scaled down so the whole campaign takes a few minutes.
-TINY = [
-    "algorithms=[sac]",
-    "experiments=[base/base,dehb/base]",
-    "optimisation_seeds=[1,2]",
-    "evaluation_seeds=[11,12]",
-    "overrides=[budget.step_scale.sac=0.002,algo.eval_every_steps=250000,"
-    "budget.eval_episodes=2,budget.final_eval_episodes=2]",
-    "sweep_overrides=[hydra/sweeper=random,hydra.sweeper.limits.n_trials=2]",
-    "workers=2",
-]
 
 
 @pytest.mark.slow
