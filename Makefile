@@ -17,7 +17,7 @@ TABLES ?= tables
 FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-fast test-sweeper-alone lint type format bench bench-dehb bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
+.PHONY: help install demo test test-fast test-sweeper-alone published-data lint type format bench bench-dehb bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
@@ -79,11 +79,18 @@ type: install  ## mypy (strict) on hpo_rs, analysis, launchers; the sweeper plug
 	$(VENV)/bin/mypy
 	cd launchers && $(CURDIR)/$(VENV)/bin/mypy
 
+PUBLISHED ?= .cache/published
+PUBLISHED_URL ?=
+published-data: install  ## Download the study's published results (pinned commit, SHA-256 checked) into PUBLISHED
+	$(PY) -m analysis published --out $(PUBLISHED) $(if $(PUBLISHED_URL),--url $(PUBLISHED_URL))
+
 results:
 	@if [ -e "$(RESULTS)" ]; then echo "$(RESULTS)" > .results; \
+	elif [ -f "$(PUBLISHED)/optimisation_experiments/optimisation_evaluation_results.csv" ]; then \
+	  echo "$(RESULTS) not found: using the published data in $(PUBLISHED)" >&2; echo "$(PUBLISHED)" > .results; \
 	elif [ -d "$(REFERENCE)" ]; then echo "$(RESULTS) not found: using the study's published data in $(REFERENCE)" >&2; \
 	  echo "$(REFERENCE)" > .results; \
-	else echo "no results: run a campaign, or set RESULTS=path/to/evaluations.csv" >&2; exit 1; fi
+	else echo "no results: run a campaign, \`make published-data\`, or set RESULTS=path/to/evaluations.csv" >&2; exit 1; fi
 
 tables: install results  ## Paper tables from RESULTS into tables/ (GROUPING=run|paper)
 	$(PY) -m analysis tables --input "$$(cat .results)" --out $(TABLES) --grouping $(GROUPING)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from analysis import published
 from analysis.figures import boxplot_figures, incumbent_figures, landscape_figures
 from analysis.intervals import iqm_table
 from analysis.io import (
@@ -176,6 +177,11 @@ def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run one command."""
     parser = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
+    fetch_parser = sub.add_parser("published", help="download the study's published data")
+    fetch_parser.add_argument(
+        "--url", default=None, help="https:// or file:// base (default: the pinned commit)"
+    )
+    fetch_parser.add_argument("--out", type=Path, required=True)
     for name in ("tables", "figures", "report", "collect"):
         p = sub.add_parser(name)
         p.add_argument(
@@ -216,6 +222,16 @@ def main(argv: list[str] | None = None) -> int:
             p.add_argument("--figures", type=Path, required=True)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if args.command == "published":
+        try:
+            paths = published.fetch(args.url or published.URL, args.out)
+        except published.DownloadError as err:
+            sys.stderr.write(f"error: {err}\n")
+            return 2
+        log.info(
+            "%d published files verified in %s (commit %s)", len(paths), args.out, published.COMMIT
+        )
+        return 0
     if args.command in ("tables", "figures") and args.out.exists() and not args.out.is_dir():
         parser.error(f"--out {args.out} is a file; give a folder")
     start = time.perf_counter()
