@@ -21,7 +21,7 @@ import pandas as pd
 
 from analysis import published
 from analysis.figures import boxplot_figures, incumbent_figures, landscape_figures
-from analysis.intervals import iqm_table
+from analysis.intervals import iqm_table, render_iqm
 from analysis.io import (
     CAMPAIGN_ENTRY,
     PUBLISHED_INCUMBENTS,
@@ -110,7 +110,11 @@ def write_tables(
         perf, lme = column_tests(df, metric, grouping, decimals, baselines_compete)
         lme_parts.append(lme)
         paths += _write_table(
-            perf, out, name, render_markdown(perf, decimals), render_latex(perf, decimals)
+            perf,
+            out,
+            name,
+            render_markdown(perf, decimals, metric),
+            render_latex(perf, decimals, metric),
         )
     paths += _write_table(pd.concat(lme_parts, ignore_index=True), out, "lme")
     paths += _write_table(best_configurations(df), out, "best_configurations")
@@ -119,8 +123,9 @@ def write_tables(
         log.info("no `scaling` column in the input: no explicit vs implicit scaling table")
     else:
         paths += _write_table(scaling, out, "scaling")
+    iqm = iqm_table(df, reps=reps, seed=seed)
     paths += _write_table(
-        iqm_table(df, reps=reps, seed=seed), out, "iqm_probability_of_improvement"
+        iqm, out, "iqm_probability_of_improvement", render_iqm(iqm, "md"), render_iqm(iqm, "tex")
     )
     return paths
 

@@ -11,8 +11,9 @@ import numpy as np
 import pandas as pd
 
 from analysis.aggregate import run_label, with_baselines_per_objective
-from analysis.schema import CELL_KEYS
+from analysis.schema import CELL_KEYS, EXPERIMENT_ORDER, OBJECTIVES, display
 from analysis.stats import interquartile_mean, probability_of_improvement, stratified_resamples
+from analysis.tables import environment_order, render_plain
 
 COMBINED = ("dehb", "dehb")
 
@@ -59,7 +60,7 @@ def iqm_table(df: pd.DataFrame, reps: int = 1000, seed: int = 0) -> pd.DataFrame
                 record["p_improvement_low"] = float(np.percentile(draws, 2.5))
                 record["p_improvement_high"] = float(np.percentile(draws, 97.5))
             out.append(record)
-    return pd.DataFrame(
+    table = pd.DataFrame(
         out,
         columns=[
             *CELL_KEYS,
@@ -71,3 +72,23 @@ def iqm_table(df: pd.DataFrame, reps: int = 1000, seed: int = 0) -> pd.DataFrame
             "p_improvement_high",
         ],
     )
+    # a fixed row order: environments as the paper, then objectives, then experiments
+    rank = {cell: i for i, cell in enumerate(EXPERIMENT_ORDER)}
+    table["rank"] = [rank[(h, r)] for h, r in zip(table["hpo"], table["rpo"], strict=True)]
+    table["objective_rank"] = table["objective"].map(OBJECTIVES.index)
+    table = table.sort_values(
+        ["environment", "algorithm", "objective_rank", "rank"], key=environment_order
+    )
+    return table.drop(columns=["rank", "objective_rank"]).reset_index(drop=True)
+
+
+def render_iqm(table: pd.DataFrame, fmt: str) -> str:
+    """The IQM table rounded alike: values to whole units, probabilities to 2 decimals."""
+    shown = table.copy()
+    for column in ("iqm", "iqm_low", "iqm_high"):
+        shown[column] = shown[column].map(lambda v: f"{v:.0f}")
+    for column in ("p_improvement", "p_improvement_low", "p_improvement_high"):
+        shown[column] = shown[column].map(lambda v: "" if pd.isna(v) else f"{v:.2f}")
+    for column in ("environment", "algorithm", "objective"):
+        shown[column] = shown[column].map(display)
+    return render_plain(shown, fmt)

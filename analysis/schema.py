@@ -40,6 +40,25 @@ ALL_COLUMNS = (
     "code_version",
 )
 CELL_KEYS = ["environment", "algorithm", "objective", "hpo", "rpo"]
+DISPLAY_NAMES = {
+    "lunar": "LunarLander",  # the published data's label
+    "lunarlander": "LunarLander",
+    "ant": "Ant",
+    "humanoid": "Humanoid",
+    "wipe": "Wipe",
+    "ppo": "PPO",
+    "sac": "SAC",
+    "single": "single objective",
+    "multi": "multi objective",
+}
+"""What tables and figures print for the tidy labels (a label not listed prints as itself)."""
+
+
+def display(label: str) -> str:
+    """The name a person reads for a tidy label."""
+    return DISPLAY_NAMES.get(label, label)
+
+
 SCALINGS = ("explicit", "implicit")
 """The optional `scaling` column (Brax SAC's reward scaling, Table 4); empty elsewhere."""
 

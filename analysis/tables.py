@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.aggregate import METRICS, run_label, summarise_cells, with_baselines_per_objective
-from analysis.schema import CELL_KEYS, EXPERIMENT_ORDER, OBJECTIVES
+from analysis.schema import CELL_KEYS, DISPLAY_NAMES, EXPERIMENT_ORDER, OBJECTIVES, display
 from analysis.stats import GROUPINGS, mixed_effects_test
 
 SIGNIFICANCE = 0.05
@@ -51,6 +51,14 @@ LME_COLUMNS = [
 def metric_direction(metric: str, task_direction: str) -> str:
     """o_goal follows the task's direction; a return is always maximised."""
     return task_direction if metric == "o_goal" else "maximize"
+
+
+def environment_order(column: pd.Series) -> pd.Series:
+    """Sort key: environments in the paper's order (LunarLander, Ant, Humanoid, Wipe)."""
+    if column.name != "environment":
+        return column
+    order = {name: rank for rank, name in enumerate(DISPLAY_NAMES)}
+    return column.map(lambda v: order.get(v, len(order)))
 
 
 def best_cell(cells: pd.DataFrame, direction: str, decimals: int) -> int:
@@ -138,7 +146,9 @@ def column_tests(
         perf_parts.append(column)
     perf = pd.concat(perf_parts, ignore_index=True)
     perf["objective"] = pd.Categorical(perf["objective"], OBJECTIVES)
-    perf = perf.sort_values(["environment", "algorithm", "objective", "rank"])
+    perf = perf.sort_values(
+        ["environment", "algorithm", "objective", "rank"], key=environment_order
+    )
     perf["objective"] = perf["objective"].astype(str)
     return perf[PERFORMANCE_COLUMNS].reset_index(drop=True), pd.DataFrame(
         lme_rows, columns=LME_COLUMNS
@@ -201,13 +211,31 @@ def scaling_table(df: pd.DataFrame) -> pd.DataFrame | None:
     return per_run.groupby(level=[*CELL_KEYS, "scaling"]).median().rename("median").reset_index()
 
 
-def render_markdown(perf: pd.DataFrame, decimals: int = 0) -> str:
+LEGENDS = {
+    "o_goal": "the task objective o_goal",
+    "default_return": "the environment's default-shaped return",
+}
+
+
+def legend(metric: str) -> str:
+    """What a performance table's numbers and marks mean (printed under its title)."""
+    return (
+        f"Each cell: the median over the optimisation runs of each run's median of "
+        f"{LEGENDS[metric]} over its evaluation trainings; in parentheses the same median of "
+        "the per-training standard deviation (what the paper labels CV). Bold: the best "
+        "optimisation experiment of the column and every one not significantly different "
+        "from it (mixed-effects test, p >= 0.05); the baseline (base/base) never competes. "
+        "-: not run."
+    )
+
+
+def render_markdown(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") -> str:
     """The paper's layout: a row per experiment cell, a column per objective, bold as the paper."""
-    lines = []
+    lines = [f"_{legend(metric)}_"]
     for (env, algo), block in perf.groupby(["environment", "algorithm"], sort=False):
         lines += [
-            f"\n**{env} {algo}**\n",
-            "| hpo/rpo | " + " | ".join(OBJECTIVES) + " |",
+            f"\n**{display(str(env))} {display(str(algo))}**\n",
+            "| hpo/rpo | " + " | ".join(display(o) for o in OBJECTIVES) + " |",
             "|---|" + "---|" * len(OBJECTIVES),
         ]
         for hpo, rpo in EXPERIMENT_ORDER:
@@ -221,7 +249,7 @@ def render_markdown(perf: pd.DataFrame, decimals: int = 0) -> str:
                 cells.append(_cell_text(hit, decimals, "**{}**"))
             if any(c != "-" for c in cells):
                 lines.append(f"| {hpo}/{rpo} | " + " | ".join(cells) + " |")
-    return "\n".join(lines).lstrip() + "\n"
+    return "\n".join(lines) + "\n"
 
 
 def _cell_text(hit: pd.DataFrame, decimals: int, bold: str) -> str:
@@ -232,15 +260,22 @@ def _cell_text(hit: pd.DataFrame, decimals: int, bold: str) -> str:
     return bold.format(text) if row["bold"] else text
 
 
-def render_latex(perf: pd.DataFrame, decimals: int = 0) -> str:
-    """A booktabs table: rows (environment, algorithm, hpo/rpo), columns the objectives."""
+def render_latex(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") -> str:
+    """A LaTeX table ready to input (booktabs, multirow), with caption and label.
+
+    Rows: environment and algorithm, then hpo/rpo; columns: the objectives.
+    """
     lines = [
-        r"\begin{tabular}{lll" + "r" * len(OBJECTIVES) + "}",
+        "% needs \\usepackage{booktabs,multirow}",
+        r"\begin{table}[t]",
+        r"\centering",
+        r"\begin{tabular}{ll" + "r" * len(OBJECTIVES) + "}",
         r"\toprule",
-        "env & algo & hpo/rpo & " + " & ".join(OBJECTIVES) + r" \\",
+        " & hpo/rpo & " + " & ".join(display(o) for o in OBJECTIVES) + r" \\",
         r"\midrule",
     ]
     for (env, algo), block in perf.groupby(["environment", "algorithm"], sort=False):
+        rows = []
         for hpo, rpo in EXPERIMENT_ORDER:
             cells = [
                 _cell_text(
@@ -253,10 +288,20 @@ def render_latex(perf: pd.DataFrame, decimals: int = 0) -> str:
                 for o in OBJECTIVES
             ]
             if any(c != "-" for c in cells):
-                lines.append(f"{env} & {algo} & {hpo}/{rpo} & " + " & ".join(cells) + r" \\")
-        lines.append(r"\midrule")
+                rows.append(f"{hpo}/{rpo} & " + " & ".join(cells) + r" \\")
+        name = f"{display(str(env))} {display(str(algo))}"
+        lines += [
+            rf"\multirow{{{len(rows)}}}{{*}}{{{name}}} & " + rows[0],
+            *(" & " + row for row in rows[1:]),
+            r"\midrule",
+        ]
     lines[-1] = r"\bottomrule"
-    lines.append(r"\end{tabular}")
+    lines += [
+        r"\end{tabular}",
+        rf"\caption{{{legend(metric)}}}",
+        rf"\label{{tab:{metric}}}",
+        r"\end{table}",
+    ]
     return "\n".join(lines) + "\n"
 
 

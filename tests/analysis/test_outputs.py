@@ -42,7 +42,7 @@ def _campaign_table(tmp_path):
         for o in ("single", "multi")
     ]
     path = tmp_path / "evaluations.csv"
-    pd.concat(parts).to_csv(path, index=False)
+    pd.concat(parts).sample(frac=1.0, random_state=0).to_csv(path, index=False)  # any row order
     return path
 
 
@@ -74,8 +74,16 @@ def test_tables_command_writes_every_table(tmp_path):
             assert (tmp_path / "t" / f"{name}.{suffix}").stat().st_size > 0
     tex = (tmp_path / "t" / "task_performance.tex").read_text()
     assert r"\toprule" in tex and r"\textbf{" in tex
+    for piece in (r"\begin{table}", r"\multirow{3}{*}{LunarLander PPO}", r"\caption{Each cell"):
+        assert piece in tex
+    assert r"\label{tab:o_goal}" in tex
+    assert r"\label{tab:default_return}" in (tmp_path / "t" / "default_shaped.tex").read_text()
     md = (tmp_path / "t" / "task_performance.md").read_text()
-    assert "| dehb/dehb | **" in md
+    assert "| dehb/dehb | **" in md and "**LunarLander PPO**" in md
+    assert (
+        md.startswith("_Each cell: the median") and "the baseline (base/base) never competes" in md
+    )
+    assert "| hpo/rpo | single objective | multi objective |" in md
     # values, computed here from the input: the median of the runs' medians ...
     data = pd.read_csv(evaluations)
 
@@ -88,6 +96,14 @@ def test_tables_command_writes_every_table(tmp_path):
     assert row["median"].iloc[0] == pytest.approx(runs.median())
     # ... the IQM (25 % trimmed mean) of a cell's trainings ...
     iqm = pd.read_csv(tmp_path / "t" / "iqm_probability_of_improvement.csv")
+    order = [f"{h}/{r}" for h, r in zip(iqm["hpo"], iqm["rpo"], strict=True)]
+    assert order == 2 * ["base/base", "base/dehb", "dehb/dehb"]  # the fixed row order
+    iqm_md = (tmp_path / "t" / "iqm_probability_of_improvement.md").read_text()
+    assert all(
+        len(cell.strip().split(".")[-1]) == 2
+        for cell in iqm_md.splitlines()[2].split("|")[9:12]
+        if "." in cell
+    )
     base = iqm[(iqm["objective"] == "multi") & (iqm["hpo"] == "base")]
     assert base["iqm"].iloc[0] == pytest.approx(
         stats.trim_mean(cell("multi", "base", "base")["o_goal_mean"], 0.25)
