@@ -20,7 +20,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis import published
-from analysis.figures import boxplot_figures, incumbent_figures, landscape_figures
+from analysis.figures import boxplot_figures, incumbent_figures, landscape_figures, sweep_figures
 from analysis.intervals import iqm_table, render_iqm
 from analysis.io import (
     CAMPAIGN_ENTRY,
@@ -33,6 +33,7 @@ from analysis.io import (
     read_incumbent_table,
     read_incumbents,
     read_landscape,
+    read_sweep,
 )
 from analysis.schema import InputTableError
 from analysis.stats import GROUPINGS
@@ -187,6 +188,9 @@ def main(argv: list[str] | None = None) -> int:
         "--url", default=None, help="https:// or file:// base (default: the pinned commit)"
     )
     fetch_parser.add_argument("--out", type=Path, required=True)
+    sweep_parser = sub.add_parser("sweep", help="the figures of one sweep (while it runs, too)")
+    sweep_parser.add_argument("dir", type=Path, help="a sweep folder (trials.jsonl)")
+    sweep_parser.add_argument("--out", type=Path, default=None, help="default: DIR/figures")
     for name in ("tables", "figures", "report", "collect"):
         p = sub.add_parser(name)
         p.add_argument(
@@ -262,6 +266,9 @@ def _run(args: argparse.Namespace) -> list[Path]:
         )
     if args.command == "figures":
         return write_figures(args.input, args.out)
+    if args.command == "sweep":
+        args.out = args.out or args.dir / "figures"
+        return sweep_figures(read_sweep(args.dir), args.out)
     if args.command == "collect":
         args.out = args.out or args.input
         return collect(args.input, args.out)

@@ -241,6 +241,47 @@ def read_campaign_incumbents(folder: Path) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=list(INCUMBENT_COLUMNS))
 
 
+def read_sweep(sweep_dir: Path) -> pd.DataFrame:
+    """A sweep's finished trials (`trials.jsonl`), one row per (trial, seed), in tell order.
+
+    Readable while the sweep runs: a last line still being written is left out.
+
+    Raises:
+        FileNotFoundError: when the folder holds no trials.jsonl.
+        InputTableError: for a damaged line other than the last.
+    """
+    path = sweep_dir / "trials.jsonl"
+    if not path.is_file():
+        raise FileNotFoundError(f"{sweep_dir} holds no trials.jsonl: is it a sweep folder?")
+    lines = path.read_text().splitlines()
+    rows = []
+    for number, line in enumerate(lines, start=1):
+        try:
+            trial = json.loads(line)
+        except json.JSONDecodeError as err:
+            if number == len(lines):
+                break  # being written
+            raise InputTableError(f"{path}, line {number}: not a trial record ({err})") from err
+        seeds = trial["seeds"] or [None]
+        values = trial["seed_values"] or [None] * len(seeds)
+        for seed, value in zip(seeds, values, strict=False):
+            rows.append(
+                {
+                    "trial_id": trial["trial_id"],
+                    "bracket": trial["bracket"],
+                    "rung": trial["rung"],
+                    "budget": trial["budget"],
+                    "status": trial["status"],
+                    "value": trial["value"],
+                    "direction": trial["direction"],
+                    "cost": trial["cost"],
+                    "seed": seed if not isinstance(seed, list) else None,
+                    "seed_value": value,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
 def read_evaluations(path: Path) -> pd.DataFrame:
     """Read an evaluation table: a campaign folder, ours (tidy CSV), or the published CSV.
 

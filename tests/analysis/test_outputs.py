@@ -215,3 +215,47 @@ def test_plot_functions_draw_the_expected_artists():
         ax.get_lines()[0].get_ydata(), [0.0, 0.0]
     )  # best (minimal) weight per gamma
     plt.close("all")
+
+
+def _trial(trial_id, rung, value, status="ok"):
+    return {
+        "trial_id": trial_id,
+        "config": {"x": 0.1 * trial_id},
+        "bracket": 0,
+        "rung": rung,
+        "budget": [10, 30, 90][rung],
+        "origin": "random",
+        "seeds": [1, 2],
+        "seed_values": [] if value is None else [value - 1.0, value + 1.0],
+        "value": value,
+        "fitness": value,
+        "direction": "minimize",
+        "cost": 2 * [10, 30, 90][rung],
+        "status": status,
+        "errors": [],
+    }
+
+
+def test_the_figures_of_one_running_sweep(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    lines = [_trial(0, 0, 5.0), _trial(1, 0, None, "failed"), _trial(2, 1, 3.0), _trial(3, 2, 4.0)]
+    text = "".join(json.dumps(t) + "\n" for t in lines)
+    (tmp_path / "trials.jsonl").write_text(text + '{"trial_id": 4, "con')  # being written
+    done = subprocess.run(
+        [sys.executable, "-m", "analysis", "sweep", str(tmp_path)], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert (tmp_path / "figures" / "sweep.png").stat().st_size > 10_000
+    assert (tmp_path / "figures" / "sweep.pdf").is_file()
+    from analysis.io import read_sweep
+
+    trials = read_sweep(tmp_path)
+    assert sorted(set(trials["trial_id"])) == [0, 1, 2, 3] and len(trials) == 8
+    (tmp_path / "trials.jsonl").write_text(text.replace('"trial_id": 2', "garbage", 1) + text)
+    damaged = subprocess.run(
+        [sys.executable, "-m", "analysis", "sweep", str(tmp_path)], capture_output=True, text=True
+    )
+    assert damaged.returncode == 2 and "trials.jsonl, line 3: not a trial record" in damaged.stderr
