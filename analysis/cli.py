@@ -40,6 +40,7 @@ from analysis.stats import GROUPINGS
 from analysis.tables import (
     best_configurations,
     column_tests,
+    main_results,
     render_latex,
     render_markdown,
     render_plain,
@@ -103,8 +104,9 @@ def write_tables(
     baselines_compete: bool = False,
 ) -> list[Path]:
     """Every table of the paper (and the interval table beyond it) into `out`."""
-    df = read_evaluations(evaluations)
-    log.info("read %d evaluation trainings from %s", len(df), evaluations)
+    everything = read_evaluations(evaluations)
+    log.info("read %d evaluation trainings from %s", len(everything), evaluations)
+    df = main_results(everything)  # implicit-scaling runs only in Table 4
     paths: list[Path] = []
     lme_parts = []
     for metric, name in (("o_goal", "task_performance"), ("default_return", "default_shaped")):
@@ -119,9 +121,9 @@ def write_tables(
         )
     paths += _write_table(pd.concat(lme_parts, ignore_index=True), out, "lme")
     paths += _write_table(best_configurations(df), out, "best_configurations")
-    scaling = scaling_table(df)
+    scaling = scaling_table(everything, grouping)
     if scaling is None:
-        log.info("no `scaling` column in the input: no explicit vs implicit scaling table")
+        log.info("no cell ran both reward scalings: no explicit vs implicit scaling table")
     else:
         paths += _write_table(scaling, out, "scaling")
     iqm = iqm_table(df, reps=reps, seed=seed)

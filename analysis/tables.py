@@ -15,7 +15,14 @@ import numpy as np
 import pandas as pd
 
 from analysis.aggregate import METRICS, run_label, summarise_cells, with_baselines_per_objective
-from analysis.schema import CELL_KEYS, DISPLAY_NAMES, EXPERIMENT_ORDER, OBJECTIVES, display
+from analysis.schema import (
+    CELL_KEYS,
+    DISPLAY_NAMES,
+    EXPERIMENT_ORDER,
+    OBJECTIVES,
+    SCALINGS,
+    display,
+)
 from analysis.stats import GROUPINGS, mixed_effects_test
 
 SIGNIFICANCE = 0.05
@@ -201,14 +208,50 @@ def best_configurations(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def scaling_table(df: pd.DataFrame) -> pd.DataFrame | None:
-    """Explicit vs implicit reward scaling (Brax SAC), when the table has a `scaling` column."""
+def main_results(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows of the paper's main tables: explicit scaling where a row has a `scaling`.
+
+    Implicit-scaling runs of Brax SAC are the same cells under another setting; they belong in
+    Table 4 (`scaling_table`), not pooled into the main cells.
+    """
+    if "scaling" not in df.columns:
+        return df
+    return df[df["scaling"].isna() | (df["scaling"] == SCALINGS[0])]
+
+
+def scaling_table(df: pd.DataFrame, grouping: str = "run") -> pd.DataFrame | None:
+    """Table 4: explicit vs implicit reward scaling per cell that ran both, with the LME test.
+
+    Per scaling, the median of the runs' median o_goal and of their std; the p-value is the
+    same pairwise mixed-effects test as the main table's (explicit against implicit).
+    None when the input has no `scaling` column or no cell ran both.
+    """
     if "scaling" not in df.columns:
         return None
-    per_run = df.groupby([*CELL_KEYS, "scaling", "optimisation_seed"], dropna=False)[
-        "o_goal_mean"
-    ].median()
-    return per_run.groupby(level=[*CELL_KEYS, "scaling"]).median().rename("median").reset_index()
+    rows = []
+    for keys, cell in df.dropna(subset=["scaling"]).groupby(CELL_KEYS, sort=False):
+        parts = {name: cell[cell["scaling"] == name] for name in SCALINGS}
+        if any(part.empty for part in parts.values()):
+            continue
+        row: dict[str, Any] = dict(zip(CELL_KEYS, keys, strict=True))
+        for name, part in parts.items():
+            per_run = part.groupby("optimisation_seed", dropna=False)
+            row[f"{name}_median"] = float(per_run["o_goal_mean"].median().median())
+            row[f"{name}_median_std"] = float(per_run["o_goal_std"].median().median())
+        test = mixed_effects_test(
+            parts[SCALINGS[0]]["o_goal_mean"],
+            parts[SCALINGS[1]]["o_goal_mean"],
+            _groups(parts[SCALINGS[0]], grouping, SCALINGS[0]),
+            _groups(parts[SCALINGS[1]], grouping, SCALINGS[1]),
+        )
+        row.update(
+            p_value=test.p_value,
+            p_white=test.p_white,
+            p_shapiro=test.p_shapiro,
+            significant=test.p_value < SIGNIFICANCE,
+        )
+        rows.append(row)
+    return pd.DataFrame(rows) if rows else None
 
 
 LEGENDS = {

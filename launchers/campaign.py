@@ -98,6 +98,9 @@ class Preset:
     pools: dict[str, int] = field(default_factory=lambda: {"cpu": 0, "gpu": 0})
     max_sweeps: int = 0  # sweeps side by side; 0: as many as the pools allow
     sweep_workers: int = 1  # each sweep's jobs in flight (hydra.sweeper.n_workers)
+    # reward scalings of the optimised cells that have them (Brax SAC: conf/reward_scaling);
+    # the first is the main results', every other one a cell of its own (Table 4)
+    scalings: tuple[str, ...] = ("explicit",)
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,7 @@ class Cell:
     algo: str
     objective: str
     experiment: str
+    scaling: str | None = None  # a reward scaling other than the main results' (Table 4)
 
     @property
     def hpo(self) -> str:
@@ -121,13 +125,15 @@ class Cell:
 
     @property
     def label(self) -> str:
-        """`env/algo/objective/hpo/rpo`, what `--only` globs match."""
-        return f"{self.env}/{self.algo}/{self.objective}/{self.experiment}"
+        """`env/algo/objective/hpo/rpo[/scaling]`, what `--only` globs match."""
+        label = f"{self.env}/{self.algo}/{self.objective}/{self.experiment}"
+        return f"{label}/{self.scaling}" if self.scaling else label
 
     @property
     def folder(self) -> str:
         """A folder name for the cell."""
-        return f"{self.env}_{self.algo}_{self.objective}_{self.hpo}-{self.rpo}"
+        folder = f"{self.env}_{self.algo}_{self.objective}_{self.hpo}-{self.rpo}"
+        return f"{folder}_{self.scaling}" if self.scaling else folder
 
     def entry(self, kind: str, opt_seed: int | None, eval_seed: int | None) -> dict[str, Any]:
         """A manifest entry: which cell, run and seed a folder belongs to."""
@@ -151,6 +157,7 @@ class Cell:
             f"objective={self.objective}",
             f"search={EXPERIMENTS[self.experiment]}",
             f"budget={budget}",
+            *([f"scaling={self.scaling}"] if self.scaling else []),
         ]
 
 
@@ -235,6 +242,12 @@ def load_preset(name_or_path: str, overrides: Sequence[str] = ()) -> Preset:
             f"unknown `launcher` {preset.launcher!r}; allowed: {', '.join(launchers)}"
         )
     _check_sizes(preset)
+    known = sorted(p.stem for p in (CONF / "scaling").glob("*.yaml"))
+    if not preset.scalings or set(preset.scalings) - set(known) or preset.scalings[0] != "explicit":
+        raise CampaignError(
+            f"`scalings` is {list(preset.scalings)}; allowed: {', '.join(known)}, explicit "
+            "first (the main results' scaling, as in the paper)"
+        )
     if any(e != "base/base" for e in preset.experiments) and not preset.optimisation_seeds:
         raise CampaignError("`optimisation_seeds` is empty but the preset has optimisations")
     return preset
@@ -275,17 +288,29 @@ def cells(preset: Preset, only: Sequence[str] = (), exclude: Sequence[str] = ())
     ):
         if not (CONF / "hparams" / f"{env}_{algo}.yaml").is_file():
             continue  # e.g. Wipe with PPO: not part of the study
-        cell = Cell(env, algo, objective, experiment)
-        if only and not any(fnmatch.fnmatch(cell.label, pattern) for pattern in only):
-            continue
-        if any(fnmatch.fnmatch(cell.label, pattern) for pattern in exclude):
-            continue
-        out.append(cell)
+        for cell in _with_scalings(Cell(env, algo, objective, experiment), preset.scalings):
+            if only and not any(fnmatch.fnmatch(cell.label, pattern) for pattern in only):
+                continue
+            if any(fnmatch.fnmatch(cell.label, pattern) for pattern in exclude):
+                continue
+            out.append(cell)
     if not out:
         raise CampaignError(
             f"no experiment cell selected (--only {list(only)}, --exclude {list(exclude)})"
         )
     return out
+
+
+def _with_scalings(cell: Cell, scalings: Sequence[str]) -> list[Cell]:
+    """The cell, and one more per further scaling where its (env, algo) has that scaling."""
+    folder = CONF / "reward_scaling"
+    extra = [
+        dataclasses.replace(cell, scaling=name)
+        for name in scalings[1:]
+        if cell.experiment != "base/base"
+        and (folder / f"{cell.env}_{cell.algo}_{name}.yaml").is_file()
+    ]
+    return [cell, *extra]
 
 
 def _task_command(overrides: Iterable[str], multirun: bool = False) -> list[str]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 import pytest
 from helpers_tidy import tidy_rows
@@ -182,9 +183,37 @@ def test_the_scaling_column_is_kept_checked_and_feeds_table_4(tmp_path):
     implicit = tidy_rows({("dehb", "dehb"): [[1.0, 3.0], [5.0, 9.0]]}).assign(scaling="implicit")
     df = validate(pd.concat([explicit, implicit], ignore_index=True), Source("literal"))
     assert list(df["scaling"]) == ["explicit"] * 4 + ["implicit"] * 4
-    table = scaling_table(df).set_index("scaling")["median"]
+    row = scaling_table(df).iloc[0]
     # median over runs of each run's median: explicit (20, 30) -> 25, implicit (2, 7) -> 4.5
-    assert table.to_dict() == {"explicit": 25.0, "implicit": 4.5}
+    assert (row["explicit_median"], row["implicit_median"]) == (25.0, 4.5)
+    # with the LME test of the main table: a real difference is significant, none is not
+    rng = np.random.default_rng(0)
+    runs = lambda mu: [list(mu + rng.normal(0, 5, 10)) for _ in range(5)]  # noqa: E731
+    far = pd.concat(
+        [
+            tidy_rows({("dehb", "dehb"): runs(300.0)}).assign(scaling="explicit"),
+            tidy_rows({("dehb", "dehb"): runs(200.0)}).assign(scaling="implicit"),
+        ]
+    )
+    assert scaling_table(validate(far, Source("far"))).iloc[0]["significant"]
+    near = pd.concat(
+        [
+            tidy_rows({("dehb", "dehb"): runs(300.0)}).assign(scaling="explicit"),
+            tidy_rows({("dehb", "dehb"): runs(300.0)}).assign(scaling="implicit"),
+        ]
+    )
+    assert not scaling_table(validate(near, Source("near"))).iloc[0]["significant"]
+    # the main tables take the explicit runs only; Table 4 is written beside them
+    from analysis.cli import write_tables
+
+    both = pd.concat([far, tidy_rows({("base", "base"): runs(250.0)})])
+    both.to_csv(tmp_path / "both.csv", index=False)
+    write_tables(tmp_path / "both.csv", tmp_path / "t", "run", 0, 20, 0)
+    perf = pd.read_csv(tmp_path / "t" / "task_performance.csv")
+    combined = perf[(perf["hpo"] == "dehb") & (perf["rpo"] == "dehb")].iloc[0]
+    assert combined["n_evaluations"] == 50 and abs(combined["median"] - 300) < 5
+    table4 = pd.read_csv(tmp_path / "t" / "scaling.csv")
+    assert list(table4[["hpo", "rpo"]].itertuples(index=False, name=None)) == [("dehb", "dehb")]
     bad = explicit.assign(scaling=["explicit", "explicit", "implict", "explicit"])
     with pytest.raises(InputTableError, match=r"literal, line 4, column `scaling`: unknown value"):
         validate(bad, Source("literal"))

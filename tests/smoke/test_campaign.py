@@ -24,6 +24,24 @@ from launchers.campaign import (
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def test_a_scalings_axis_adds_the_implicit_cells_of_brax_sac_only():
+    paper = load_preset("paper", ["scalings=[explicit,implicit]"])
+    selected = cells(paper)
+    implicit = [c for c in selected if c.scaling == "implicit"]
+    # Ant and Humanoid SAC (conf/reward_scaling), both objectives, the 4 optimised experiments
+    assert len(selected) == 70 + 16 and len(implicit) == 16
+    assert {(c.env, c.algo) for c in implicit} == {("ant", "sac"), ("humanoid", "sac")}
+    cell = implicit[0]
+    assert cell.label.endswith("/implicit") and cell.folder.endswith("_implicit")
+    assert "scaling=implicit" in cell.overrides("paper")
+    assert [c.label for c in cells(paper, ["ant/sac/single/dehb/dehb*"])] == [
+        "ant/sac/single/dehb/dehb",
+        "ant/sac/single/dehb/dehb/implicit",
+    ]
+    with pytest.raises(CampaignError, match="explicit first"):
+        load_preset("paper", ["scalings=[implicit]"])
+
+
 def test_no_module_outside_analysis_lists_the_tidy_columns():
     """analysis owns the results format: the campaign writes manifest entries, never rows."""
     tidy_only = ("config_json", "code_version", "incumbent_value")
