@@ -171,11 +171,69 @@ def _flatten(config: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix[:-1]: config}
 
 
+# display name -> the keys that hold it: the published `model_kwargs` (SB3 / Brax names), ours
+HYPERPARAMETERS = {
+    "learning rate": ("learning_rate",),
+    "gamma": ("gamma", "discounting"),  # ours: algo.one_minus_gamma
+    "GAE lambda": ("gae_lambda",),
+    "clip range": ("clip_range", "clipping_epsilon"),
+    "entropy coef": ("ent_coef", "entropy_cost"),
+    "value coef": ("vf_coef", "vf_cost"),
+    "batch size": ("batch_size",),
+    "tau": ("tau",),
+}
+# the published reward keys -> protocol.md's names (ours already use them)
+REWARD_NAMES = {
+    "distance_rew_weight": "distance",
+    "velocity_rew_weight": "velocity",
+    "angle_rew_weight": "tilt",
+    "leg_rew_weight": "legs",
+    "forward_reward_weight": "forward",
+    "healthy_reward": "healthy",
+    "ctrl_cost_weight": "ctrl",
+    "reward_scaling": "alpha",
+}
+
+
+def display_configuration(config: dict[str, Any]) -> dict[str, float]:
+    """A run's searched values in protocol.md's names and units, from either config dialect.
+
+    The discount is gamma itself (the published data store 1 - gamma in some rows: a value
+    below 0.5 cannot be a discount the study used), reward weights as multipliers, alpha the
+    Brax SAC reward scale.
+    """
+    published = "model_kwargs" in config
+    hyper = config.get("model_kwargs", {}) if published else config.get("algo", {})
+    out: dict[str, float] = {}
+    for name, keys in HYPERPARAMETERS.items():
+        value = next((hyper[k] for k in keys if k in hyper), None)
+        if name == "gamma" and not published and "one_minus_gamma" in hyper:
+            value = 1.0 - float(hyper["one_minus_gamma"])
+        elif name == "gamma" and value is not None and float(value) < 0.5:
+            value = 1.0 - float(value)
+        if value is not None:
+            out[name] = float(value)
+    if published:
+        weights = {REWARD_NAMES.get(k, k): v for k, v in config.get("reward_shape", {}).items()}
+    else:
+        reward = config.get("env", {}).get("reward", {})
+        weights = dict(reward.get("weights", {}))
+        if reward.get("scale", 1.0) != 1.0 or "scale_range" in reward:
+            weights["alpha"] = reward.get("scale", 1.0)
+    out.update({name: float(value) for name, value in weights.items()})
+    return out
+
+
+def _shown(values: dict[str, float]) -> str:
+    return ", ".join(f"{name} {value:.5g}" for name, value in values.items())
+
+
 def best_configurations(df: pd.DataFrame) -> pd.DataFrame:
     """The best evaluated configuration per (environment, algorithm).
 
-    That is the optimisation run with the best median o_goal over its trainings; its
-    configuration is flattened to dotted keys (seeds dropped).
+    That is the optimisation run with the best median o_goal over its trainings, with its
+    o_goal and default-shaped return (median, median std, CV), its configuration in display
+    units (`display_configuration`) and as given (`configuration`, flattened, seeds dropped).
     """
     optimised = df[df["optimisation_seed"].notna()]
     out = []
@@ -185,6 +243,8 @@ def best_configurations(df: pd.DataFrame) -> pd.DataFrame:
             .agg(
                 median=("o_goal_mean", "median"),
                 median_std=("o_goal_std", "median"),
+                return_median=("default_return_mean", "median"),
+                return_median_std=("default_return_std", "median"),
                 config_json=("config_json", "first"),
                 n_evaluations=("o_goal_mean", "size"),
             )
@@ -202,6 +262,12 @@ def best_configurations(df: pd.DataFrame) -> pd.DataFrame:
                 "median": float(row["median"]),
                 "median_std": float(row["median_std"]),
                 "median_cv_percent": 100.0 * float(row["median_std"]) / abs(float(row["median"])),
+                "return_median": float(row["return_median"]),
+                "return_median_std": float(row["return_median_std"]),
+                "return_cv_percent": 100.0
+                * float(row["return_median_std"])
+                / abs(float(row["return_median"])),
+                "display_configuration": _shown(display_configuration(config)),
                 "configuration": json.dumps(flat, sort_keys=True),
             }
         )

@@ -131,6 +131,32 @@ def test_best_configurations_match_the_paper(published):
     )  # dist weight 3.0786
 
 
+# protocol.md section 6 in display units (gamma the discount, weights as multipliers)
+PAPER_BEST_DISPLAY = {
+    ("lunar", "ppo"): {"gamma": 0.999, "distance": 3.0786, "velocity": 0.9890, "tilt": 0.22286},
+    ("ant", "ppo"): {"learning rate": 0.0011224, "gamma": 0.96421, "entropy coef": 0.034521},
+    ("humanoid", "ppo"): {"gamma": 0.96203, "GAE lambda": 0.96608, "forward": 9.2875},
+    ("lunar", "sac"): {"gamma": 0.98862, "tau": 0.077154, "distance": 5.9019, "legs": 5.4652},
+    ("ant", "sac"): {"gamma": 0.98297, "healthy": 0.13697, "alpha": 7.4478},
+    ("humanoid", "sac"): {"gamma": 0.96861, "ctrl": 0.91656, "alpha": 7.4024},
+    ("wipe", "sac"): {"gamma": 0.83018, "unit_wiped_reward": 82.396, "learning rate": 0.00031010},
+}
+
+
+def test_best_configurations_in_display_units_are_the_papers(published):
+    best = best_configurations(published).set_index(["environment", "algorithm"])
+    for key, expected in PAPER_BEST_DISPLAY.items():
+        shown = dict(
+            (name, float(value))
+            for name, value in (
+                p.rsplit(" ", 1) for p in best.loc[key, "display_configuration"].split(", ")
+            )
+        )
+        for name, value in expected.items():
+            assert shown[name] == pytest.approx(value, rel=1e-4), (key, name)
+        assert best.loc[key, "return_median"] == best.loc[key, "return_median"]  # not NaN
+
+
 def test_incumbent_trajectories(published):
     inc = read_incumbents(REFERENCE / PUBLISHED_INCUMBENTS)
     assert (

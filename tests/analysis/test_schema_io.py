@@ -288,3 +288,34 @@ def test_out_pointing_at_a_file_is_refused_before_reading(tmp_path):
         text=True,
     )
     assert out.returncode == 2 and "is a file; give a folder" in out.stderr
+
+
+def test_our_configs_show_in_the_papers_units():
+    from analysis.tables import display_configuration
+
+    ours = {
+        "algo": {"learning_rate": 3e-4, "one_minus_gamma": 0.05, "tau": 0.005, "batch_size": 512},
+        "env": {
+            "reward": {
+                "weights": {"forward": 2.0, "ctrl": 0.1},
+                "scale": 5.0,
+                "scale_range": [0, 10],
+            }
+        },
+    }
+    assert display_configuration(ours) == {
+        "learning rate": 3e-4,
+        "gamma": 0.95,
+        "batch size": 512.0,
+        "tau": 0.005,
+        "forward": 2.0,
+        "ctrl": 0.1,
+        "alpha": 5.0,
+    }
+    lunar = {
+        "algo": {"one_minus_gamma": 0.001},
+        "env": {"reward": {"weights": {"distance": 1.0}, "scale": 1.0}},
+    }
+    assert display_configuration(lunar) == {"gamma": 0.999, "distance": 1.0}  # no alpha
+    published = {"model_kwargs": {"gamma": 0.03579}, "reward_shape": {"angle_rew_weight": 0.5}}
+    assert display_configuration(published) == {"gamma": pytest.approx(0.96421), "tilt": 0.5}
