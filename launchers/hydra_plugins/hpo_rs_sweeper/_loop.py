@@ -31,12 +31,12 @@ from hydra_plugins.hpo_rs_sweeper._events import (
     Submit,
     Tell,
 )
+from hydra_plugins.hpo_rs_sweeper._files import naming_a_full_disk
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._plan import seed_override, trial_overrides, trial_seeds
 from hydra_plugins.hpo_rs_sweeper._records import Outputs, progress_line
 from hydra_plugins.hpo_rs_sweeper._state import Optimizer, SweepState, TrialState
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
-from hydra_plugins.hpo_rs_sweeper.files import naming_a_full_disk
 
 log = logging.getLogger(__name__)
 

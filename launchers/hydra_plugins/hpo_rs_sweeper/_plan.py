@@ -17,7 +17,7 @@ from hydra_plugins.hpo_rs_sweeper._events import Seed
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, Trial, derive_seed
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
-from hydra_plugins.hpo_rs_sweeper.config import DEHBSweeperConf, SweeperConf
+from hydra_plugins.hpo_rs_sweeper.config import DEConf, SweeperConf
 from omegaconf import DictConfig, OmegaConf
 
 
@@ -148,6 +148,16 @@ class SweepPlan:
     record: dict[str, Any]  # fidelity_schedule.yaml
 
     @property
+    def de(self) -> DEConf | None:
+        """DEHB's DE settings; None for random search.
+
+        Read by attribute, never by class: Hydra's plugin scan re-executes `config.py` in
+        place, so an `isinstance` against a class imported earlier can fail.
+        """
+        de: DEConf | None = getattr(self.conf, "de", None)
+        return de
+
+    @property
     def total_env_steps(self) -> int | None:
         """The whole sweep's cost when its limits fix it (for the ETA)."""
         planned: int | None = self.record.get("total_env_steps")
@@ -175,19 +185,19 @@ class SweepPlan:
             "fidelity_key": conf.fidelity.key,
             "budgets": list(self.schedule.budgets),
             "sweep_seed": conf.seed,
-            "de": vars(conf.de) if isinstance(conf, DEHBSweeperConf) else None,
+            "de": vars(self.de) if self.de is not None else None,
         }
 
     def new_optimizer(self) -> DEHB | RandomSearch:
         """A fresh optimizer of this plan (same seed: the same trials in the same order)."""
         space = to_configspace(self.params, seed=self.conf.seed)
-        if isinstance(self.conf, DEHBSweeperConf):
+        if self.de is not None:
             return DEHB(
                 space,
                 self.schedule,
                 self.conf.seed,
-                mutation_factor=self.conf.de.mutation_factor,
-                crossover_prob=self.conf.de.crossover_prob,
+                mutation_factor=self.de.mutation_factor,
+                crossover_prob=self.de.crossover_prob,
                 max_brackets=self.conf.limits.brackets,
             )
         return RandomSearch(space, self.schedule, self.conf.seed, max_trials=self.n_trials)

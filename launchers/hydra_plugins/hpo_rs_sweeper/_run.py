@@ -25,6 +25,7 @@ from hydra_plugins.hpo_rs_sweeper._backends import (
     is_submitit_launcher,
 )
 from hydra_plugins.hpo_rs_sweeper._events import EVENTS, Journal
+from hydra_plugins.hpo_rs_sweeper._files import sweep_lock, write_atomic
 from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, SweepLoop
 from hydra_plugins.hpo_rs_sweeper._plan import (
     SweepPlan,
@@ -34,7 +35,6 @@ from hydra_plugins.hpo_rs_sweeper._plan import (
     trial_seeds,
 )
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
-from hydra_plugins.hpo_rs_sweeper.files import sweep_lock, write_atomic
 from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
