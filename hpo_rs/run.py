@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
+import platform
 import time
 from pathlib import Path
 from typing import Any, cast
@@ -38,22 +40,47 @@ def make_objective(spec: RunSpec) -> Objective:
     )
 
 
-def use_compilation_cache(directory: str | None) -> None:
-    """Share JAX's persistent compilation cache between jobs.
+def host_key(cpuinfo: str | None = None) -> str:
+    """A name for this kind of CPU: the machine type and a digest of its feature flags.
 
-    Every job of a sweep compiles the same programs; measured on 2 CPU cores, the cache saves
-    about 13 s of start-up per SBX SAC job.
+    XLA:CPU compiles for the host's features, so a cache shared over a cluster's file system
+    must not hand one node's programs to a node without those features (SIGILL).
+    """
+    if cpuinfo is None:
+        path = Path("/proc/cpuinfo")
+        cpuinfo = path.read_text() if path.is_file() else platform.processor()
+    flags = next((line for line in cpuinfo.splitlines() if line.startswith("flags")), cpuinfo)
+    digest = hashlib.sha256(" ".join(sorted(flags.split())).encode()).hexdigest()[:12]
+    return f"{platform.machine()}-{digest}"
+
+
+def use_compilation_cache(directory: str | None) -> None:
+    """Share JAX's persistent compilation cache between jobs on the same kind of CPU.
+
+    Every job of a sweep compiles the same programs; measured on 2 CPU cores, the cache takes
+    a tiny Ant PPO job from 65 s (no cache) to 20 s. The cache is kept per CPU kind
+    (`host_key`). On CPU, XLA logs `Loading XLA:CPU AOT result. Target machine feature
+    +prefer-no-gather is not supported on the host machine ...` for every cached program it
+    loads, also on the machine that compiled it (jax-ml/jax#38445): harmless there, hence
+    the per-CPU folders; one line of ours says so.
     """
     if not directory:
         return
     import jax
 
     config: Any = jax.config  # untyped upstream
-    path = Path(directory).expanduser().resolve()
+    path = Path(directory).expanduser().resolve() / host_key()
     path.mkdir(parents=True, exist_ok=True)
     config.update("jax_compilation_cache_dir", str(path))
     config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    if jax.default_backend() == "cpu":
+        log.info(
+            "compilation cache %s: XLA:CPU may print 'Target machine feature "
+            "+prefer-no-gather is not supported on the host machine' for each cached program; "
+            "harmless, the cache holds this CPU's programs only (jax-ml/jax#38445)",
+            path,
+        )
 
 
 def prepare(config: dict[str, Any]) -> RunSpec:
