@@ -1,8 +1,9 @@
 """Beyond the paper: IQM with stratified-bootstrap 95% intervals and probability of improvement.
 
-rliable's estimators (Agarwal et al., 2021) implemented on our tidy table: rliable itself pins
-an old `arch` that does not install beside numpy 2. Strata are optimisation runs, so every
-bootstrap replicate keeps each run's trainings together in proportion.
+rliable's estimators (Agarwal et al., 2021) implemented on our tidy table. rliable itself
+installs beside numpy 2, but its `arch` dependency is capped below 8, and those versions crash
+under pandas 3 (which this project pins), so it is not a dependency. Strata are optimisation
+runs, so every bootstrap replicate keeps each run's trainings together in proportion.
 """
 
 from __future__ import annotations
