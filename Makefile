@@ -98,7 +98,7 @@ tables: install results  ## Paper tables from RESULTS into tables/ (GROUPING=run
 figures: install results  ## Paper figures from RESULTS into figures/
 	$(PY) -m analysis figures --input "$$(cat .results)" --out $(FIGURES)
 
-report: tables figures  ## One-page Markdown report (report.md) with tables and figures
+report: tables figures  ## report.md and a self-contained report.html: provenance, tables, figures, captions, data quirks
 	$(PY) -m analysis report --input $(TABLES) --figures $(FIGURES) --out report.md
 
 bench: install  ## Benchmarks: ratios measured side by side in one run

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import fcntl
+import json
 import logging
 import os
 import sys
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis import published
+from analysis import published, report
 from analysis.figures import boxplot_figures, incumbent_figures, landscape_figures, sweep_figures
 from analysis.intervals import iqm_table, render_iqm
 from analysis.io import (
@@ -106,6 +107,10 @@ def write_tables(
     """Every table of the paper (and the interval table beyond it) into `out`."""
     everything = read_evaluations(evaluations)
     log.info("read %d evaluation trainings from %s", len(everything), evaluations)
+    out.mkdir(parents=True, exist_ok=True)
+    origin = report.provenance(evaluations, everything, published_root(evaluations) is not None)
+    _write(out / report.PROVENANCE, json.dumps(origin, indent=2))
+    _write(out / report.QUIRKS, json.dumps(report.table_quirks(everything), indent=2))
     df = main_results(everything)  # implicit-scaling runs only in Table 4
     paths: list[Path] = []
     lme_parts = []
@@ -150,35 +155,18 @@ def write_figures(evaluations: Path, out: Path) -> list[Path]:
             incumbents = read_campaign_incumbents(folder)
         else:
             incumbents = read_incumbent_table(ours) if ours.is_file() else None
+    quirks = []
     if incumbents is not None and len(incumbents):
         paths += incumbent_figures(incumbents, out)
+        quirks += report.incumbent_quirks(incumbents)
     landscape_dir = (root / PUBLISHED_LANDSCAPES) if root else (folder / "landscapes")
     if landscape_dir.is_dir():
         tables = [p for p in sorted(landscape_dir.glob("*.csv")) if ".missing" not in p.suffixes]
         grids = {p.stem: read_landscape(p) for p in tables}
         paths += landscape_figures(grids, out)
+        quirks += report.landscape_quirks(tables)
+    _write(out / report.QUIRKS, json.dumps(quirks, indent=2))
     return paths
-
-
-def write_report(tables: Path, figures: Path, out: Path) -> Path:
-    """A one-page Markdown report with the tables and figures embedded."""
-    parts = ["# hpo-rs results\n"]
-    for name, title in (
-        ("task_performance", "Task performance (median of run medians; std in parentheses)"),
-        ("default_shaped", "Default-shaped return"),
-        ("best_configurations", "Best configurations"),
-        (
-            "iqm_probability_of_improvement",
-            "IQM (95% CI) and probability of improvement of dehb/dehb",
-        ),
-    ):
-        path = tables / f"{name}.md"
-        if path.is_file():
-            parts.append(f"## {title}\n\n{path.read_text()}\n")
-    for png in sorted(figures.glob("*.png")):
-        parts.append(f"![{png.stem}]({os.path.relpath(png, out.parent)})\n")
-    _write(out, "\n".join(parts))
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -274,4 +262,4 @@ def _run(args: argparse.Namespace) -> list[Path]:
     if args.command == "collect":
         args.out = args.out or args.input
         return collect(args.input, args.out)
-    return [write_report(args.input, args.figures, args.out)]
+    return report.write_report(args.input, args.figures, args.out)

@@ -125,6 +125,7 @@ def test_figures_and_report_commands(tmp_path):
         "ppo_boxplots_runs.pdf",
         "ppo_boxplots_pooled.png",
         "ppo_boxplots_pooled.pdf",
+        "quirks.json",  # for the report: none here
     }
     assert _tables(evaluations, tmp_path / "t", reps=20) == 0
     report = tmp_path / "report.md"
@@ -143,7 +144,26 @@ def test_figures_and_report_commands(tmp_path):
         == 0
     )
     text = report.read_text()
-    assert "## Task performance" in text and "![ppo_boxplots_runs](f/ppo_boxplots_runs.png)" in text
+    assert "## Table 1: Task performance" in text
+    assert "![ppo_boxplots_runs](f/ppo_boxplots_runs.png)" in text
+    rows = len(pd.read_csv(evaluations))
+    assert "- source: an hpo-rs campaign" in text and f"- rows: {rows}" in text  # provenance
+    assert f"- input: {evaluations.resolve()}" in text and "- analysis revision: " in text
+    assert "## Table 3: Mixed-effects tests" in text and "*Figure 1: ppo boxplots pooled*" in text
+    # the HTML twin travels alone: every figure embedded, and each one decodes as an image
+    import base64
+    import io
+    import re
+
+    import matplotlib.image
+
+    page = report.with_suffix(".html").read_text()
+    images = re.findall(r"src='data:image/png;base64,([^']+)'", page)
+    assert len(images) == 2 and "<figcaption>Figure 2: ppo boxplots runs</figcaption>" in page
+    for data in images:
+        pixels = matplotlib.image.imread(io.BytesIO(base64.b64decode(data)), format="png")
+        assert pixels.shape[0] > 100 and pixels.std() > 0.01  # decoded, and not blank
+    assert "<table" in page and "Data quirks" not in page  # this table has none
 
 
 def test_a_campaign_folder_draws_its_incumbents_and_landscapes(tmp_path):

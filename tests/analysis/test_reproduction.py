@@ -157,6 +157,21 @@ def test_best_configurations_in_display_units_are_the_papers(published):
         assert best.loc[key, "return_median"] == best.loc[key, "return_median"]  # not NaN
 
 
+def test_the_reports_data_quirks_are_the_published_datas(published):
+    from analysis.report import incumbent_quirks, landscape_quirks, table_quirks
+
+    assert table_quirks(published) == [
+        "5 optimisation run(s) have an evaluation seed more than once",
+        "3 row(s) have a negative default-shaped return std",
+    ]
+    grids = sorted((REFERENCE / "landscape_analysis").glob("*.csv"))
+    assert landscape_quirks(grids) == [
+        "landscape learning-rate_distance-weight is a byte copy of learning-rate_angle-weight"
+    ]
+    flipped = incumbent_quirks(read_incumbents(REFERENCE / PUBLISHED_INCUMBENTS))
+    assert len(flipped) == 2 and all("ant ppo multi dehb/dehb" in q for q in flipped)
+
+
 def test_incumbent_trajectories(published):
     inc = read_incumbents(REFERENCE / PUBLISHED_INCUMBENTS)
     assert (

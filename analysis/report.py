@@ -1,0 +1,157 @@
+"""The report a person reads: `report.md` and a self-contained `report.html`.
+
+Both carry provenance (input, published data or own campaign, rows, code revisions, date),
+a caption under every table and figure, the LME table and the data quirks the analysis found.
+The tables and figures commands leave `provenance.json` and `quirks.json` beside their output
+for it; the HTML embeds each figure as a data URI and each table as HTML, so one file travels.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import html
+import json
+import os
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from analysis.schema import CELL_KEYS
+
+PROVENANCE = "provenance.json"
+QUIRKS = "quirks.json"
+TABLES = (
+    ("task_performance", "Task performance", "The paper's Table 2."),
+    ("default_shaped", "Default-shaped return", "The same cells scored by the default reward."),
+    ("lme", "Mixed-effects tests", "Each cell against its column's best optimisation experiment: "
+     "p-value of the experiment effect (REML, random intercept per optimisation run), White's "
+     "and Shapiro-Wilk's p-values on the residuals, points beyond 2 sd removed."),
+    ("scaling", "Explicit vs implicit reward scaling", "The paper's Table 4 (Brax SAC)."),
+    ("best_configurations", "Best configurations", "Per environment and algorithm, the "
+     "optimisation run with the best median o_goal, in protocol.md's units."),
+    ("iqm_probability_of_improvement", "IQM and probability of improvement",
+     "Beyond the paper: interquartile mean with a stratified-bootstrap 95% interval and the "
+     "probability that dehb/dehb beats the cell."),
+)  # fmt: skip
+
+
+def revision() -> str:
+    """This code's git commit, or `unknown` outside a clone."""
+    root = Path(__file__).resolve().parent.parent
+    done = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True
+    )
+    return done.stdout.strip() if done.returncode == 0 else "unknown"
+
+
+def provenance(evaluations: Path, df: pd.DataFrame, published: bool) -> dict[str, Any]:
+    """What a table was made from, for the report's first lines."""
+    versions = sorted({str(v) for v in df.get("code_version", pd.Series(dtype=str)) if str(v)})
+    return {
+        "input": str(evaluations.resolve()),
+        "source": "the study's published data (ADA-research/combined_hpo_and_reward_shaping "
+        "@0012b92)"
+        if published
+        else "an hpo-rs campaign",
+        "rows": len(df),
+        "code_versions_of_the_trainings": versions,
+        "analysis_revision": revision(),
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+    }
+
+
+def table_quirks(df: pd.DataFrame) -> list[str]:
+    """What is odd in an evaluation table and was kept as given."""
+    quirks = []
+    keys = [*CELL_KEYS, "optimisation_seed", "evaluation_seed"]
+    duplicated = df[df.duplicated(keys, keep=False)]
+    runs = duplicated.drop_duplicates([*CELL_KEYS, "optimisation_seed"])
+    if len(runs):
+        quirks.append(f"{len(runs)} optimisation run(s) have an evaluation seed more than once")
+    negative = int((df["default_return_std"] < 0).sum())
+    if negative:
+        quirks.append(f"{negative} row(s) have a negative default-shaped return std")
+    return quirks
+
+
+def landscape_quirks(paths: list[Path]) -> list[str]:
+    """Landscape tables that are byte copies of another (drawn, but flagged)."""
+    seen: dict[str, Path] = {}
+    quirks = []
+    for path in sorted(paths):
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if digest in seen:
+            quirks.append(f"landscape {path.stem} is a byte copy of {seen[digest].stem}")
+        else:
+            seen[digest] = path
+    return quirks
+
+
+def incumbent_quirks(incumbents: pd.DataFrame) -> list[str]:
+    """Incumbent trajectories stored with the opposite sign (negated when read)."""
+    if "sign_corrected" not in incumbents.columns:
+        return []
+    keys = [*CELL_KEYS, "optimisation_seed"]
+    flipped = incumbents[incumbents["sign_corrected"]].drop_duplicates(keys)
+    return [
+        f"incumbent trajectory of {r.environment} {r.algorithm} {r.objective} {r.hpo}/{r.rpo} "
+        f"run {r.optimisation_seed} was stored with the opposite sign; negated"
+        for r in flipped.itertuples()
+    ]
+
+
+def _load(folder: Path, name: str) -> Any:
+    path = folder / name
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def write_report(tables: Path, figures: Path, out: Path) -> list[Path]:
+    """`out` (Markdown) and its `.html` twin from the tables and figures folders."""
+    origin = _load(tables, PROVENANCE) or {}
+    quirks = [*(_load(tables, QUIRKS) or []), *(_load(figures, QUIRKS) or [])]
+    title = "hpo-rs report: " + origin.get("source", "unknown input")
+    facts = [f"{k.replace('_', ' ')}: {v}" for k, v in origin.items()]
+    md = [f"# {title}\n", *(f"- {f}" for f in facts), ""]
+    body = [f"<h1>{html.escape(title)}</h1>", "<ul>"]
+    body += [f"<li>{html.escape(str(f))}</li>" for f in facts] + ["</ul>"]
+    if quirks:
+        md += ["## Data quirks (kept as given)\n", *(f"- {q}" for q in quirks), ""]
+        body += ["<h2>Data quirks (kept as given)</h2><ul>"]
+        body += [f"<li>{html.escape(q)}</li>" for q in quirks] + ["</ul>"]
+    for number, (name, heading, caption) in enumerate(TABLES, start=1):
+        markdown, csv = tables / f"{name}.md", tables / f"{name}.csv"
+        if not csv.is_file():
+            continue
+        md += [f"## Table {number}: {heading}\n", markdown.read_text(), f"*{caption}*\n"]
+        frame = pd.read_csv(csv)
+        body += [
+            f"<h2>Table {number}: {html.escape(heading)}</h2>",
+            frame.to_html(index=False, na_rep="", float_format=lambda v: f"{v:.4g}"),
+            f"<p class='caption'>{html.escape(caption)}</p>",
+        ]
+    for number, png in enumerate(sorted(figures.glob("*.png")), start=1):
+        caption = f"Figure {number}: {png.stem.replace('_', ' ')}"
+        md += [f"![{png.stem}]({os.path.relpath(png, out.parent)})\n", f"*{caption}*\n"]
+        data = base64.b64encode(png.read_bytes()).decode()
+        body += [
+            f"<figure><img alt='{html.escape(png.stem)}' src='data:image/png;base64,{data}'>",
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>",
+        ]
+    style = (
+        "body{font-family:sans-serif;max-width:70em;margin:auto}img{max-width:100%}"
+        "table{border-collapse:collapse;font-size:small}td,th{border:1px solid #ccc;"
+        "padding:2px 6px}.caption,figcaption{font-style:italic;color:#444}"
+    )
+    page = (
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+        f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n"
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    twin = out.with_suffix(".html")
+    out.write_text("\n".join(md) + "\n")
+    twin.write_text(page)
+    return [out, twin]
