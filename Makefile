@@ -62,6 +62,7 @@ $(SWEEPER_STAMP): launchers/pyproject.toml requirements.lock
 	python3 -m venv $(SWEEPER_VENV)
 	$(SWEEPER_VENV)/bin/python -m pip install --quiet --upgrade 'pip>=24'
 	$(SWEEPER_VENV)/bin/python -m pip install --quiet -c requirements.lock ./launchers pytest
+	rm -rf launchers/build launchers/*.egg-info  # setuptools' in-tree leftovers
 	touch $@
 
 test-sweeper-alone: $(SWEEPER_STAMP)  ## The sweeper plugin's tests in a bare venv with only hydra-hpo-rs-sweeper installed

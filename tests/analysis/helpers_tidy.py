@@ -40,3 +40,13 @@ def tidy_rows(
                     }
                 )
     return pd.DataFrame(rows)
+
+
+def run_analysis(*args: str):
+    """`python -m analysis ARGS` in a subprocess, as a user runs it (output captured)."""
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "analysis", *args], capture_output=True, text=True, timeout=600
+    )

@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
-from helpers_tidy import tidy_rows
+from helpers_tidy import run_analysis, tidy_rows
 from scipy import stats
 
 from analysis.cli import main
@@ -258,15 +258,11 @@ def _trial(trial_id, rung, value, status="ok"):
 
 def test_the_figures_of_one_running_sweep(tmp_path):
     import json
-    import subprocess
-    import sys
 
     lines = [_trial(0, 0, 5.0), _trial(1, 0, None, "failed"), _trial(2, 1, 3.0), _trial(3, 2, 4.0)]
     text = "".join(json.dumps(t) + "\n" for t in lines)
     (tmp_path / "trials.jsonl").write_text(text + '{"trial_id": 4, "con')  # being written
-    done = subprocess.run(
-        [sys.executable, "-m", "analysis", "sweep", str(tmp_path)], capture_output=True, text=True
-    )
+    done = run_analysis("sweep", str(tmp_path))
     assert done.returncode == 0, done.stderr[-2000:]
     assert (tmp_path / "figures" / "sweep.png").stat().st_size > 10_000
     assert (tmp_path / "figures" / "sweep.pdf").is_file()
@@ -275,7 +271,5 @@ def test_the_figures_of_one_running_sweep(tmp_path):
     trials = read_sweep(tmp_path)
     assert sorted(set(trials["trial_id"])) == [0, 1, 2, 3] and len(trials) == 8
     (tmp_path / "trials.jsonl").write_text(text.replace('"trial_id": 2', "garbage", 1) + text)
-    damaged = subprocess.run(
-        [sys.executable, "-m", "analysis", "sweep", str(tmp_path)], capture_output=True, text=True
-    )
+    damaged = run_analysis("sweep", str(tmp_path))
     assert damaged.returncode == 2 and "trials.jsonl, line 3: not a trial record" in damaged.stderr

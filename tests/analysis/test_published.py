@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from helpers_tidy import run_analysis
 
 from analysis import published
 from analysis.io import read_evaluations
@@ -44,19 +44,6 @@ def test_a_file_that_is_not_the_published_one_is_refused_and_not_written(tmp_pat
     with pytest.raises(published.DownloadError, match=f"{name}: SHA-256 [0-9a-f]+, expected"):
         published.fetch(f"file://{source}", out)
     assert not (out / name).exists()
-    missing = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "analysis",
-            "published",
-            "--url",
-            f"file://{tmp_path}/none",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    missing = run_analysis("published", "--url", f"file://{tmp_path}/none", "--out", str(out))
     assert missing.returncode == 2 and "cannot download" in missing.stderr
     assert len(missing.stderr.strip().splitlines()) == 1

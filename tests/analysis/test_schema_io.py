@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from helpers_tidy import tidy_rows
+from helpers_tidy import run_analysis, tidy_rows
 
 from analysis.io import (
     read_evaluations,
@@ -243,50 +243,18 @@ HEADER = (
     ids=["empty", "binary", "inf", "fractional-seed"],
 )
 def test_a_malformed_input_is_one_line_naming_file_line_and_column(tmp_path, content, message):
-    import subprocess
-    import sys
-
     bad = tmp_path / "bad.csv"
     bad.write_bytes(content)
     with pytest.raises(InputTableError, match=message):
         read_evaluations(bad)
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "analysis",
-            "tables",
-            "--input",
-            str(bad),
-            "--out",
-            str(tmp_path / "t"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    out = run_analysis("tables", "--input", str(bad), "--out", str(tmp_path / "t"))
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert out.stderr.startswith("error: ") and "Traceback" not in out.stderr
 
 
 def test_out_pointing_at_a_file_is_refused_before_reading(tmp_path):
-    import subprocess
-    import sys
-
     (tmp_path / "afile").write_text("x")
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "analysis",
-            "tables",
-            "--input",
-            str(tmp_path),
-            "--out",
-            str(tmp_path / "afile"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    out = run_analysis("tables", "--input", str(tmp_path), "--out", str(tmp_path / "afile"))
     assert out.returncode == 2 and "is a file; give a folder" in out.stderr
 
 
