@@ -3,19 +3,18 @@ defaults:
   - _self_
   - env: lunarlander
   - algo: sac
-  - baseline: paper
-  # Where the authors' code searched other reward ranges: conf/env_variant/<env>_<baseline>.yaml.
-  - optional env_variant@env: ${env}_${baseline}
+  # as_printed (the paper's text; the default) or as_run (what produced the published data):
+  # conf/protocol/, with the per-pair differences applied below. README, "Protocols".
+  - protocol: as_printed
   # SAC on Brax: explicit (default, the paper's main results) or implicit reward scaling,
   # conf/reward_scaling/<env>_<algo>_<scaling>.yaml; other (env, algo) pairs have none.
   - scaling: explicit
   - optional reward_scaling@env.reward: ${env}_${algo}_${scaling}
+  # ... and where the protocol changes it (as_run inverts Humanoid's normalisation).
+  - optional protocol_scaling@env.reward: ${env}_${algo}_${scaling}_${protocol}
   # The baseline hyperparameters of the chosen (env, algo): conf/hparams/<env>_<algo>.yaml
-  # (protocol.md section 3, the paper's values) ...
+  # (protocol.md section 3, the paper's values).
   - hparams@algo: ${env}_${algo}
-  # ... and, with baseline=authors, where the authors' code differs from the paper:
-  # conf/hparams_variant/<env>_<algo>_authors.yaml (absent where the two agree).
-  - optional hparams_variant@algo: ${env}_${algo}_${baseline}
   - objective: single
   - budget: paper
   # A sweep (-m) searches what `search` names; the paper's method by default. A single
@@ -26,6 +25,11 @@ defaults:
   # The sweeper and what it needs from the task: DEHB (conf/sweeper_inputs/hpo_rs.yaml; also
   # hydra/sweeper=random); `sweeper_inputs=none` leaves Hydra's basic sweeper, with no inputs.
   - sweeper_inputs: hpo_rs
+  # Where the protocol differs for this (env, algo): baseline, search space, reward ranges,
+  # conf/protocol_variant/<env>_<algo>_<protocol>.yaml (absent where nothing differs).
+  - optional protocol_variant: ${env}_${algo}_${protocol}
+  # ... and where it differs for one search of one pair (conf/protocol_search/).
+  - optional protocol_search: ${env}_${algo}_${search}_${protocol}
   - experiment: null
   - optional local: default
   - override hydra/launcher: local
@@ -50,7 +54,7 @@ job_resources:
   steps_per_s:
     lunarlander_ppo: 1100  # 4 h x 25 cores / 399 trainings of 1e6 steps
     lunarlander_sac: 22  # 60 h x 25 cores / 240 trainings of 5e5
-    ant_ppo: 8000  # 12 h x 6 GPUs / 399 trainings of 5.2e6
+    ant_ppo: 8000  # 12 h x 6 GPUs / 399 trainings of 5.2e6 (as run, 5e7: protocol_variant)
     ant_sac: 3900  # 15 h x 6 GPUs / 240
     humanoid_ppo: 2700  # 36 h x 6 GPUs / 399
     humanoid_sac: 970  # 60 h x 6 GPUs / 240

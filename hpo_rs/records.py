@@ -122,14 +122,14 @@ class RunRecord:
     environment: str
     algorithm: str
     objective: str
-    baseline: str
+    protocol: str  # as_printed | as_run
     seed: int
     evaluation_seeds: list[int]
     final_evaluation_seeds: list[int]
     budget: str  # the budget group's name
     budget_steps: int | None  # the fidelity a sweep asked for; None: the full budget
     max_budget_steps: int
-    objective_value: float  # what the sweeper is told (the selected checkpoint's fresh value)
+    objective_value: float  # what the sweeper is told (`evaluation.fitness`: fresh or periodic)
     direction: str
     o_goal_mean: float  # the final, fresh evaluation
     o_goal_std: float
@@ -171,20 +171,23 @@ def build_record(
     weights), recorded beside the weights as configured.
     """
     final = _point(result.final, objective)
+    selected = _point(result.selected, objective)
+    # what the sweeper is told (`evaluation.fitness`); o_goal and returns stay the re-evaluation's
+    told = final if spec.evaluation.fitness == "reevaluated" else selected
     return RunRecord(
         schema_version=SCHEMA_VERSION,
         status="ok",
         environment=spec.env.name,
         algorithm=spec.algo.name,
         objective=spec.objective.name,
-        baseline=spec.baseline,
+        protocol=spec.protocol,
         seed=spec.seed,
         evaluation_seeds=list(spec.evaluation.eval_seeds),
         final_evaluation_seeds=list(spec.evaluation.final_seeds),
         budget=spec.budget_name,
         budget_steps=spec.budget_steps,
         max_budget_steps=spec.max_budget_steps,
-        objective_value=final["objective_value"],
+        objective_value=told["objective_value"],
         direction=objective.direction.value,
         o_goal_mean=final["o_goal_mean"],
         o_goal_std=final["o_goal_std"],
@@ -198,7 +201,8 @@ def build_record(
         selected_checkpoint={
             "index": result.selected_index,
             "rule": spec.evaluation.select,
-            **_point(result.selected, objective),
+            "fitness": spec.evaluation.fitness,
+            **selected,
         },
         final_evaluation=final,
         evaluations=[_point(p, objective) for p in result.evaluations],

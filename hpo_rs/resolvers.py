@@ -59,10 +59,24 @@ def search_params(*, _root_: DictConfig) -> dict[str, Any]:
         space = OmegaConf.to_container(_root_.search_space.hpo, resolve=True)
         assert isinstance(space, dict)
         params.update({f"algo.{k!s}": _render(str(k), v, _root_.algo) for k, v in space.items()})
-    if search.reward == "search":
-        for key, (low, high) in reward_ranges(_root_.env.reward).items():
-            params[key] = f"interval({low}, {high})"
+    searched = reward_ranges(_root_.env.reward) if search.reward == "search" else {}
+    if search.reward == "random" and search.hyperparameters and _alpha_searched(search):
+        searched = {k: v for k, v in reward_ranges(_root_.env.reward).items() if k == SCALE_KEY}
+    for key, (low, high) in searched.items():
+        params[key] = f"interval({low}, {high})"
     return params
+
+
+SCALE_KEY = "env.reward.scale"  # alpha, where it has a range (Brax SAC, explicit scaling)
+ALPHA_MODES = ("drawn", "searched")
+
+
+def _alpha_searched(search: DictConfig) -> bool:
+    """Whether alpha joins DEHB's space where the weights are drawn (`search.alpha`)."""
+    mode = search.get("alpha", "drawn")
+    if mode not in ALPHA_MODES:
+        raise ValueError(f"`search.alpha` is {mode!r}; allowed: {', '.join(ALPHA_MODES)}")
+    return bool(mode == "searched")
 
 
 def reward_ranges(reward: DictConfig) -> dict[str, tuple[float, float]]:
@@ -72,15 +86,19 @@ def reward_ranges(reward: DictConfig) -> dict[str, tuple[float, float]]:
     }
     if reward.get("scale_range") is not None:
         low, high = reward.scale_range
-        ranges["env.reward.scale"] = (float(low), float(high))
+        ranges[SCALE_KEY] = (float(low), float(high))
     return ranges
 
 
 def random_weights(*, _root_: DictConfig) -> dict[str, list[float]]:
     """`hydra.sweeper.random_weights`: reward parameters drawn per configuration (DEHB/RS)."""
-    if _root_.search.reward != "random":
+    search = _root_.search
+    if search.reward != "random":
         return {}
-    return {k: list(bounds) for k, bounds in reward_ranges(_root_.env.reward).items()}
+    drawn = reward_ranges(_root_.env.reward)
+    if search.hyperparameters and _alpha_searched(search):
+        drawn.pop(SCALE_KEY, None)  # DEHB searches it (search_params)
+    return {k: list(bounds) for k, bounds in drawn.items()}
 
 
 def job_minutes(*, _root_: DictConfig) -> int:

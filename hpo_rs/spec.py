@@ -336,6 +336,9 @@ class EvaluationSpec:
     n_episodes: int
     final_n_episodes: int
     select: Literal["best", "last"] = "best"
+    # what the sweeper is told: the selected checkpoint re-evaluated on fresh episodes, or its
+    # periodic evaluation (the study's code: the best periodic value)
+    fitness: Literal["reevaluated", "best_periodic"] = "reevaluated"
     n_envs: int = 32  # parallel evaluation envs; inference is batched over them
     eval_seeds: tuple[int, ...] = ()  # reset seeds of the periodic evaluations
     final_seeds: tuple[int, ...] = ()  # fresh reset seeds for re-evaluating the selection
@@ -362,6 +365,7 @@ class EvaluationConfig:
     """The `evaluation` config section as written."""
 
     select: Literal["best", "last"] = "best"
+    fitness: Literal["reevaluated", "best_periodic"] = "reevaluated"
     n_envs: int | None = None  # None: the env's `evaluation_envs`
 
 
@@ -378,7 +382,7 @@ class RunSpec:
     max_budget_steps: int  # the budget's maximum (full-budget) steps
     step_scale: float  # budget scale applied to the baseline's step counts
     seed: int
-    baseline: str
+    protocol: str  # as_printed | as_run (conf/protocol)
 
 
 # --------------------------------------------------------------------------------------------
@@ -577,7 +581,7 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
     known = {
         "env",
         "algo",
-        "baseline",
+        "protocol",  # as_printed | as_run: its options are set in the groups it names
         "objective",
         "budget",
         "search",
@@ -657,11 +661,12 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         n_episodes=eval_episodes,
         final_n_episodes=final_episodes,
         select=eval_cfg.select,
+        fitness=eval_cfg.fitness,
         n_envs=n_eval_envs,
         eval_seeds=derive_seeds(seed, EVAL_SEED_STREAM, eval_episodes),
         final_seeds=derive_seeds(seed, FINAL_SEED_STREAM, final_episodes),
     )
-    baseline = cfg["baseline"]["name"] if isinstance(cfg.get("baseline"), Mapping) else "paper"
+    protocol = cfg["protocol"]["name"] if isinstance(cfg.get("protocol"), Mapping) else "as_printed"
     return RunSpec(
         env=env,
         algo=AlgoSpec(name=algo_name, hyperparameters=hp),
@@ -672,5 +677,5 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         max_budget_steps=max_steps,
         step_scale=scale,
         seed=seed,
-        baseline=str(baseline),
+        protocol=str(protocol),
     )

@@ -101,6 +101,8 @@ class Preset:
     # reward scalings of the optimised cells that have them (Brax SAC: conf/reward_scaling);
     # the first is the main results', every other one a cell of its own (Table 4)
     scalings: tuple[str, ...] = ("explicit",)
+    # cells left out (globs over `env/algo/objective/hpo/rpo[/scaling]`, as `--exclude`)
+    exclude: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -291,7 +293,7 @@ def cells(preset: Preset, only: Sequence[str] = (), exclude: Sequence[str] = ())
         for cell in _with_scalings(Cell(env, algo, objective, experiment), preset.scalings):
             if only and not any(fnmatch.fnmatch(cell.label, pattern) for pattern in only):
                 continue
-            if any(fnmatch.fnmatch(cell.label, pattern) for pattern in exclude):
+            if any(fnmatch.fnmatch(cell.label, p) for p in (*preset.exclude, *exclude)):
                 continue
             out.append(cell)
     if not out:

@@ -21,7 +21,7 @@ reward:
     arm_limit_collision_penalty: -10.0
   # The paper's ranges. robosuite requires unit_wiped_reward * (wipe_contact_reward + 0.5) >
   # distance_multiplier, which parts of [0, 100] violate: such configurations fail, recorded and
-  # not retried, before training. baseline=authors narrows it to [20, 100] as the authors did.
+  # not retried, before training. protocol=as_run narrows it to [20, 100] as the authors did.
   ranges:
     unit_wiped_reward: [0.0, 100.0]
     distance_multiplier: [0.0, 10.0]

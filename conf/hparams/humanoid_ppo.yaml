@@ -13,5 +13,5 @@ n_envs: 64
 max_grad_norm: null  # Brax's default: no gradient clipping
 normalize_observations: true
 net_arch: [32, 32, 32, 32]  # Brax's PPO default policy network (value: 256 x 5)
-training_steps: 5242880  # the authors' code: 5e7 (baseline=authors)
+training_steps: 5242880  # the authors' code: 5e7 (protocol=as_run)
 eval_every_steps: 524288

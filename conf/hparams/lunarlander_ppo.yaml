@@ -8,7 +8,7 @@ vf_coef: 0.5
 batch_size: 64
 n_steps: 1024
 n_epochs: 4
-n_envs: 1  # the paper's table; the authors' code used 16 (baseline=authors)
+n_envs: 1  # the paper's table; the authors' code used 16 (protocol=as_run)
 net_arch: [64, 64]
 training_steps: 1000000
 eval_every_steps: 80000  # authors' code: every 80k env steps

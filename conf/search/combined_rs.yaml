@@ -3,3 +3,6 @@
 name: combined_rs
 hyperparameters: true
 reward: random
+# Brax SAC's alpha (env.reward.scale): drawn with the weights, or searched by DEHB with the
+# hyperparameters (the study's code); set by the protocol.
+alpha: ${protocol.alpha}

@@ -10,6 +10,7 @@ hydra:
     params: ${hpo_rs.search_params:}
     random_weights: ${hpo_rs.random_weights:}
     direction: ${env.task_objective.direction}
+    incumbent: ${protocol.incumbent}  # full_budget | any_fidelity (the study's rule)
     validate_task: hpo_rs.run:check_config  # the first trial's config must build, before any job
     fidelity:
       key: budget_steps

@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[2]
 PUBLISHED = {"paper_best": 207.4, "baseline": 273.4}  # ../shared/reference, median of medians
 SIDES = {
     "paper_best": ["experiment=paper_best/lunarlander_ppo"],
-    "baseline": ["env=lunarlander", "algo=ppo"],
+    "baseline": ["env=lunarlander", "algo=ppo", "protocol=as_run"],  # 16 envs, as both ran
 }
 
 

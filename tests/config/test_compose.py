@@ -29,7 +29,7 @@ def test_groups_have_the_promised_options():
     assert _options("algo") == ["ppo", "sac"]
     assert _options("objective") == ["multi", "single"]
     assert _options("budget") == ["paper", "small", "smoke"]
-    assert _options("baseline") == ["authors", "paper"]
+    assert _options("protocol") == ["as_printed", "as_run"]
     assert (CONF / "hydra" / "launcher" / "local.yaml").is_file()
 
 
@@ -38,7 +38,7 @@ PAIRS = [tuple(stem.split("_", 1)) for stem in _options("hparams")]
 COMBINATIONS = [
     (env, algo, *rest)
     for (env, algo), rest in itertools.product(
-        PAIRS, itertools.product(_options("objective"), _options("budget"), _options("baseline"))
+        PAIRS, itertools.product(_options("objective"), _options("budget"), _options("protocol"))
     )
 ]
 
@@ -50,16 +50,16 @@ def test_every_env_and_algo_has_a_baseline_and_only_those_pairs_compose(compose_
         compose_config("env=wipe", "algo=ppo")  # the study runs Wipe with SAC only
 
 
-@pytest.mark.parametrize(("env", "algo", "objective", "budget", "baseline"), COMBINATIONS)
+@pytest.mark.parametrize(("env", "algo", "objective", "budget", "protocol"), COMBINATIONS)
 def test_every_combination_composes_and_validates(
-    compose_config, env, algo, objective, budget, baseline
+    compose_config, env, algo, objective, budget, protocol
 ):
     cfg = compose_config(
         f"env={env}",
         f"algo={algo}",
         f"objective={objective}",
         f"budget={budget}",
-        f"baseline={baseline}",
+        f"protocol={protocol}",
     )
     spec = build_run_spec(cfg)
     assert (
@@ -67,8 +67,8 @@ def test_every_combination_composes_and_validates(
         spec.algo.name,
         spec.objective.name,
         spec.budget_name,
-        spec.baseline,
-    ) == (env, algo, objective, budget, baseline)
+        spec.protocol,
+    ) == (env, algo, objective, budget, protocol)
     assert spec.budget_steps == spec.max_budget_steps >= spec.evaluation.every_steps
 
 
@@ -78,7 +78,7 @@ def test_every_combination_composes_and_validates(
         ("env=mars", "env"),
         ("algo=dqn", "algo"),
         ("budget=huge", "budget"),
-        ("baseline=mine", "baseline"),
+        ("protocol=mine", "protocol"),
     ],
 )
 def test_unknown_group_option_names_the_allowed_ones(compose_config, override, group):
@@ -238,14 +238,15 @@ def test_help_offers_the_users_groups_and_only_existing_options():
         [sys.executable, "-m", "hpo_rs", "--help"], capture_output=True, text=True, timeout=120
     ).stdout
     assert out.startswith("hpo_rs: one RL training")
-    for internal in ("hparams", "hparams_variant", "env_variant", "reward_scaling", "campaign:"):
+    internal_groups = ("hparams", "protocol_variant", "protocol_scaling", "reward_scaling")
+    for internal in (*internal_groups, "campaign:"):
         assert f"\n{internal}" not in out
     groups = dict(
         re.findall(
-            r"^(env|algo|search|objective|budget|baseline|scaling):\s+(.+(?:\n {16}.+)*)", out, re.M
+            r"^(env|algo|search|objective|budget|protocol|scaling):\s+(.+(?:\n {16}.+)*)", out, re.M
         )
     )
-    assert set(groups) == {"env", "algo", "search", "objective", "budget", "baseline", "scaling"}
+    assert set(groups) == {"env", "algo", "search", "objective", "budget", "protocol", "scaling"}
     for group, text in groups.items():
         plain = re.sub(r"\s+", " ", re.sub(r"\([^)]*\)", "", text))  # no notes, one line
         options = re.findall(r"(?:^|, ?)([a-z_]+)", plain.strip())

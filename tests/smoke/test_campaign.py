@@ -29,7 +29,8 @@ def test_a_scalings_axis_adds_the_implicit_cells_of_brax_sac_only():
     selected = cells(paper)
     implicit = [c for c in selected if c.scaling == "implicit"]
     # Ant and Humanoid SAC (conf/reward_scaling), both objectives, the 4 optimised experiments
-    assert len(selected) == 70 + 16 and len(implicit) == 16
+    # less multi-objective dehb/rs (not in the paper)
+    assert len(selected) == 58 + 14 and len(implicit) == 14
     assert {(c.env, c.algo) for c in implicit} == {("ant", "sac"), ("humanoid", "sac")}
     cell = implicit[0]
     assert cell.label.endswith("/implicit") and cell.folder.endswith("_implicit")
@@ -50,12 +51,25 @@ def test_no_module_outside_analysis_lists_the_tidy_columns():
         assert not any(f'"{name}"' in text for name in tidy_only), path
 
 
-def test_presets_load_and_the_paper_preset_is_the_whole_study():
+def test_presets_load_and_the_paper_preset_is_exactly_the_papers_cells():
     paper = load_preset("paper")
     selected = cells(paper)
-    # 3 envs x 2 algos + Wipe SAC, x 2 objectives x 5 experiments (Wipe has no PPO baseline)
-    assert len(selected) == (3 * 2 + 1) * 2 * 5
+    # 3 envs x 2 algos + Wipe SAC, x 2 objectives x 5 experiments (Wipe has no PPO baseline),
+    # less one baseline per pair (it spans both objectives) and the multi-objective dehb/rs
+    # cells the paper has not (all but LunarLander's)
+    assert len(selected) == (3 * 2 + 1) * 2 * 5 - 7 - 5
     assert not any(c.env == "wipe" and c.algo == "ppo" for c in selected)
+    labels = {c.label for c in selected}
+    assert "lunarlander/ppo/multi/dehb/rs" in labels and "ant/ppo/multi/dehb/rs" not in labels
+    assert sum(c.experiment == "base/base" for c in selected) == 7
+    assert "protocol=as_run" in paper.overrides
+    # the cells beyond it have a preset of their own; the text's protocol another
+    extra = cells(load_preset("paper_extra"))
+    assert len(extra) == 5 and not {c.label for c in extra} & labels
+    printed = load_preset("paper_printed")
+    assert {
+        c.label for c in cells(printed)
+    } == labels and "protocol=as_printed" in printed.overrides
     assert paper.evaluation_seeds == tuple(range(11, 21)) and paper.optimisation_seeds == (
         1,
         2,
@@ -80,7 +94,10 @@ def test_presets_load_and_the_paper_preset_is_the_whole_study():
 def test_bad_presets_are_refused_with_the_key(overrides, message):
     with pytest.raises(CampaignError, match=message):
         load_preset("smoke", overrides)
-    with pytest.raises(CampaignError, match="no campaign preset 'huge'; known: paper, smoke"):
+    with pytest.raises(
+        CampaignError,
+        match="no campaign preset 'huge'; known: paper, paper_extra, paper_printed, smoke",
+    ):
         load_preset("huge")
     with pytest.raises(CampaignError, match="no experiment cell selected"):
         cells(load_preset("smoke"), ["humanoid/*"])

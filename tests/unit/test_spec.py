@@ -45,14 +45,19 @@ def test_paper_baselines(compose_config):
     assert sac.budget_steps == 500_000 and sac.algo.hyperparameters.net_arch == (400, 300)
 
 
-def test_authors_baseline_is_one_override(compose_config):
-    spec = build_run_spec(compose_config("algo=ppo", "baseline=authors"))
-    assert spec.algo.hyperparameters.n_envs == 16 and spec.baseline == "authors"
-    # SAC has no authors' variant on LunarLander: same as the paper.
-    paper, authors = (
-        build_run_spec(compose_config("algo=sac", f"baseline={b}")) for b in ("paper", "authors")
+def test_the_as_run_protocol_is_one_override(compose_config):
+    spec = build_run_spec(compose_config("algo=ppo", "protocol=as_run"))
+    assert spec.algo.hyperparameters.n_envs == 16 and spec.protocol == "as_run"
+    assert spec.evaluation.fitness == "best_periodic"
+    # SAC's baseline is the same on LunarLander under both (its search space is not).
+    printed, run = (
+        build_run_spec(compose_config("algo=sac", f"protocol={p}"))
+        for p in ("as_printed", "as_run")
     )
-    assert paper.algo == authors.algo
+    assert printed.algo == run.algo and printed.evaluation.fitness == "reevaluated"
+    # each option also stands on its own
+    alone = build_run_spec(compose_config("algo=sac", "evaluation.fitness=best_periodic"))
+    assert alone.protocol == "as_printed" and alone.evaluation.fitness == "best_periodic"
 
 
 def test_smoke_budget_scales_every_step_count(compose_config):

@@ -46,7 +46,7 @@ def test_config_defaults_and_keys_are_robosuites(compose_config):
     assert weights == {k: pytest.approx(DEFAULT_WIPE_CONFIG[k]) for k in REWARD_KEYS}
     assert set(cfg["env"]["reward"]["ranges"]) == set(REWARD_KEYS)
     assert cfg["env"]["reward"]["ranges"]["unit_wiped_reward"] == [0.0, 100.0]
-    authors = compose_config("env=wipe", "algo=sac", "baseline=authors")
+    authors = compose_config("env=wipe", "algo=sac", "protocol=as_run")
     assert authors["env"]["reward"]["ranges"]["unit_wiped_reward"] == [20.0, 100.0]
 
 

@@ -4,6 +4,7 @@
 defaults:
   - override /env: ant
   - override /algo: ppo
+  - override /protocol: as_run  # the setting the published value came from
 
 algo:
   learning_rate: 0.0011224

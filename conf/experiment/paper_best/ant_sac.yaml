@@ -5,6 +5,7 @@
 defaults:
   - override /env: ant
   - override /algo: sac
+  - override /protocol: as_run  # the setting the published value came from
 
 algo:
   learning_rate: 0.00070305

@@ -4,6 +4,7 @@
 defaults:
   - override /env: humanoid
   - override /algo: ppo
+  - override /protocol: as_run  # the setting the published value came from
   - override /objective: multi
 
 algo:

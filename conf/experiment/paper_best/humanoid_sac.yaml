@@ -1,10 +1,11 @@
 # @package _global_
 # The paper's best SAC Humanoid configuration (protocol.md section 6): from dehb/rs, single
-# objective, optimisation run 2. The paper prints the weights as sampled; explicit scaling
-# rescales them to the default L1 norm (6.35) in training, as the study did. o_goal 6584.
+# objective, optimisation run 2. The weights as sampled and trained: the study's code did not
+# rescale Humanoid's weights under explicit scaling (protocol=as_run keeps them). o_goal 6584.
 defaults:
   - override /env: humanoid
   - override /algo: sac
+  - override /protocol: as_run  # the setting the published value came from
 
 algo:
   learning_rate: 0.00078057

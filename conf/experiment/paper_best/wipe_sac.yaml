@@ -4,6 +4,7 @@
 defaults:
   - override /env: wipe
   - override /algo: sac
+  - override /protocol: as_run  # the setting the published value came from
 
 algo:
   learning_rate: 0.00031010

@@ -21,7 +21,8 @@ template: |
                   combined_rs (weights drawn at random), none (a plain training)
   objective:      single, multi (the paper's scalarisation: mean -/+ std of the task objective)
   budget:         paper, small, smoke
-  baseline:       paper, authors (where the study's code differs from the paper)
+  protocol:       as_printed (the paper's text; the default), as_run (what produced the
+                  published data: README, "Protocols")
   scaling:        explicit, implicit (Brax SAC reward scaling)
   experiment:     paper_best/<env>_<algo>, landscape/<hyperparameter>_<weight>
   hydra/launcher: local (default), slurm, slurm_gpu, basic
