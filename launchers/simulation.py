@@ -31,6 +31,7 @@ from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from omegaconf import OmegaConf
 
+from hpo_rs.spec import most_specific
 from launchers.campaign import (
     CONF,
     ROOT,
@@ -92,6 +93,8 @@ class Plan:
     n_trials: int | None
     seeds: tuple[int, ...]
     fidelity_key: str
+    steps_per_s: float  # of one training job (`job_resources`, as the sweep composed it)
+    cpus: int  # of one job
 
 
 def cell_plan(cell: Cell, preset: Preset, folder: Path) -> Plan:
@@ -112,7 +115,8 @@ def cell_plan(cell: Cell, preset: Preset, folder: Path) -> Plan:
         raise CampaignError(f"the dry run of {cell.label} failed: {done.stderr[-2000:]}")
     record = OmegaConf.to_container(OmegaConf.load(sweep_dir / "fidelity_schedule.yaml"))
     assert isinstance(record, dict)
-    sweeper = OmegaConf.load(sweep_dir / "multirun.yaml").hydra.sweeper
+    composed = OmegaConf.load(sweep_dir / "multirun.yaml")  # what the sweep's jobs get
+    sweeper, resources = composed.hydra.sweeper, composed.job_resources
     return Plan(
         str(record["algorithm"]),
         tuple(int(b) for b in record["budgets"]),
@@ -120,6 +124,8 @@ def cell_plan(cell: Cell, preset: Preset, folder: Path) -> Plan:
         record.get("n_trials"),
         tuple(int(s) for s in sweeper.seeds["values"]),
         str(sweeper.fidelity.key),
+        float(most_specific(resources.steps_per_s, "steps_per_s", cell.env, cell.algo)[1]),
+        int(most_specific(resources.cpus, "cpus", cell.env, cell.algo)[1]),
     )
 
 
@@ -129,19 +135,6 @@ def _plans(preset: Preset, optimised: list[Cell]) -> dict[tuple[str, str, str], 
     with tempfile.TemporaryDirectory() as folder, ThreadPoolExecutor(os.cpu_count()) as pool:
         futures = {k: pool.submit(cell_plan, c, preset, Path(folder)) for k, c in first.items()}
         return {key: future.result() for key, future in futures.items()}
-
-
-def rate(cell: Cell) -> float:
-    """Env steps per second of one training job of the cell (`job_resources.steps_per_s`)."""
-    rates = OmegaConf.load(CONF / "config.yaml").job_resources.steps_per_s
-    keys = (f"{cell.env}_{cell.algo}", cell.env, cell.algo, "default")
-    return float(next(rates[k] for k in keys if k in rates))
-
-
-def cpus(cell: Cell) -> int:
-    """Cores one job of the cell takes (`job_resources.cpus`)."""
-    table = OmegaConf.load(CONF / "config.yaml").job_resources.cpus
-    return int(next(table[k] for k in (cell.env, "default") if k in table))
 
 
 def simulate_sweep(cell: Cell, plan: Plan, seed: int, workers: int) -> tuple[float, float]:
@@ -165,7 +158,8 @@ def simulate_sweep(cell: Cell, plan: Plan, seed: int, workers: int) -> tuple[flo
         if plan.algorithm == "dehb"
         else RandomSearch(space, schedule, seed, max_trials=plan.n_trials)
     )
-    backend = ClockBackend(rate(cell), f"{plan.fidelity_key}=", random.Random(f"{cell}|{seed}"))
+    noise = random.Random(f"{cell}|{seed}")
+    backend = ClockBackend(plan.steps_per_s, f"{plan.fidelity_key}=", noise)
     with tempfile.TemporaryDirectory(dir="/dev/shm" if Path("/dev/shm").is_dir() else None) as tmp:
         loop = SweepLoop(optimizer, backend, conf, Path(tmp), lambda o: None, capacity=workers)
         loop.run()
@@ -216,13 +210,14 @@ def simulate(
     for cell in selected:
         trainer = OmegaConf.load(CONF / "env" / f"{cell.env}.yaml").trainer
         pool = "gpu" if trainer == "brax" and "gpu" in capacity else "cpu"
-        full = _full_budget(cell, plans)
+        pair = _pair_plan(cell, plans)  # a baseline cell has no sweep: its pair's composition
+        full = pair.budgets[-1]
         rng = random.Random(f"{cell}|evaluations")
         runs = [None] if cell.experiment == "base/base" else list(preset.optimisation_seeds)
         sweep_hours, job_hours, eval_hours = [], 0.0, 0.0
         for seed in runs:
             evals = [
-                full / rate(cell) / 3600 * rng.lognormvariate(0.0, NOISE_SIGMA)
+                full / pair.steps_per_s / 3600 * rng.lognormvariate(0.0, NOISE_SIGMA)
                 for _ in range(n_eval)
             ]
             job_hours += sum(evals)
@@ -247,7 +242,7 @@ def simulate(
             )
             totals.longest = max(totals.longest, hours + max(evals))
         unit = "GPU" if pool == "gpu" else "core"
-        cost = job_hours * (1 if pool == "gpu" else cpus(cell))
+        cost = job_hours * (1 if pool == "gpu" else pair.cpus)
         sweep = f"sweep {statistics.median(sweep_hours):7.1f} h" if sweep_hours else " " * 15
         rows.append(
             f"  {cell.label:40s} {sweep}  evaluations {eval_hours:6.1f} h  "
@@ -262,12 +257,12 @@ def simulate(
     return "\n".join(rows), {"makespan": makespan, "bound": bound, "sequential": totals.sequential}
 
 
-def _full_budget(cell: Cell, plans: dict[tuple[str, str, str], Plan]) -> int:
-    """The full budget of the cell's trainings: its pair's sweeps' top rung."""
+def _pair_plan(cell: Cell, plans: dict[tuple[str, str, str], Plan]) -> Plan:
+    """A plan of the cell's (env, algo): the full budget, job rate and cores of its trainings."""
     plan = next((p for (e, a, _), p in plans.items() if (e, a) == (cell.env, cell.algo)), None)
     if plan is None:
         raise CampaignError(f"{cell.label}: simulate it with an optimised experiment of its pair")
-    return plan.budgets[-1]
+    return plan
 
 
 def _run(

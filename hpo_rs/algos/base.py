@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -44,6 +45,17 @@ class Trainer(Protocol):
         ...
 
 
+def whole_units(budget: int, unit: int) -> int:
+    """How many indivisible training units fit `budget` env steps (at least one).
+
+    Every trainer trains whole units (an SBX PPO rollout, a SAC collection step of every env,
+    a Brax PPO update) and the libraries round the last one up, past the budget. Training
+    the units that fit instead gives every configuration of a rung the same budget, less
+    by under one unit and never more (what the sweeper counts).
+    """
+    return max(1, budget // unit)
+
+
 def select_checkpoint(points: tuple[EvalPoint, ...], objective: Objective, rule: str) -> int:
     """Index of the selected evaluation: the first best by `objective`, or the last.
 
@@ -61,3 +73,19 @@ def select_checkpoint(points: tuple[EvalPoint, ...], objective: Objective, rule:
         if objective.is_better(point.value, points[best].value):
             best = i
     return best
+
+
+def select_and_reevaluate(
+    points: tuple[EvalPoint, ...],
+    objective: Objective,
+    spec: RunSpec,
+    reevaluate: Callable[[int], EvalPoint],
+) -> tuple[int, EvalPoint]:
+    """The one evaluation protocol of every trainer, after its periodic evaluations.
+
+    Select a checkpoint by `spec.evaluation.select`, then re-evaluate it on the fresh final
+    reset seeds (`reevaluate(index)`, the trainer's own rollout). The record reports o_goal
+    from the re-evaluation; `spec.evaluation.fitness` says which of the two the sweeper is told.
+    """
+    index = select_checkpoint(points, objective, spec.evaluation.select)
+    return index, reevaluate(index)

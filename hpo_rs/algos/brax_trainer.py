@@ -29,7 +29,7 @@ from brax.training.agents.sac import checkpoint as sac_checkpoint
 from brax.training.agents.sac import networks as sac_networks
 from brax.training.agents.sac import train as sac
 
-from hpo_rs.algos.base import EvalPoint, TrainResult, select_checkpoint
+from hpo_rs.algos.base import EvalPoint, TrainResult, select_and_reevaluate, whole_units
 from hpo_rs.envs.brax_envs import make_brax_env
 from hpo_rs.evaluation import EpisodeBatch
 from hpo_rs.objectives import Objective
@@ -130,7 +130,7 @@ def brax_schedule(budget: int, algo: str, kwargs: dict[str, Any], wanted: int) -
     else:
         envs = int(kwargs["num_envs"])
         prefill, unit = -(-int(kwargs["min_replay_size"]) // envs) * envs, envs
-    units = max(1, (budget - prefill) // unit)
+    units = whole_units(budget - prefill, unit)
     evals = max(d for d in range(1, min(wanted, units) + 1) if units % d == 0)
     return prefill + units * unit, evals
 
@@ -242,15 +242,18 @@ class BraxTrainer:
         train = _train_ppo if spec.algo.name == "ppo" else _train_sac
         make_policy = train(common, evaluations)
         points = tuple(evaluations.points)
-        index = select_checkpoint(points, objective, spec.evaluation.select)
-        ev = spec.evaluation
-        final = evaluations.evaluate(
-            make_policy,
-            evaluations.params[index],
-            points[index].env_steps,
-            ev.final_n_episodes,
-            ev.final_seeds[0],
-        )
+
+        def reevaluate(index: int) -> EvalPoint:
+            ev = spec.evaluation
+            return evaluations.evaluate(
+                make_policy,
+                evaluations.params[index],
+                points[index].env_steps,
+                ev.final_n_episodes,
+                ev.final_seeds[0],
+            )
+
+        index, final = select_and_reevaluate(points, objective, spec, reevaluate)
         return TrainResult(
             evaluations=points,
             selected_index=index,

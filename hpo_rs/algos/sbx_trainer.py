@@ -17,11 +17,11 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-from hpo_rs.algos.base import EvalPoint, TrainResult, select_checkpoint
+from hpo_rs.algos.base import EvalPoint, TrainResult, select_and_reevaluate, whole_units
 from hpo_rs.envs import make_env
 from hpo_rs.evaluation import evaluate_episodes
 from hpo_rs.objectives import Objective
-from hpo_rs.spec import AlgoSpec, RunSpec
+from hpo_rs.spec import AlgoSpec, PpoHyperparameters, RunSpec
 
 log = logging.getLogger(__name__)
 
@@ -56,6 +56,28 @@ def to_sbx_kwargs(algo: AlgoSpec) -> dict[str, Any]:
     kwargs["gamma"] = algo.gamma
     kwargs["policy_kwargs"] = {"net_arch": list(algo.hyperparameters.net_arch)}
     return kwargs
+
+
+def sbx_unit(algo: AlgoSpec) -> int:
+    """Env steps SB3's `learn` loop adds per iteration.
+
+    A PPO rollout (`n_steps` of every env), or a SAC collection of `train_freq` steps of
+    every env.
+    """
+    hp = algo.hyperparameters
+    per_env = hp.n_steps if isinstance(hp, PpoHyperparameters) else hp.train_freq
+    return per_env * hp.n_envs
+
+
+def sbx_total_timesteps(budget: int, algo: AlgoSpec) -> int:
+    """`total_timesteps` for which SB3 trains within one unit of `budget`, never past it.
+
+    SB3 loops `while num_timesteps < total_timesteps`, a whole unit at a time, so it trains
+    `ceil(total / unit) * unit` steps; asking for the whole units that fit trains exactly
+    that many.
+    """
+    unit = sbx_unit(algo)
+    return whole_units(budget, unit) * unit
 
 
 class _PeriodicEvaluation(BaseCallback):
@@ -142,11 +164,16 @@ class SbxTrainer:
 
         callback = _PeriodicEvaluation(spec.evaluation.every_steps, evaluate)
         try:
-            model.learn(total_timesteps=spec.budget_steps, callback=callback)
+            total = sbx_total_timesteps(spec.budget_steps, spec.algo)
+            model.learn(total_timesteps=total, callback=callback)
             points = tuple(callback.points)
-            index = select_checkpoint(points, objective, spec.evaluation.select)
-            jax_policy.actor_state = jax_policy.actor_state.replace(params=callback.params[index])
-            final = evaluate(points[index].env_steps, spec.evaluation.final_seeds)
+
+            def reevaluate(index: int) -> EvalPoint:
+                state = jax_policy.actor_state.replace(params=callback.params[index])
+                jax_policy.actor_state = state
+                return evaluate(points[index].env_steps, spec.evaluation.final_seeds)
+
+            index, final = select_and_reevaluate(points, objective, spec, reevaluate)
         finally:
             train_env.close()
             for env in eval_envs:

@@ -17,6 +17,7 @@ from omegaconf import OmegaConf
 from analysis.io import read_campaign, read_evaluations, read_incumbent_table
 from launchers.campaign import (
     CampaignError,
+    Cell,
     cells,
     load_preset,
 )
@@ -346,3 +347,15 @@ def test_the_simulation_runs_the_real_scheduler_between_its_bounds():
     assert "lunarlander/ppo/single/dehb/dehb" in report and "core-hours" in report
     with pytest.raises(CampaignError, match="cpu=<jobs>,gpu=<jobs>"):
         parse_pools("tpu=4")
+
+
+def test_the_simulation_times_jobs_as_the_sweep_composes_them(tmp_path):
+    """The protocol changes a cell's steps and job rate: both come from the sweep's dry run."""
+    from launchers.simulation import cell_plan
+
+    cell = Cell("ant", "ppo", "single", "dehb/dehb")
+    printed = cell_plan(cell, load_preset("paper_printed"), tmp_path / "printed")
+    run = cell_plan(cell, load_preset("paper"), tmp_path / "run")
+    assert (printed.budgets[-1], printed.steps_per_s) == (5_242_880, 8000)
+    assert (run.budgets[-1], run.steps_per_s) == (50_000_000, 77000)
+    assert printed.cpus == run.cpus == 8

@@ -81,13 +81,14 @@ def test_ppo_training_writes_a_valid_run_record(tmp_path):
         "env=lunarlander",
         "algo=ppo",
         "budget=smoke",
-        "budget_steps=2048",
+        "budget_steps=2100",
         "algo.n_steps=256",
         "algo.eval_every_steps=12000",
         "seed=3",
     )
     assert out.returncode == 0, out.stderr[-3000:]
     record = _check_record(tmp_path / "run" / "run_record.json", algo="ppo", n_evals_min=2)
+    # the whole rollouts of 256 steps that fit 2100 (SB3 alone would round up to 2304)
     assert record["env_steps"] == 2048
     assert "o_goal" in out.stdout + out.stderr  # the human summary
 
@@ -103,12 +104,22 @@ def test_sac_training_writes_a_valid_run_record(tmp_path):
         "algo.eval_every_steps=10000",
         "objective=multi",
         "budget.eval_episodes=3",
+        "evaluation.fitness=best_periodic",
     )
     assert out.returncode == 0, out.stderr[-3000:]
     record = json.loads((tmp_path / "run" / "run_record.json").read_text())
     assert record["objective"] == "multi"
     # multi objective for a minimised o_goal: E + sigma over the fresh evaluation episodes
-    assert math.isclose(record["objective_value"], record["o_goal_mean"] + record["o_goal_std"])
+    final = record["final_evaluation"]
+    assert math.isclose(final["objective_value"], record["o_goal_mean"] + record["o_goal_std"])
+    # best_periodic: the sweeper is told the selected checkpoint's periodic value (3 episodes)
+    selected = record["selected_checkpoint"]
+    assert selected["fitness"] == "best_periodic" and selected["n_episodes"] == 3
+    assert math.isclose(
+        selected["objective_value"], selected["o_goal_mean"] + selected["o_goal_std"]
+    )
+    assert record["objective_value"] == selected["objective_value"]
+    assert final["n_episodes"] == record["n_episodes"] == 16  # o_goal: the fresh episodes
     assert len(record["evaluations"]) == 4  # every 120 steps and the end at 400
     assert [p["env_steps"] for p in record["evaluations"]] == [120, 240, 360, 400]
 
