@@ -176,12 +176,14 @@ CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 @hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="config")
-def main(cfg: DictConfig) -> float | list[float]:
-    """Hydra entry point; returns the objective value (the sweeper's raw value).
+def main(cfg: DictConfig) -> dict[str, Any]:
+    """Hydra entry point; returns `{"values": <objective value>, "env_steps": <trained>}`.
 
-    With `seed=[a,b,...]` (the sweeper's one-job-for-all-seeds mode) the seeds train one after
-    the other in this process, sharing its compiled programs; each writes its record under
-    `seed_<n>/` and the job returns their values in seed order.
+    The value is the sweeper's raw value; the env steps trained (at most the budget, less by
+    under one unit) are what the sweeper counts as the job's cost. With `seed=[a,b,...]` (the
+    sweeper's one-job-for-all-seeds mode) the seeds train one after the other in this
+    process, sharing its compiled programs; each writes its record under `seed_<n>/`, and the
+    job returns their values in seed order and their steps summed.
     """
     config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     hydra_cfg = HydraConfig.get()
@@ -191,13 +193,14 @@ def main(cfg: DictConfig) -> float | list[float]:
     if not isinstance(seeds, list):
         record = run(config, output_dir, overrides)
         log.info(summary(record, output_dir / RECORD_NAME))
-        return float(record["objective_value"])
+        return {"values": float(record["objective_value"]), "env_steps": int(record["env_steps"])}
     for seed in seeds[1:]:  # validate every seed's spec before training any (the first: in run)
         prepare({**config, "seed": seed})
-    values = []
+    values, steps = [], 0
     for seed in seeds:
         seed_dir = output_dir / f"seed_{seed}"
         record = run({**config, "seed": seed}, seed_dir, overrides)
         log.info(summary(record, seed_dir / RECORD_NAME))
         values.append(float(record["objective_value"]))
-    return values
+        steps += int(record["env_steps"])
+    return {"values": values, "env_steps": steps}

@@ -251,6 +251,48 @@ def test_a_bad_task_return_becomes_a_retryable_failure(value, n_values, message)
     assert not outcome.ok and message in outcome.error and outcome.retryable
 
 
+@pytest.mark.parametrize(
+    "value",
+    [
+        {"env_steps": 5},
+        {"values": 1.0, "env_steps": -1},
+        {"values": 1.0, "env_steps": 2.5},
+        {"values": 1.0, "cost": 3},
+    ],
+)
+def test_a_bad_mapping_return_names_what_a_mapping_needs(value):
+    outcome = outcome_from_return(_job_return(value), 1)
+    assert not outcome.ok and "a mapping needs `values`" in outcome.error
+
+
+def test_a_task_may_report_the_env_steps_it_trained():
+    both = outcome_from_return(_job_return({"values": [1.0, 2.0], "env_steps": 17}), 2)
+    assert both == Outcome(True, (1.0, 2.0), env_steps=17)
+    assert outcome_from_return(_job_return({"values": 4}), 1) == Outcome(True, (4.0,))
+
+
+def test_trained_steps_are_the_cost_and_the_limit_counts_them(tmp_path):
+    """A trainer that trains less than the budget (whole units) leaves the rest to others."""
+
+    def short(p, job):  # 10 % under each budget
+        return Outcome(True, values=(_value(p),), env_steps=int(p["budget"] * 0.9))
+
+    nominal, _ = _loop(tmp_path / "nominal", brackets=None, max_env_steps=1000, n_workers=1)
+    nominal.run()
+    loop, _ = _loop(tmp_path / "short", short, brackets=None, max_env_steps=1000, n_workers=1)
+    loop.run()
+    trials = _trials(tmp_path / "short")
+    assert all(t["cost"] == 2 * int(t["budget"] * 0.9) for t in trials)
+    spent = sum(t["cost"] for t in trials)
+    assert spent <= 1000 and len(trials) > len(_trials(tmp_path / "nominal"))
+    # the journal holds the steps: a resume rebuilds the same accounting
+    resumed, backend = _loop(tmp_path / "short", short, brackets=None, max_env_steps=1000)
+    resumed.replay()
+    assert resumed.state.reserved_steps == loop.state.reserved_steps == spent
+    resumed.run()
+    assert backend.submitted == []
+
+
 def test_task_returns_and_exceptions_become_outcomes():
     assert outcome_from_return(_job_return([1.5, 2]), 2) == Outcome(True, (1.5, 2.0))
     assert outcome_from_return(_job_return(3), 1).values == (3.0,)

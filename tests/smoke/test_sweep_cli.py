@@ -50,6 +50,8 @@ def test_a_tiny_dehb_sweep_on_ant(tmp_path):
     assert {"algo.learning_rate", "env.reward.weights.forward"} <= searched
     records = list(sweep_dir.rglob("run_record.json"))
     assert len(records) == 4
+    trained = [json.loads(path.read_text())["env_steps"] for path in records]
+    assert sum(t["cost"] for t in trials) == sum(trained)  # the sweeper counts what trained
     for path in records:
         record = json.loads(path.read_text())
         assert record["environment"] == "ant"

@@ -14,7 +14,7 @@ import math
 import os
 import signal
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -40,10 +40,17 @@ class Outcome:
     # False when the task said the configuration can never run (an exception whose
     # `retryable` attribute is False): recorded as infeasible, never retried.
     retryable: bool = True
+    # env steps the job trained (all its seeds), when the task reports them; else the budget
+    env_steps: int | None = None
 
 
 def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
-    """An Outcome from a Hydra `JobReturn`: failed on exception, wrong length, NaN or inf."""
+    """An Outcome from a Hydra `JobReturn`: failed on exception, wrong length, NaN or inf.
+
+    A task returns its value (a number, or one per seed), or a mapping `{"values": <that>,
+    "env_steps": <int>}` that also says how many env steps the job trained: its trial's cost
+    and the env-step limit then count those instead of the nominal budget.
+    """
     from hydra.core.utils import JobStatus
 
     job_dir = None
@@ -58,6 +65,19 @@ def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
             retryable=getattr(error, "retryable", True) is not False,
         )
     raw = job_return.return_value
+    env_steps = None
+    if isinstance(raw, Mapping):
+        env_steps = raw.get("env_steps")
+        if set(raw) - {"values", "env_steps"} or "values" not in raw or not (
+            env_steps is None or (isinstance(env_steps, int) and env_steps >= 0)
+        ):
+            return Outcome(
+                False,
+                error=f"the task returned {raw!r}; a mapping needs `values` and may have "
+                "`env_steps` (an int >= 0), nothing else",
+                job_dir=job_dir,
+            )
+        raw = raw["values"]
     values = list(raw) if isinstance(raw, list | tuple) else [raw]
     if len(values) != n_values:
         return Outcome(
@@ -71,7 +91,7 @@ def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
         return Outcome(
             False, error=f"the task returned a non-finite value: {raw!r}", job_dir=job_dir
         )
-    return Outcome(True, values=floats, job_dir=job_dir)
+    return Outcome(True, values=floats, job_dir=job_dir, env_steps=env_steps)
 
 
 class Backend(Protocol):

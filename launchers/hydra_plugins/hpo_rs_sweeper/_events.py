@@ -127,6 +127,7 @@ class Result(_Event):
             data["error"],
             data["job_dir"],
             data.get("retryable", True),
+            data.get("env_steps"),  # absent in older journals: the nominal budget
         )
         return {**super()._decode(data), "outcome": outcome}
 

@@ -184,6 +184,8 @@ class SweepState:
         run.outcome, run.finished, run.errors = event.outcome, event.time, list(event.errors)
         self.job_to_run.pop(run.job_id or "", None)
         budget = self.pending[event.trial_id].trial.budget
+        if event.outcome.env_steps is not None:  # what it trained, not what was reserved
+            self.reserved_steps += event.outcome.env_steps - budget * run.n_seeds
         if event.outcome.ok and run.started is not None and budget > 0:
             per_step = (event.time - run.started) / budget
             self.seconds_per_step = max(self.seconds_per_step, per_step)
@@ -219,7 +221,7 @@ class SweepState:
                 value=event.value,
                 fitness=event.fitness,
                 direction=self.direction,
-                cost=trial.budget * sum(r.n_seeds for r in state.runs),
+                cost=sum(_cost(trial.budget, r) for r in state.runs),
                 status=event.status,
                 errors=list(event.errors),
                 retries=sum(r.attempt for r in state.runs),
@@ -256,3 +258,9 @@ class SweepState:
             return None
         path, root = Path(job_dir).resolve(), self.sweep_dir.resolve()
         return str(path.relative_to(root)) if path.is_relative_to(root) else job_dir
+
+
+def _cost(budget: int, run: SeedRun) -> int:
+    """Env steps a run cost: what the task reported it trained, else its nominal budget."""
+    steps = run.outcome.env_steps if run.outcome is not None else None
+    return budget * run.n_seeds if steps is None else steps
