@@ -68,8 +68,10 @@ def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
     env_steps = None
     if isinstance(raw, Mapping):
         env_steps = raw.get("env_steps")
-        if set(raw) - {"values", "env_steps"} or "values" not in raw or not (
-            env_steps is None or (isinstance(env_steps, int) and env_steps >= 0)
+        if (
+            set(raw) - {"values", "env_steps"}
+            or "values" not in raw
+            or not (env_steps is None or (isinstance(env_steps, int) and env_steps >= 0))
         ):
             return Outcome(
                 False,
