@@ -21,12 +21,19 @@ from pathlib import Path
 import pandas as pd
 
 from analysis import published, report
-from analysis.figures import boxplot_figures, incumbent_figures, landscape_figures, sweep_figures
+from analysis.figures import (
+    boxplot_figures,
+    incumbent_figures,
+    landscape_figures,
+    landscape_incumbents,
+    sweep_figures,
+)
 from analysis.intervals import iqm_table, render_iqm
 from analysis.io import (
     CAMPAIGN_ENTRY,
     PUBLISHED_INCUMBENTS,
     PUBLISHED_LANDSCAPES,
+    landscape_copies,
     published_root,
     read_campaign,
     read_campaign_incumbents,
@@ -157,13 +164,14 @@ def write_figures(evaluations: Path, out: Path) -> list[Path]:
             incumbents = read_incumbent_table(ours) if ours.is_file() else None
     quirks = []
     if incumbents is not None and len(incumbents):
-        paths += incumbent_figures(incumbents, out)
+        paths += incumbent_figures(incumbents, out, df)
         quirks += report.incumbent_quirks(incumbents)
     landscape_dir = (root / PUBLISHED_LANDSCAPES) if root else (folder / "landscapes")
     if landscape_dir.is_dir():
         tables = [p for p in sorted(landscape_dir.glob("*.csv")) if ".missing" not in p.suffixes]
         grids = {p.stem: read_landscape(p) for p in tables}
-        paths += landscape_figures(grids, out)
+        copies = landscape_copies(tables)
+        paths += landscape_figures(grids, out, copies=copies, incumbents=landscape_incumbents(df))
         quirks += report.landscape_quirks(tables)
     _write(out / report.QUIRKS, json.dumps(quirks, indent=2))
     return paths

@@ -2,119 +2,373 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import numpy as np
 import pandas as pd
+from matplotlib.artist import Artist
+from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.ticker import FuncFormatter
 
 from analysis.aggregate import run_label, with_baselines_per_objective
-from analysis.plots import cell_boxplot, incumbent_curves, landscape_heatmap
-from analysis.schema import EXPERIMENT_ORDER, OBJECTIVES
+from analysis.io import LANDSCAPE_HYPERPARAMETERS, LANDSCAPE_WEIGHTS, landscape_cell
+from analysis.plots import BASELINE_COLOR, grouped_boxplot, incumbent_curves, landscape_panel
+from analysis.schema import EXPERIMENT_ORDER, OBJECTIVES, display
+from analysis.tables import display_configuration
 
-LOG_SCALE_HYPERPARAMETERS = ("gamma", "learning_rate", "learning-rate")
+ENVIRONMENTS = ("lunar", "lunarlander", "ant", "humanoid", "wipe")  # the paper's row order
+HUE_COLORS = ("#7b2352", "#e3694a")  # single, multi objective (the paper's palette)
+DPI = 200
 
 
 def _save(fig: Figure, out: Path, name: str) -> list[Path]:
+    """A figure as vector PDF and 200-dpi PNG."""
     paths = []
     for suffix in ("png", "pdf"):
         path = out / f"{name}.{suffix}"
-        fig.savefig(path, dpi=120, bbox_inches="tight")
+        fig.savefig(path, dpi=DPI, bbox_inches="tight")
         paths.append(path)
     plt.close(fig)
     return paths
 
 
-def _columns(df: pd.DataFrame, algo: str) -> list[tuple[str, str]]:
-    envs = sorted(df.loc[df["algorithm"] == algo, "environment"].unique())
-    return [
-        (env, obj)
-        for env in envs
-        for obj in OBJECTIVES
-        if ((df["algorithm"] == algo) & (df["environment"] == env) & (df["objective"] == obj)).any()
-    ]
+def _environments(df: pd.DataFrame) -> list[str]:
+    present = set(df["environment"])
+    return [e for e in ENVIRONMENTS if e in present] + sorted(present - set(ENVIRONMENTS))
+
+
+def _experiment_label(hpo: str, rpo: str, sep: str = "\n") -> str:
+    """The paper's experiment label: `hpo=dehb, rpo=dehb (ours)`."""
+    label = f"hpo={hpo}{sep}rpo={rpo}"
+    return label + (
+        f"{sep if sep == chr(10) else ' '}(ours)" if (hpo, rpo) == ("dehb", "dehb") else ""
+    )
+
+
+def _direction_word(direction: str) -> str:
+    return "minimise" if direction == "minimize" else "maximise"
 
 
 def boxplot_figures(df: pd.DataFrame, out: Path) -> list[Path]:
-    """Per algorithm: run medians and pooled trainings per cell, one panel per (env, objective)."""
-    rows = with_baselines_per_objective(df).assign(run=lambda d: run_label(d))
+    """Per algorithm, the paper's Figures 2/3 and 9/10.
+
+    `<algo>_boxplots_aggregated`: every evaluation training; `<algo>_boxplots_separated`: one
+    point per optimisation run (its median). Rows: environments (the direction in the
+    title); columns: the task objective and its coefficient of variation over episodes
+    (100 * std / |mean| per training); single and multi objective as two hues; the
+    baseline's median as a red line (it never competes, so it is not a box).
+    """
+    rows = with_baselines_per_objective(df).assign(
+        run=lambda d: run_label(d),
+        cv=lambda d: 100.0 * d["o_goal_std"] / d["o_goal_mean"].abs().replace(0.0, np.nan),
+    )
     paths: list[Path] = []
     for algo in sorted(rows["algorithm"].unique()):
-        columns = _columns(rows, algo)
-        for kind in ("runs", "pooled"):
+        mine = rows[rows["algorithm"] == algo]
+        envs = _environments(mine)
+        for kind in ("aggregated", "separated"):
             fig, axes = plt.subplots(
-                1, len(columns), figsize=(3.2 * len(columns), 3.6), squeeze=False
+                len(envs), 2, figsize=(10, 3.6 * len(envs)), squeeze=False, constrained_layout=True
             )
-            for ax, (env, objective) in zip(axes[0], columns, strict=True):
-                column = rows[
-                    (rows["algorithm"] == algo)
-                    & (rows["environment"] == env)
-                    & (rows["objective"] == objective)
-                ]
-                values, baseline = {}, None
-                for hpo, rpo in EXPERIMENT_ORDER:
-                    cell = column[(column["hpo"] == hpo) & (column["rpo"] == rpo)]
-                    if cell.empty:
-                        continue
-                    if (hpo, rpo) == ("base", "base"):
-                        baseline = float(cell["o_goal_mean"].median())
-                        continue
-                    values[f"{hpo}/{rpo}"] = (
-                        cell.groupby("run")["o_goal_mean"].median()
-                        if kind == "runs"
-                        else cell["o_goal_mean"]
-                    ).to_numpy()
-                cell_boxplot(values, baseline=baseline, title=f"{env} {objective}", ax=ax)
-            fig.suptitle(
-                f"{algo.upper()}: "
-                + (
-                    "median of each optimisation run"
-                    if kind == "runs"
-                    else "all evaluation trainings"
+            for (left, right), env in zip(axes, envs, strict=True):
+                column = mine[mine["environment"] == env]
+                base = column[(column["hpo"] == "base") & (column["rpo"] == "base")]
+                for ax, metric, label in (
+                    (left, "o_goal_mean", "task objective"),
+                    (right, "cv", "CV [%]"),
+                ):
+                    values: dict[str, dict[str, np.ndarray]] = {}
+                    for hpo, rpo in EXPERIMENT_ORDER[1:]:
+                        cell = column[(column["hpo"] == hpo) & (column["rpo"] == rpo)]
+                        for objective, part in cell.groupby("objective"):
+                            points = (
+                                part.groupby("run")[metric].median()
+                                if kind == "separated"
+                                else part[metric]
+                            )
+                            values.setdefault(_experiment_label(hpo, rpo), {})[str(objective)] = (
+                                points.to_numpy()
+                            )
+                    baseline = float(base[metric].median()) if len(base) else None
+                    grouped_boxplot(
+                        values, hues=OBJECTIVES, colors=HUE_COLORS, baseline=baseline, ax=ax
+                    )
+                    ax.set_ylabel(label)
+                direction = str(column["direction"].iloc[0])
+                left.set_title(
+                    f"{display(env)} ({_direction_word(direction)}):", loc="left", fontweight="bold"
                 )
-            )
+            for ax in axes[-1]:
+                ax.set_xlabel("experiment")
+            handles: list[Artist] = [
+                Patch(facecolor=c, edgecolor="black", label=display(o).capitalize())
+                for o, c in zip(OBJECTIVES, HUE_COLORS, strict=True)
+            ]
+            handles.append(Line2D([], [], color=BASELINE_COLOR, label="Baseline"))
+            fig.legend(handles=handles, loc="outside upper right")
             paths += _save(fig, out, f"{algo}_boxplots_{kind}")
     return paths
 
 
-def incumbent_figures(incumbents: pd.DataFrame, out: Path) -> list[Path]:
-    """Per algorithm: median incumbent curves with min/max bands, one panel per (env, objective)."""
+def _objective_value(rows: pd.DataFrame, objective: str, weights: tuple[float, float]) -> pd.Series:
+    """Each training's objective value: o_goal's mean, or the multi objective's scalarisation."""
+    if objective == "single":
+        return rows["o_goal_mean"]
+    sign = rows["direction"].map({"minimize": 1.0, "maximize": -1.0})
+    return weights[0] * rows["o_goal_mean"] + sign * weights[1] * rows["o_goal_std"]
+
+
+def _multi_weights(rows: pd.DataFrame) -> tuple[float, float] | None:
+    """The (mean, std) weights the optimisations of a multi-objective cell ran with.
+
+    Ours: `objective.mean_weight / std_weight` of the config; the published rows:
+    `return_weight / stability_weight` (0.5 / 0.5). None where no row says.
+    """
+    for text in rows.get("config_json", pd.Series(dtype=object)).dropna():
+        config = json.loads(text) if text else {}
+        objective = config.get("objective", {})
+        if "mean_weight" in objective:
+            return float(objective["mean_weight"]), float(objective.get("std_weight", 0.0))
+        if config.get("stability_weight") not in (None, 0):
+            return abs(float(config["return_weight"])), abs(float(config["stability_weight"]))
+    return None
+
+
+def incumbent_figures(
+    incumbents: pd.DataFrame, out: Path, evaluations: pd.DataFrame | None = None
+) -> list[Path]:
+    """Per algorithm, the paper's incumbent figure: objectives (rows) x environments (columns).
+
+    Median incumbent per optimisation step over runs with a min/max band, per experiment;
+    the baseline's median objective value dashed (from `evaluations`, where given); one
+    legend for the figure.
+    """
     paths: list[Path] = []
     for algo in sorted(incumbents["algorithm"].unique()):
-        columns = _columns(incumbents, algo)
-        fig, axes = plt.subplots(1, len(columns), figsize=(3.6 * len(columns), 3.4), squeeze=False)
-        for ax, (env, objective) in zip(axes[0], columns, strict=True):
-            column = incumbents[
-                (incumbents["algorithm"] == algo)
-                & (incumbents["environment"] == env)
-                & (incumbents["objective"] == objective)
-            ]
-            curves = {
-                f"{h}/{r}": [
-                    g.sort_values("step")["incumbent_value"].to_numpy()
-                    for _, g in cell.groupby("optimisation_seed")
-                ]
-                for (h, r), cell in column.groupby(["hpo", "rpo"], sort=True)
-            }
-            incumbent_curves(curves, title=f"{env} {objective}", ax=ax)
+        mine = incumbents[incumbents["algorithm"] == algo]
+        envs = _environments(mine)
+        objectives = [o for o in OBJECTIVES if (mine["objective"] == o).any()]
+        fig, axes = plt.subplots(
+            len(objectives),
+            len(envs),
+            figsize=(4 * len(envs), 3 * len(objectives)),
+            squeeze=False,
+            constrained_layout=True,
+        )
+        for r, objective in enumerate(objectives):
+            for c, env in enumerate(envs):
+                ax = axes[r][c]
+                column = mine[(mine["environment"] == env) & (mine["objective"] == objective)]
+                curves = {
+                    _experiment_label(h, rr, ", "): [
+                        g.sort_values("step")["incumbent_value"].to_numpy()
+                        for _, g in cell.groupby("optimisation_seed")
+                    ]
+                    for (h, rr), cell in sorted(
+                        column.groupby(["hpo", "rpo"]), key=lambda kv: EXPERIMENT_ORDER.index(kv[0])
+                    )
+                }
+                baseline = _baseline_value(evaluations, algo, env, objective)
+                if curves:
+                    incumbent_curves(curves, baseline=baseline, legend=False, ax=ax)
+                if r == 0:
+                    direction = _direction(evaluations, mine, env)
+                    title = f"{algo.upper()} {display(env)}"
+                    ax.set_title(
+                        title + (f" ({_direction_word(direction)}):" if direction else ":"),
+                        fontweight="bold",
+                    )
+                if c == 0:
+                    ax.set_ylabel(f"incumbent performance\n{display(objective)}")
+                if r < len(objectives) - 1:
+                    ax.set_xlabel("")
+        fig.legend(handles=_unique_handles(axes), loc="outside lower center", ncol=3)
         paths += _save(fig, out, f"{algo}_incumbent_performance")
     return paths
 
 
-def landscape_figures(landscapes: dict[str, pd.DataFrame], out: Path) -> list[Path]:
-    """One heatmap per landscape grid (LunarLander PPO: landing time, minimised)."""
+def _direction(evaluations: pd.DataFrame | None, incumbents: pd.DataFrame, env: str) -> str | None:
+    for table in (evaluations, incumbents):
+        if table is not None and "direction" in table and (table["environment"] == env).any():
+            return str(table.loc[table["environment"] == env, "direction"].iloc[0])
+    return None
+
+
+def _baseline_value(
+    evaluations: pd.DataFrame | None, algo: str, env: str, objective: str
+) -> float | None:
+    """The baseline's median objective value in a cell (None without evaluations)."""
+    if evaluations is None:
+        return None
+    pair = evaluations[(evaluations["algorithm"] == algo) & (evaluations["environment"] == env)]
+    base = pair[(pair["hpo"] == "base") & (pair["rpo"] == "base")]
+    if base.empty:
+        return None
+    weights = (1.0, 0.0)
+    if objective == "multi":
+        found = _multi_weights(pair[(pair["objective"] == "multi") & (pair["hpo"] != "base")])
+        if found is None:
+            return None
+        weights = found
+    return float(_objective_value(base, objective, weights).median())
+
+
+# the landscapes' axes: the protocol's names and the LunarLander PPO baseline (protocol.md 3)
+LANDSCAPE_DEFAULTS = {"gamma": 0.001, "gae_lambda": 0.98, "learning_rate": 3e-4}  # 1-gamma
+HP_LABELS = {
+    "gamma": "discount $\\gamma$",
+    "gae_lambda": "GAE $\\lambda$",
+    "learning_rate": "learning rate",
+}
+WEIGHT_LABELS = {"tilt": "$w_{tilt}$", "distance": "$w_{dist}$", "velocity": "$w_{vel}$"}
+DISPLAY_TO_HP = {"gamma": "gamma", "GAE lambda": "gae_lambda", "learning rate": "learning_rate"}
+
+
+def landscape_figures(
+    landscapes: dict[str, pd.DataFrame],
+    out: Path,
+    *,
+    copies: dict[str, str] | None = None,
+    incumbents: pd.DataFrame | None = None,
+) -> list[Path]:
+    """The paper's landscape figures: `landscape_rewmin` and `landscape_algmin`, 3 x 3 grids.
+
+    Rows: the tilt, distance and velocity weights; columns: the discount gamma (the grids
+    hold 1 - gamma: drawn on its log scale, labelled as gamma), GAE lambda and the learning
+    rate. Colour: the mean landing time over seeds on one log scale for all panels; blue:
+    the optimal weight per hyperparameter value (rewmin) or the optimal hyperparameter per
+    weight (algmin); yellow: the baseline's values; black dots: the joint optimisations'
+    configurations (`incumbents`: one row per run with hyperparameter and weight columns in
+    display names). A table in `copies` (name -> the table it duplicates) is no data of its
+    own: its panel says so and is not drawn. Other tables are drawn one per file.
+    """
+    copies = copies or {}
+    cells = {landscape_cell(n): n for n in landscapes}
+    cells.pop(None, None)
     paths: list[Path] = []
+    if cells:
+        real = [g for n, g in landscapes.items() if n in cells.values() and n not in copies]
+        values = pd.concat([g.groupby(["hp_value", "weight_value"])["o_goal"].mean() for g in real])
+        norm = LogNorm(vmin=max(float(values.min()), 1e-9), vmax=float(values.max()))
+        for optimal, name in (
+            ("weight", "landscape_rewmin"),
+            ("hyperparameter", "landscape_algmin"),
+        ):
+            paths += _save(
+                _landscape_grid(landscapes, cells, copies, incumbents, optimal, norm), out, name
+            )
     for name, grid in sorted(landscapes.items()):
-        fig, ax = plt.subplots(figsize=(5, 4))
-        landscape_heatmap(
-            grid, log_hp=str(grid["hyperparameter"].iloc[0]) in LOG_SCALE_HYPERPARAMETERS, ax=ax
+        if name in cells.values():
+            continue
+        fig, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
+        values = grid.groupby(["hp_value", "weight_value"])["o_goal"].mean()
+        mesh = landscape_panel(
+            grid, optimal="weight", norm=LogNorm(float(values.min()), float(values.max())), ax=ax
         )
-        ax.set_title(name)
+        fig.colorbar(mesh, ax=ax, label="mean o_goal")
+        ax.set(
+            title=name,
+            xlabel=str(grid["hyperparameter"].iloc[0]),
+            ylabel=str(grid["weight"].iloc[0]),
+        )
         paths += _save(fig, out, f"landscape_{name}")
     return paths
+
+
+def _landscape_grid(
+    landscapes: dict[str, pd.DataFrame],
+    cells: dict[tuple[str, str] | None, str],
+    copies: dict[str, str],
+    incumbents: pd.DataFrame | None,
+    optimal: str,
+    norm: Normalize,
+) -> Figure:
+    fig, axes = plt.subplots(3, 3, figsize=(10, 8.5), sharey=True, constrained_layout=True)
+    mesh = None
+    for r, weight in enumerate(LANDSCAPE_WEIGHTS):
+        for c, hp in enumerate(LANDSCAPE_HYPERPARAMETERS):
+            ax = axes[r][c]
+            name = cells.get((hp, weight))
+            if name is None or name in copies:
+                why = (
+                    "no data"
+                    if name is None
+                    else f"not released:\n{name} is a copy of\n{copies[name]}"
+                )
+                ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes, fontsize=8)
+                ax.set_facecolor("#eeeeee")
+                ax.set_xticks([])
+            else:
+                dots = _incumbent_points(incumbents, hp, weight)
+                mesh = landscape_panel(
+                    landscapes[name],
+                    optimal=optimal,
+                    norm=norm,
+                    defaults=(LANDSCAPE_DEFAULTS[hp], 1.0),
+                    incumbents=dots,
+                    ax=ax,
+                )
+                if hp != "gae_lambda":
+                    ax.set_xscale("log")
+                if hp == "gamma":  # the grid holds 1 - gamma: gamma grows to the right
+                    ax.invert_xaxis()
+                    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{1 - x:.4g}"))
+            if r == 2:
+                ax.set_xlabel(HP_LABELS[hp])
+            if c == 0:
+                ax.set_ylabel(WEIGHT_LABELS[weight])
+    if mesh is not None:
+        fig.colorbar(mesh, ax=axes, label="mean landing time (log scale)", shrink=0.6)
+    fig.legend(handles=_unique_handles(axes), loc="outside upper right", ncol=3)
+    return fig
+
+
+def _unique_handles(axes: Any) -> list[Any]:
+    """One legend entry per label over all panels (a figure's shared legend)."""
+    handles: dict[str, Any] = {}
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    return list(handles.values())
+
+
+def _incumbent_points(
+    incumbents: pd.DataFrame | None, hp: str, weight: str
+) -> list[tuple[float, float]]:
+    """(hyperparameter value in the grid's units, weight) of each joint optimisation's run."""
+    if incumbents is None or incumbents.empty:
+        return []
+    column = next((d for d, h in DISPLAY_TO_HP.items() if h == hp), hp)
+    if column not in incumbents or weight not in incumbents:
+        return []
+    x = incumbents[column].astype(float)
+    if hp == "gamma":
+        x = 1.0 - x  # display units hold the discount; the grid 1 - gamma
+    return list(zip(x.tolist(), incumbents[weight].astype(float).tolist(), strict=True))
+
+
+def landscape_incumbents(evaluations: pd.DataFrame) -> pd.DataFrame:
+    """One row per joint optimisation run of LunarLander PPO (dehb/dehb): its configuration."""
+    joint = evaluations[
+        evaluations["environment"].isin(["lunar", "lunarlander"])
+        & (evaluations["algorithm"] == "ppo")
+        & (evaluations["hpo"] == "dehb")
+        & (evaluations["rpo"] == "dehb")
+    ]
+    if joint.empty or "config_json" not in joint:
+        return pd.DataFrame()
+    runs = joint.drop_duplicates(["objective", "optimisation_seed"])
+    rows = [display_configuration(json.loads(t)) for t in runs["config_json"].dropna() if t]
+    return pd.DataFrame(rows)
 
 
 def sweep_figures(trials: pd.DataFrame, out: Path, name: str = "sweep") -> list[Path]:

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.colors import Normalize
 
 BASELINE_COLOR = "red"
 
@@ -20,28 +22,52 @@ def _axes(ax: Axes | None) -> Axes:
     return ax
 
 
-def cell_boxplot(
-    values: Mapping[str, npt.ArrayLike],
+def grouped_boxplot(
+    values: Mapping[str, Mapping[str, npt.ArrayLike]],
     *,
+    hues: Sequence[str],
+    colors: Sequence[str],
     baseline: float | None = None,
-    title: str = "",
     ax: Axes | None = None,
 ) -> Axes:
-    """Boxplots of per-cell values (run medians or pooled trainings), baseline median in red."""
+    """Boxplots per group (x) and hue side by side; the baseline as a red horizontal line.
+
+    `values[group][hue]` are the points of one box; a missing hue leaves its place empty.
+    """
     ax = _axes(ax)
-    labels = list(values)
-    ax.boxplot([np.asarray(values[k], dtype=float) for k in labels], tick_labels=labels)
+    width = 0.8 / len(hues)
+    for g, group in enumerate(values):
+        for h, hue in enumerate(hues):
+            if hue not in values[group]:
+                continue
+            box = ax.boxplot(
+                [np.asarray(values[group][hue], dtype=float)],
+                positions=[g - 0.4 + width * (h + 0.5)],
+                widths=width * 0.9,
+                patch_artist=True,
+                flierprops={"marker": "o", "markersize": 3, "markerfacecolor": "none"},
+                medianprops={"color": "black", "linewidth": 0.8},
+            )
+            box["boxes"][0].set_facecolor(colors[h])
     if baseline is not None:
-        ax.axhline(baseline, color=BASELINE_COLOR, linewidth=1.0, label="baseline median")
-    ax.set_title(title)
-    ax.tick_params(axis="x", labelrotation=45)
+        ax.axhline(baseline, color=BASELINE_COLOR, linewidth=1.0, label="baseline")
+    ax.set_xticks(range(len(values)), list(values), fontsize="small")
+    ax.set_xlim(-0.6, len(values) - 0.4)
     return ax
 
 
 def incumbent_curves(
-    curves: Mapping[str, Sequence[npt.ArrayLike]], *, title: str = "", ax: Axes | None = None
+    curves: Mapping[str, Sequence[npt.ArrayLike]],
+    *,
+    title: str = "",
+    baseline: float | None = None,
+    legend: bool = True,
+    ax: Axes | None = None,
 ) -> Axes:
-    """Median incumbent value per optimisation step over runs, with a min/max band, per cell."""
+    """Median incumbent value per optimisation step over runs, with a min/max band, per cell.
+
+    The baseline (its median value) is a dashed black line.
+    """
     ax = _axes(ax)
     for label, runs in curves.items():
         arrays = [np.asarray(r, dtype=float) for r in runs]
@@ -52,10 +78,74 @@ def incumbent_curves(
         ax.fill_between(
             steps, stacked.min(axis=0), stacked.max(axis=0), color=line.get_color(), alpha=0.2
         )
+    if baseline is not None:
+        ax.axhline(baseline, color="black", linestyle="--", linewidth=1.0, label="baseline")
     ax.set_title(title)
     ax.set_xlabel("optimisation step")
-    ax.legend(fontsize="small")
+    if legend:
+        ax.legend(fontsize="small")
     return ax
+
+
+def landscape_panel(
+    grid: pd.DataFrame,
+    *,
+    optimal: str,
+    norm: Normalize,
+    defaults: tuple[float, float] | None = None,
+    incumbents: Sequence[tuple[float, float]] = (),
+    minimize: bool = True,
+    ax: Axes | None = None,
+) -> Any:
+    """The mean o_goal over seeds on the (hyperparameter, weight) grid, on a shared colour norm.
+
+    `optimal`: "weight" draws the best weight per hyperparameter value (the paper's rewmin),
+    "hyperparameter" the best hyperparameter value per weight (algmin); `defaults` the
+    baseline's (hyperparameter, weight) as dashed yellow lines; `incumbents` the joint
+    optimisations' configurations as black dots. Returns the colour mesh (for a colorbar).
+    """
+    ax = _axes(ax)
+    means = grid.groupby(["weight_value", "hp_value"])["o_goal"].mean().unstack("hp_value")
+    hp, weights = means.columns.to_numpy(), means.index.to_numpy()
+    mesh = ax.pcolormesh(
+        hp,
+        weights,
+        means.to_numpy(),
+        shading="nearest",
+        cmap="magma_r" if minimize else "magma",
+        norm=norm,
+    )
+    best_weight = means.idxmin(axis=0) if minimize else means.idxmax(axis=0)
+    best_hp = means.idxmin(axis=1) if minimize else means.idxmax(axis=1)
+    if optimal == "weight":
+        ax.plot(
+            hp,
+            best_weight.to_numpy(),
+            color="blue",
+            marker=".",
+            markersize=3,
+            linewidth=1.0,
+            label="optimal reward weight",
+        )
+    else:
+        ax.plot(
+            best_hp.to_numpy(),
+            weights,
+            color="blue",
+            marker=".",
+            markersize=3,
+            linewidth=1.0,
+            label="optimal hyperparameter",
+        )
+    if defaults is not None:
+        ax.axvline(
+            defaults[0], color="yellow", linestyle="--", linewidth=1.0, label="baseline value"
+        )
+        ax.axhline(defaults[1], color="yellow", linestyle="--", linewidth=1.0)
+    if incumbents:
+        x, y = zip(*incumbents, strict=True)
+        ax.scatter(x, y, color="black", s=8, zorder=3, label="optimisation incumbent")
+    return mesh
 
 
 def landscape_heatmap(

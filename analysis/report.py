@@ -9,7 +9,6 @@ for it; the HTML embeds each figure as a data URI and each table as HTML, so one
 from __future__ import annotations
 
 import base64
-import hashlib
 import html
 import json
 import os
@@ -20,6 +19,7 @@ from typing import Any
 
 import pandas as pd
 
+from analysis.io import landscape_copies
 from analysis.schema import CELL_KEYS
 
 PROVENANCE = "provenance.json"
@@ -79,16 +79,11 @@ def table_quirks(df: pd.DataFrame) -> list[str]:
 
 
 def landscape_quirks(paths: list[Path]) -> list[str]:
-    """Landscape tables that are byte copies of another (drawn, but flagged)."""
-    seen: dict[str, Path] = {}
-    quirks = []
-    for path in sorted(paths):
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
-        if digest in seen:
-            quirks.append(f"landscape {path.stem} is a byte copy of {seen[digest].stem}")
-        else:
-            seen[digest] = path
-    return quirks
+    """Landscape tables that are byte copies of another (marked in the figures, not drawn)."""
+    return [
+        f"landscape {copy} is a byte copy of {original}: its panel is marked, not drawn"
+        for copy, original in landscape_copies(paths).items()
+    ]
 
 
 def incumbent_quirks(incumbents: pd.DataFrame) -> list[str]:

@@ -269,7 +269,11 @@ def _later_promotion_rate(fn, seed):
 
 
 def test_promotions_fade_where_the_low_fidelities_mislead():
-    """Measured over seeds 0-4: 0.59 where fidelities agree, 0.46 where they point elsewhere."""
+    """Measured over seeds 0-19: 0.62 where fidelities agree, 0.53 where they point elsewhere.
+
+    (0.59 and 0.46 over seeds 0-4 before the first round sampled uniformly at every rung:
+    random full-budget members lose to neither kind as clearly as promoted ones did.)
+    """
 
     def agree(x, budget):
         return float(np.sum((x - 0.3) ** 2))
@@ -277,9 +281,9 @@ def test_promotions_fade_where_the_low_fidelities_mislead():
     def mislead(x, budget):
         return float(np.sum((x - (0.3 if budget == 81 else 0.8)) ** 2))
 
-    agreeing = np.mean([_later_promotion_rate(agree, s) for s in range(5)])
-    misleading = np.mean([_later_promotion_rate(mislead, s) for s in range(5)])
-    assert agreeing > misleading + 0.08
+    agreeing = np.mean([_later_promotion_rate(agree, s) for s in range(20)])
+    misleading = np.mean([_later_promotion_rate(mislead, s) for s in range(20)])
+    assert agreeing > misleading + 0.05
 
 
 def test_no_configuration_is_asked_twice_at_one_budget():
@@ -446,3 +450,16 @@ def test_a_whole_line_that_is_no_event_is_an_error_naming_it(tmp_path):
     path.write_text('{"type": "cancel", "trial_id": 1, "time": 2.0}\n{"type": "ask"}\n')
     with pytest.raises(JournalError, match="line 2: not a sweeper event"):
         Journal(path).read()
+
+
+def test_the_first_round_samples_every_rungs_first_population_uniformly():
+    """As the reference's random initial populations: in brackets 0..s_max a bracket's first
+    rung is uniform samples, so the full budget's population does not start from promotions
+    alone; afterwards those rungs evolve."""
+    opt = _opt_with(0, max_brackets=9)
+    _run(opt, lambda c, b: float(c["x0"] + c["x1"]))
+    s_max = opt.schedule.s_max
+    first_rung = [t for t in opt.trials.values() if t.rung == opt.brackets[t.bracket].rungs[0]]
+    assert {t.origin for t in first_rung if t.bracket <= s_max} == {"random"}
+    assert {t.rung for t in first_rung if t.bracket <= s_max} == set(range(s_max + 1))
+    assert "mutation" in {t.origin for t in first_rung if t.bracket > s_max}

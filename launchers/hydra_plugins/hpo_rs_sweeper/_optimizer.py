@@ -28,8 +28,13 @@ the table is in the README's Performance section):
   BOHB keeps a third): the cheapest insurance against every population converging on a wrong
   basin. With both changes the mixed problem's worst regret is 0.02 against 0.30.
 - **Empty slots**: a trial aimed at one is sampled uniformly (first rung) or promoted (higher
-  rungs). The reference starts with random vectors of fitness inf and evolves against them,
-  which is random search too, with no training spent on a vector that only fills a slot.
+  rungs), and in the first Hyperband round (brackets 0..s_max) every bracket's first rung
+  samples uniformly. The reference starts with random vectors of fitness inf and evolves
+  against them, which is random search too, with no training spent on a vector that only
+  fills a slot. Without the first-round rule the full-budget population of 3 was seeded by
+  promotions alone (1 uniform sample in 50 full-budget trials), all from where the low
+  fidelities point: on the shifted-optimum problem 12 of 100 runs ended above regret 0.9
+  (dehb 5), with it 6; on the rank-inverting one 31 runs above 0.45 instead of 42 (dehb 42).
 - **No wasted trainings**: a (configuration, budget) pair asked before (finished, failed or in
   flight) is never asked again. A duplicate mutant is redrawn up to `MAX_REDRAWS` times
   (origin `mutation_redrawn`), then replaced by fresh random vectors (`random_fallback`); a
@@ -315,11 +320,12 @@ class DEHB:
         member = self.slots[rung][target]
         vector: npt.NDArray[np.float64] | None = None
         # a higher rung promotes into an empty slot (SH), into a full one with the share
-        # that promotions have earned there against mutations
+        # that promotions have earned there against mutations; a bracket's first rung samples
+        # uniformly in the first Hyperband round (the reference's random initial populations)
         if k > 0 and (member is None or self.rng.random() < self._promotion_share(rung)):
             vector, origin = self._promotion(bracket, k, rung), "promotion"
         if vector is None:
-            if member is None:
+            if member is None or (k == 0 and bracket.index <= self.schedule.s_max):
                 vector, origin = self._fresh_random(rung, "random" if k == 0 else "random_fallback")
             elif rung == 0 and self.rng.random() < RANDOM_FRACTION:
                 vector, origin = self._fresh_random(rung, "random")
