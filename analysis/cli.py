@@ -25,7 +25,6 @@ from analysis.figures import (
     boxplot_figures,
     incumbent_figures,
     landscape_figures,
-    landscape_incumbents,
     sweep_figures,
 )
 from analysis.intervals import iqm_table, render_iqm
@@ -43,6 +42,7 @@ from analysis.io import (
     read_landscape,
     read_sweep,
 )
+from analysis.landscapes import landscape_incumbents
 from analysis.schema import InputTableError
 from analysis.stats import GROUPINGS
 from analysis.tables import (

@@ -148,28 +148,10 @@ def landscape_panel(
     return mesh
 
 
-def landscape_heatmap(
-    grid: pd.DataFrame, *, log_hp: bool, minimize: bool = True, ax: Axes | None = None
-) -> Axes:
-    """Median o_goal over seeds on the (hyperparameter, weight) grid.
-
-    The best weight per hyperparameter value is drawn as a white line.
-    """
-    ax = _axes(ax)
-    medians = grid.groupby(["weight_value", "hp_value"])["o_goal"].median().unstack("hp_value")
-    hp, weights = medians.columns.to_numpy(), medians.index.to_numpy()
-    mesh = ax.pcolormesh(
-        hp,
-        weights,
-        medians.to_numpy(),
-        shading="nearest",
-        cmap="viridis_r" if minimize else "viridis",
-    )
-    ax.figure.colorbar(mesh, ax=ax, label="median o_goal")
-    best = medians.idxmin(axis=0) if minimize else medians.idxmax(axis=0)
-    ax.plot(hp, best.to_numpy(), color="white", linewidth=1.0, label="best weight")
-    if log_hp:
-        ax.set_xscale("log")
-    ax.set_xlabel(str(grid["hyperparameter"].iloc[0]))
-    ax.set_ylabel(str(grid["weight"].iloc[0]))
-    return ax
+def unique_handles(axes: Any) -> list[Any]:
+    """One legend entry per label over all panels (a figure's shared legend)."""
+    handles: dict[str, Any] = {}
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    return list(handles.values())

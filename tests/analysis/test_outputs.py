@@ -14,7 +14,7 @@ from scipy import stats
 
 from analysis.cli import main
 from analysis.io import read_incumbent_table
-from analysis.plots import cell_boxplot, incumbent_curves, landscape_heatmap
+from analysis.plots import grouped_boxplot, incumbent_curves, landscape_panel
 from analysis.schema import InputTableError
 
 PERF_COLUMNS = (
@@ -121,10 +121,10 @@ def test_figures_and_report_commands(tmp_path):
     evaluations = _campaign_table(tmp_path)
     assert main(["figures", "--input", str(evaluations), "--out", str(tmp_path / "f")]) == 0
     assert {p.name for p in (tmp_path / "f").iterdir()} == {
-        "ppo_boxplots_runs.png",
-        "ppo_boxplots_runs.pdf",
-        "ppo_boxplots_pooled.png",
-        "ppo_boxplots_pooled.pdf",
+        "ppo_boxplots_aggregated.png",
+        "ppo_boxplots_aggregated.pdf",
+        "ppo_boxplots_separated.png",
+        "ppo_boxplots_separated.pdf",
         "quirks.json",  # for the report: none here
     }
     assert _tables(evaluations, tmp_path / "t", reps=20) == 0
@@ -145,11 +145,13 @@ def test_figures_and_report_commands(tmp_path):
     )
     text = report.read_text()
     assert "## Table 1: Task performance" in text
-    assert "![ppo_boxplots_runs](f/ppo_boxplots_runs.png)" in text
+    assert "![ppo_boxplots_separated](f/ppo_boxplots_separated.png)" in text
     rows = len(pd.read_csv(evaluations))
     assert "- source: an hpo-rs campaign" in text and f"- rows: {rows}" in text  # provenance
     assert f"- input: {evaluations.resolve()}" in text and "- analysis revision: " in text
-    assert "## Table 3: Mixed-effects tests" in text and "*Figure 1: ppo boxplots pooled*" in text
+    assert (
+        "## Table 3: Mixed-effects tests" in text and "*Figure 1: ppo boxplots aggregated*" in text
+    )
     # the HTML twin travels alone: every figure embedded, and each one decodes as an image
     import base64
     import io
@@ -159,7 +161,7 @@ def test_figures_and_report_commands(tmp_path):
 
     page = report.with_suffix(".html").read_text()
     images = re.findall(r"src='data:image/png;base64,([^']+)'", page)
-    assert len(images) == 2 and "<figcaption>Figure 2: ppo boxplots runs</figcaption>" in page
+    assert len(images) == 2 and "<figcaption>Figure 2: ppo boxplots separated</figcaption>" in page
     for data in images:
         pixels = matplotlib.image.imread(io.BytesIO(base64.b64decode(data)), format="png")
         assert pixels.shape[0] > 100 and pixels.std() > 0.01  # decoded, and not blank
@@ -193,7 +195,11 @@ def test_a_campaign_folder_draws_its_incumbents_and_landscapes(tmp_path):
     (tmp_path / "landscapes" / "gamma_distance.missing.csv").write_text("hp_value\n0.1\n")
     assert main(["figures", "--input", str(tmp_path), "--out", str(tmp_path / "f")]) == 0
     names = {p.name for p in (tmp_path / "f").iterdir()}
-    assert {"ppo_incumbent_performance.png", "landscape_gamma_distance.png"} <= names
+    assert {
+        "ppo_incumbent_performance.png",
+        "landscape_rewmin.png",
+        "landscape_algmin.pdf",
+    } <= names
     assert not any("missing" in n for n in names)
 
 
@@ -206,13 +212,17 @@ def test_an_incumbent_table_without_its_columns_is_refused(tmp_path):
 
 def test_plot_functions_draw_the_expected_artists():
     _, ax = plt.subplots()
-    assert cell_boxplot({"a": [1, 2, 3], "b": [2, 3, 4]}, baseline=2.5, ax=ax) is ax
+    values = {"a": {"single": [1, 2, 3], "multi": [2, 3, 4]}, "b": {"single": [5, 6, 7]}}
+    grouped_boxplot(values, hues=("single", "multi"), colors=("r", "b"), baseline=2.5, ax=ax)
     red = [line for line in ax.get_lines() if line.get_color() == "red"]
     assert len(red) == 1 and red[0].get_ydata()[0] == 2.5
     assert [t.get_text() for t in ax.get_xticklabels()] == ["a", "b"]
+    boxes = sorted(p.get_path().vertices[:, 0].mean() for p in ax.patches)
+    assert len(boxes) == 3 and boxes[0] < 0 < boxes[1] < 0.5 < boxes[2]  # hues side by side
     _, ax = plt.subplots()
-    incumbent_curves({"x": [[3, 2, 1], [4, 2, 2]]}, ax=ax)
+    incumbent_curves({"x": [[3, 2, 1], [4, 2, 2]]}, baseline=2.0, legend=False, ax=ax)
     np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), [3.5, 2.0, 1.5])
+    assert ax.get_lines()[1].get_linestyle() == "--" and ax.get_legend() is None
     assert len(ax.collections) == 1  # the min/max band
     grid = pd.DataFrame(
         [
@@ -221,19 +231,33 @@ def test_plot_functions_draw_the_expected_artists():
                 "weight": "w",
                 "hp_value": h,
                 "weight_value": w,
-                "seed": 0,
-                "o_goal": 100 * h + w,
+                "seed": seed,
+                "o_goal": 100 * h + w + 10 * seed,
             }
             for h in (0.01, 0.1)
             for w in (0.0, 1.0, 2.0)
+            for seed in (0, 1)
         ]
     )
-    _, ax = plt.subplots()
-    landscape_heatmap(grid, log_hp=True, ax=ax)
-    assert ax.get_xscale() == "log"
-    np.testing.assert_array_equal(
-        ax.get_lines()[0].get_ydata(), [0.0, 0.0]
-    )  # best (minimal) weight per gamma
+    from matplotlib.colors import LogNorm
+
+    for optimal, line in (
+        ("weight", ([0.01, 0.1], [0.0, 0.0])),
+        ("hyperparameter", ([0.01] * 3, [0, 1, 2])),
+    ):
+        _, ax = plt.subplots()
+        mesh = landscape_panel(
+            grid,
+            optimal=optimal,
+            norm=LogNorm(1, 100),
+            defaults=(0.01, 1.0),
+            incumbents=[(0.05, 1.5)],
+            ax=ax,
+        )
+        np.testing.assert_array_equal(ax.get_lines()[0].get_xdata(), line[0])
+        np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), line[1])
+        assert mesh.get_array().max() == pytest.approx(100 * 0.1 + 2 + 5)  # the mean over seeds
+        assert len(ax.get_lines()) == 3 and len(ax.collections) == 2  # defaults, dots
     plt.close("all")
 
 

@@ -165,8 +165,10 @@ def test_the_reports_data_quirks_are_the_published_datas(published):
         "3 row(s) have a negative default-shaped return std",
     ]
     grids = sorted((REFERENCE / "landscape_analysis").glob("*.csv"))
+    # the angle-weight file holds learning-rate x distance (its header says so): the copy
     assert landscape_quirks(grids) == [
-        "landscape learning-rate_distance-weight is a byte copy of learning-rate_angle-weight"
+        "landscape learning-rate_angle-weight is a byte copy of learning-rate_distance-weight: "
+        "its panel is marked, not drawn"
     ]
     flipped = incumbent_quirks(read_incumbents(REFERENCE / PUBLISHED_INCUMBENTS))
     assert len(flipped) == 2 and all("ant ppo multi dehb/dehb" in q for q in flipped)
@@ -196,3 +198,39 @@ def test_incumbent_trajectories(published):
         .last()
     )
     assert isinstance(final, pd.Series) and (final.xs("ant", level="environment") > 0).all()
+
+
+def test_the_papers_figures_by_name_from_the_published_data(tmp_path):
+    """Figures 2-5 and 9-10 by the paper's names, vector PDF and 200-dpi PNG, the copied
+    landscape's panel marked, not drawn."""
+    from PIL import Image
+
+    from analysis.cli import main
+    from analysis.io import landscape_cell
+
+    out = tmp_path / "figures"
+    assert main(["figures", "--input", str(REFERENCE), "--out", str(out)]) == 0
+    names = [
+        *(
+            f"{a}_{kind}"
+            for a in ("ppo", "sac")
+            for kind in ("boxplots_aggregated", "boxplots_separated", "incumbent_performance")
+        ),
+        "landscape_rewmin",
+        "landscape_algmin",
+    ]
+    assert {p.name for p in out.iterdir()} == {
+        f"{n}.{s}" for n in names for s in ("png", "pdf")
+    } | {"quirks.json"}
+    for name in names:
+        with Image.open(out / f"{name}.png") as png:
+            dpi = png.info["dpi"]
+        assert dpi == pytest.approx((200, 200), abs=0.1)
+        pdf = (out / f"{name}.pdf").read_bytes()
+        assert pdf.startswith(b"%PDF") and b"/Font" in pdf  # text as text
+        if not name.startswith("landscape"):  # (a landscape's colour bar is an image)
+            assert b"/Subtype /Image" not in pdf  # every mark a vector
+    quirks = json.loads((out / "quirks.json").read_text())
+    assert any("learning-rate_angle-weight" in q and "not drawn" in q for q in quirks)
+    cells = {landscape_cell(p.stem) for p in (REFERENCE / "landscape_analysis").glob("*.csv")}
+    assert len(cells) == 9 and None not in cells  # the 3 x 3 grid, from the file names
