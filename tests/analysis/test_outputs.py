@@ -297,3 +297,60 @@ def test_the_figures_of_one_running_sweep(tmp_path):
     (tmp_path / "trials.jsonl").write_text(text.replace('"trial_id": 2', "garbage", 1) + text)
     damaged = run_analysis("sweep", str(tmp_path))
     assert damaged.returncode == 2 and "trials.jsonl, line 3: not a trial record" in damaged.stderr
+
+
+def _chromium() -> str:
+    """Debian's headless Chromium (`.ci/run` installs it; there the test may not skip)."""
+    import os
+    import shutil
+
+    found = shutil.which("chromium") or shutil.which("chromium-browser")
+    if found is None:
+        if os.environ.get("HPO_RS_REQUIRE_CHROMIUM"):
+            pytest.fail("HPO_RS_REQUIRE_CHROMIUM is set but no chromium is installed")
+        pytest.skip("no headless chromium here (Debian: apt-get install chromium)")
+    return found
+
+
+def test_the_html_report_renders_in_a_browser_with_every_image_decoded(tmp_path):
+    """A real browser opens report.html: every embedded figure decodes, the page is not blank."""
+    import subprocess
+
+    import matplotlib.image
+
+    chromium = _chromium()
+    evaluations = _campaign_table(tmp_path)
+    assert main(["figures", "--input", str(evaluations), "--out", str(tmp_path / "f")]) == 0
+    assert _tables(evaluations, tmp_path / "t", reps=20) == 0
+    report = tmp_path / "report.md"
+    args = ["report", "--input", str(tmp_path / "t"), "--figures", str(tmp_path / "f")]
+    assert main([*args, "--out", str(report)]) == 0
+    page = report.with_suffix(".html")
+    # a probe copy reports how many images the browser decoded, in the DOM it dumps
+    probe = tmp_path / "probe.html"
+    probe.write_text(
+        page.read_text()
+        + "<script>addEventListener('load', () => { const all = [...document.images];"
+        " document.body.dataset.decoded = all.filter(i => i.complete && i.naturalWidth > 0)"
+        ".length + '/' + all.length; });</script>"
+    )
+    flags = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars"]
+    dom = subprocess.run(
+        [*flags, "--virtual-time-budget=10000", "--dump-dom", probe.as_uri()],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    n_images = len(list((tmp_path / "f").glob("*.png")))
+    assert f'data-decoded="{n_images}/{n_images}"' in dom.stdout and n_images == 2
+    shot = tmp_path / "shot.png"
+    done = subprocess.run(
+        [*flags, f"--screenshot={shot}", "--window-size=1200,1600", page.as_uri()],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0 and shot.is_file(), done.stderr[-2000:]
+    pixels = matplotlib.image.imread(shot)
+    assert pixels.shape[:2] == (1600, 1200) and pixels.std() > 0.05  # not a blank page
