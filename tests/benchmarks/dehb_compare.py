@@ -387,7 +387,10 @@ def main() -> None:
                 if all(checks.values())
                 else "FAIL " + "; ".join(k for k, v in checks.items() if not v)
             )
-            print(f"  P(ours beats dehb) {p_beats:.2f}, Mann-Whitney p {p:.3g}: {verdict}")
+            # the tail by a statistic less noisy than one maximum (informative, not a criterion)
+            p90 = np.quantile(theirs, 0.9)
+            tail = f"runs above dehb's p90: ours {int((ours > p90).sum())}, dehb {int((theirs > p90).sum())}"
+            print(f"  P(ours beats dehb) {p_beats:.2f}, Mann-Whitney p {p:.3g}; {tail}: {verdict}")
             if not all(checks.values()):
                 failures.append(f"{name} @ {brackets}")
     brackets = min(args.brackets)
