@@ -22,6 +22,7 @@ defaults:
   - search: combined
   - search_space/hpo@search_space.hpo: ${algo}
   - evaluation: default
+  - logger: none  # tensorboard: event files in each job dir (conf/logger/)
   # The sweeper and what it needs from the task: DEHB (conf/sweeper_inputs/hpo_rs.yaml; also
   # hydra/sweeper=random); `sweeper_inputs=none` leaves Hydra's basic sweeper, with no inputs.
   - sweeper_inputs: hpo_rs

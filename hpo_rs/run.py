@@ -26,6 +26,7 @@ from hpo_rs.records import (
     write_record,
 )
 from hpo_rs.spec import InfeasibleConfig, RunSpec, build_run_spec
+from hpo_rs.tracking import make_tracker
 
 log = logging.getLogger(__name__)
 resolvers.register()  # before Hydra composes: the sweeper's inputs are derived from the config
@@ -116,7 +117,11 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[
     use_compilation_cache(config.get("compilation_cache_dir"))
     objective = make_objective(spec)
     trainer = make_trainer(spec.env.trainer)
-    result = trainer.train(spec, objective)
+    tracker = make_tracker(str(config.get("logger", {}).get("name", "none")), output_dir)
+    try:
+        result = trainer.train(spec, objective, tracker)
+    finally:
+        tracker.close()
     facts = env_adapter(spec.env).reward_facts(spec.env)
     record = build_record(
         config, spec, objective, result, overrides, time.perf_counter() - start, facts

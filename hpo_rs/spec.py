@@ -590,6 +590,7 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         "seed",
         "budget_steps",
         "compilation_cache_dir",  # where JAX keeps compiled programs (execution, not training)
+        "logger",  # experiment tracking (hpo_rs.tracking: execution, not training)
         "scaling",  # which reward scaling was asked for; checked against env.reward.scaling
         "job_resources",  # what a cluster job asks for (the SLURM profiles; not training)
         "landscape",  # a landscape grid's definition (the sweeper's and its callback's data)

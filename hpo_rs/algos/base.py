@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from hpo_rs.evaluation import EpisodeBatch
 from hpo_rs.objectives import Objective
@@ -37,11 +37,23 @@ class TrainResult:
         return self.evaluations[self.selected_index]
 
 
+class ScalarSink(Protocol):
+    """Where a trainer reports scalars while it trains (`hpo_rs.tracking.Tracker`)."""
+
+    def scalars(self, step: int, values: Mapping[str, Any]) -> None:
+        """Record `values` at env step `step`."""
+        ...
+
+
 class Trainer(Protocol):
     """Trains one policy as the run spec says, evaluating it periodically on o_goal."""
 
-    def train(self, spec: RunSpec, objective: Objective) -> TrainResult:
-        """Train, evaluate every `spec.evaluation.every_steps`, select and re-evaluate."""
+    def train(self, spec: RunSpec, objective: Objective, tracker: ScalarSink) -> TrainResult:
+        """Train, evaluate every `spec.evaluation.every_steps`, select and re-evaluate.
+
+        Every periodic evaluation and what the library reports while training go to
+        `tracker` (a no-op unless tracking is on).
+        """
         ...
 
 

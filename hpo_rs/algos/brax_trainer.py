@@ -15,7 +15,7 @@ import functools
 import logging
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -29,11 +29,18 @@ from brax.training.agents.sac import checkpoint as sac_checkpoint
 from brax.training.agents.sac import networks as sac_networks
 from brax.training.agents.sac import train as sac
 
-from hpo_rs.algos.base import EvalPoint, TrainResult, select_and_reevaluate, whole_units
+from hpo_rs.algos.base import (
+    EvalPoint,
+    ScalarSink,
+    TrainResult,
+    select_and_reevaluate,
+    whole_units,
+)
 from hpo_rs.envs.brax_envs import make_brax_env
 from hpo_rs.evaluation import EpisodeBatch
 from hpo_rs.objectives import Objective
 from hpo_rs.spec import AlgoSpec, RunSpec
+from hpo_rs.tracking import evaluation_scalars
 
 log = logging.getLogger(__name__)
 logging.getLogger("absl").setLevel(logging.WARNING)  # Brax logs every update's metrics at INFO
@@ -166,8 +173,11 @@ def make_episode_evaluator(
 class _Evaluations:
     """Collects evaluation points and the parameters they were computed from."""
 
-    def __init__(self, spec: RunSpec, objective: Objective, canonical_env: Any) -> None:
+    def __init__(
+        self, spec: RunSpec, objective: Objective, canonical_env: Any, tracker: ScalarSink
+    ) -> None:
         self._spec = spec
+        self.tracker = tracker
         self._objective = objective
         self._env = canonical_env
         self._runs: dict[int, EpisodeFn] = {}  # one compilation per episode count
@@ -197,12 +207,20 @@ class _Evaluations:
         self.wall_s += time.perf_counter() - start
         return EvalPoint(env_steps=step, episodes=episodes, value=self._objective(episodes.o_goal))
 
+    def track_training(self, step: int, metrics: Mapping[str, Any]) -> None:
+        """Brax's `training/*` metrics (losses, steps per second) to the tracker.
+
+        Its own `eval/*` are left out (SAC's cannot be switched off and runs one env).
+        """
+        self.tracker.scalars(step, {k: v for k, v in metrics.items() if k.startswith("training/")})
+
     def record(self, make_policy: Callable[..., Any], params: Any, step: int) -> None:
         """A periodic evaluation: the same episodes (keys) for every checkpoint."""
         ev = self._spec.evaluation
         point = self.evaluate(make_policy, params, step, ev.n_episodes, ev.eval_seeds[0])
         self.points.append(point)
         self.params.append(params)
+        self.tracker.scalars(step, evaluation_scalars(point))
         log.info(
             "eval @ %d steps: objective %.4g (o_goal mean %.4g)",
             step,
@@ -214,7 +232,7 @@ class _Evaluations:
 class BraxTrainer:
     """Trains Brax PPO or SAC on the shaped env; evaluates on the canonical env."""
 
-    def train(self, spec: RunSpec, objective: Objective) -> TrainResult:
+    def train(self, spec: RunSpec, objective: Objective, tracker: ScalarSink) -> TrainResult:
         """Train `spec.budget_steps` steps, evaluating periodically; select and re-evaluate.
 
         Raises:
@@ -226,7 +244,7 @@ class BraxTrainer:
             )
         start = time.perf_counter()
         shaped = make_brax_env(spec.env, spec.env.reward.effective_weights)
-        evaluations = _Evaluations(spec, objective, make_brax_env(spec.env, None))
+        evaluations = _Evaluations(spec, objective, make_brax_env(spec.env, None), tracker)
         kwargs = to_brax_kwargs(spec.algo)
         steps, n_evals = brax_schedule(
             spec.budget_steps, spec.algo.name, kwargs, evaluation_count(spec)
@@ -270,7 +288,11 @@ def _train_ppo(common: dict[str, Any], evaluations: _Evaluations) -> Callable[..
             evaluations.record(make_policy, params, step)
 
     make_policy, _, _ = ppo.train(
-        **common, run_evals=False, policy_params_fn=on_params, deterministic_eval=True
+        **common,
+        run_evals=False,
+        policy_params_fn=on_params,
+        progress_fn=evaluations.track_training,
+        deterministic_eval=True,
     )
     return make_policy  # type: ignore[no-any-return]
 
@@ -289,6 +311,7 @@ def _train_sac(common: dict[str, Any], evaluations: _Evaluations) -> Callable[..
     with tempfile.TemporaryDirectory(prefix="brax_sac_") as folder:
 
         def on_progress(step: int, metrics: Any) -> None:
+            evaluations.track_training(step, metrics)
             if step == 0:
                 return
             make_policy = sac_networks.make_inference_fn(built[-1])

@@ -15,13 +15,20 @@ import numpy.typing as npt
 import sbx
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
-from hpo_rs.algos.base import EvalPoint, TrainResult, select_and_reevaluate, whole_units
+from hpo_rs.algos.base import (
+    EvalPoint,
+    ScalarSink,
+    TrainResult,
+    select_and_reevaluate,
+    whole_units,
+)
 from hpo_rs.envs import make_env
 from hpo_rs.evaluation import evaluate_episodes
 from hpo_rs.objectives import Objective
 from hpo_rs.spec import AlgoSpec, PpoHyperparameters, RunSpec
+from hpo_rs.tracking import evaluation_scalars, sb3_logger
 
 log = logging.getLogger(__name__)
 
@@ -83,8 +90,9 @@ def sbx_total_timesteps(budget: int, algo: AlgoSpec) -> int:
 class _PeriodicEvaluation(BaseCallback):
     """Evaluates every `every_steps` env steps (not callback calls) and once at the end."""
 
-    def __init__(self, every_steps: int, evaluate: Any) -> None:
+    def __init__(self, every_steps: int, evaluate: Any, tracker: ScalarSink) -> None:
         super().__init__()
+        self._tracker = tracker
         self._every = every_steps
         self._next = every_steps
         self._evaluate = evaluate
@@ -94,6 +102,7 @@ class _PeriodicEvaluation(BaseCallback):
     def _record(self) -> None:
         assert self.model is not None
         point = self._evaluate(self.num_timesteps)
+        self._tracker.scalars(point.env_steps, evaluation_scalars(point))
         self.points.append(point)
         jax_policy: Any = self.model.policy  # SBX policy: flax train states, not torch modules
         self.params.append(jax_policy.actor_state.params)
@@ -119,7 +128,7 @@ class _PeriodicEvaluation(BaseCallback):
 class SbxTrainer:
     """Trains SBX PPO or SAC on the shaped env; evaluates on the canonical env."""
 
-    def train(self, spec: RunSpec, objective: Objective) -> TrainResult:
+    def train(self, spec: RunSpec, objective: Objective, tracker: ScalarSink) -> TrainResult:
         """Train `spec.budget_steps` steps, evaluating periodically; select and re-evaluate.
 
         Raises:
@@ -134,7 +143,8 @@ class SbxTrainer:
         env_fns: list[Callable[[], gym.Env[Any, Any]]] = [
             partial(make_env, spec.env, reward="shaped")
         ] * hp.n_envs
-        train_env = VEC_ENVS[hp.vec_env](env_fns)
+        # VecMonitor: SB3 logs the training episodes' returns (rollout/ep_rew_mean) from it
+        train_env = VecMonitor(VEC_ENVS[hp.vec_env](env_fns))
         pool_size = min(
             spec.evaluation.n_envs,
             max(spec.evaluation.n_episodes, spec.evaluation.final_n_episodes),
@@ -162,7 +172,8 @@ class SbxTrainer:
                 env_steps=env_steps, episodes=episodes, value=objective(episodes.o_goal)
             )
 
-        callback = _PeriodicEvaluation(spec.evaluation.every_steps, evaluate)
+        callback = _PeriodicEvaluation(spec.evaluation.every_steps, evaluate, tracker)
+        model.set_logger(sb3_logger(tracker))  # SB3's losses and episode returns, tracked
         try:
             total = sbx_total_timesteps(spec.budget_steps, spec.algo)
             model.learn(total_timesteps=total, callback=callback)

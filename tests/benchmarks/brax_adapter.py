@@ -27,6 +27,7 @@ from hpo_rs.algos.brax_trainer import BraxTrainer, evaluation_count, to_brax_kwa
 from hpo_rs.envs.brax_envs import make_brax_env
 from hpo_rs.run import make_objective, use_compilation_cache
 from hpo_rs.spec import RunSpec, build_run_spec
+from hpo_rs.tracking import NoTracker
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = [
@@ -77,7 +78,7 @@ def bench_throughput(steps: int, n_envs: int) -> None:
     }
     ours, bare = [], []
     for repeat in range(3):  # the first of each warms the compilation cache, untimed
-        result = BraxTrainer().train(spec, objective)
+        result = BraxTrainer().train(spec, objective, NoTracker())
         start = time.perf_counter()
         ppo.train(**kwargs)
         bare_s = time.perf_counter() - start

@@ -26,6 +26,7 @@ from hpo_rs.envs import make_env
 from hpo_rs.evaluation import evaluate_episodes
 from hpo_rs.run import make_objective
 from hpo_rs.spec import RunSpec, build_run_spec
+from hpo_rs.tracking import NoTracker
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
@@ -50,7 +51,7 @@ def bench_training(algo: str, steps: int, repeats: int) -> None:
     objective = make_objective(spec)
     ours, bare = [], []
     for r in range(-1, repeats):  # r = -1 warms JAX's compilation caches, untimed; then interleaved
-        result = SbxTrainer().train(spec, objective)
+        result = SbxTrainer().train(spec, objective, NoTracker())
         ours.append(result.env_steps / (result.wall_s - result.eval_wall_s))
         start = time.perf_counter()
         env = DummyVecEnv(

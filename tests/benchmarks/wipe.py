@@ -23,6 +23,7 @@ from hpo_rs.envs import make_env
 from hpo_rs.envs.wipe import make_robosuite_wipe
 from hpo_rs.run import make_objective
 from hpo_rs.spec import RunSpec, build_run_spec
+from hpo_rs.tracking import NoTracker
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
@@ -91,7 +92,7 @@ def bench_training(steps: int) -> None:
             "budget.final_eval_episodes=1",
             "evaluation.n_envs=1",
         )
-        result = SbxTrainer().train(spec, make_objective(spec))
+        result = SbxTrainer().train(spec, make_objective(spec), NoTracker())
         rate = result.env_steps / (result.wall_s - result.eval_wall_s)
         print(
             f"(b) Wipe SAC training, {n_envs} env(s) ({vec_env}), {result.env_steps} steps: "

@@ -85,12 +85,37 @@ def test_ppo_training_writes_a_valid_run_record(tmp_path):
         "algo.n_steps=256",
         "algo.eval_every_steps=12000",
         "seed=3",
+        "logger=tensorboard",
     )
     assert out.returncode == 0, out.stderr[-3000:]
     record = _check_record(tmp_path / "run" / "run_record.json", algo="ppo", n_evals_min=2)
     # the whole rollouts of 256 steps that fit 2100 (SB3 alone would round up to 2304)
     assert record["env_steps"] == 2048
+    # logger=tensorboard: the evaluations, SB3's losses and the training episodes' returns
+    scalars = _assert_evaluations_tracked(record, tmp_path / "run" / "tensorboard")
+    assert {"train/value_loss", "train/policy_gradient_loss", "rollout/ep_rew_mean"} <= set(scalars)
+    assert max(step for step, _ in scalars["train/value_loss"]) == 2048
     assert "o_goal" in out.stdout + out.stderr  # the human summary
+
+
+def _tensorboard_scalars(folder):
+    """Every scalar tag of the event files under `folder`: tag -> [(step, value)]."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(folder))
+    events.Reload()
+    return {
+        tag: [(e.step, e.value) for e in events.Scalars(tag)] for tag in events.Tags()["scalars"]
+    }
+
+
+def _assert_evaluations_tracked(record, folder):
+    scalars = _tensorboard_scalars(folder)
+    expected = [(p["env_steps"], p["o_goal_mean"]) for p in record["evaluations"]]
+    assert [s for s, _ in scalars["eval/o_goal_mean"]] == [s for s, _ in expected]
+    assert [v for _, v in scalars["eval/o_goal_mean"]] == pytest.approx([v for _, v in expected])
+    assert len(scalars["eval/default_return_mean"]) == len(expected)
+    return scalars
 
 
 @pytest.mark.slow
@@ -227,9 +252,14 @@ def test_brax_training_writes_a_valid_run_record(tmp_path, env, algo):
         "budget_steps=1280" if algo == "ppo" else "budget_steps=1024",
         # SAC: weights off their defaults, so the explicit scaling's normalisation shows
         *(["env.reward.weights.forward=3.0"] if algo == "sac" else []),
+        "logger=tensorboard",
     )
     assert out.returncode == 0, out.stderr[-3000:]
     record = json.loads((tmp_path / "run" / "run_record.json").read_text())
+    # logger=tensorboard: our evaluations and Brax's training metrics, never its own eval/*
+    scalars = _assert_evaluations_tracked(record, tmp_path / "run" / "tensorboard")
+    loss = "training/v_loss" if algo == "ppo" else "training/critic_loss"
+    assert loss in scalars and not any(t.startswith("eval/episode") for t in scalars)
     for name, kind in RECORD_FIELDS.items():
         assert isinstance(record[name], kind), (name, record[name])
     assert record["environment"] == env and record["direction"] == "maximize"
