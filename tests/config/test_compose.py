@@ -185,6 +185,7 @@ def test_a_landscape_grid_is_sized_by_its_config(compose_sweeper, compose_config
     # a training of the grid is a plain LunarLander PPO run spec
     spec = build_run_spec(compose_config("experiment=landscape/gamma_tilt"))
     assert (spec.env.name, spec.algo.name) == ("lunarlander", "ppo")
+    assert spec.protocol == "as_run" and spec.algo.hyperparameters.n_envs == 16  # as published
 
 
 @pytest.mark.parametrize(

@@ -30,6 +30,7 @@ def test_a_miniature_landscape_writes_the_table_analysis_plots(tmp_path):
         "-m",
         "hpo_rs",
         "experiment=landscape/gae_lambda_velocity",
+        "protocol=as_printed",  # 1 env: a tiny budget is whole rollouts of 1,024 steps
         "landscape.points=2",
         "landscape.seeds=[0,1]",
         "budget=smoke",

@@ -5,6 +5,7 @@ defaults:
   - /landscape: default
   - override /env: lunarlander
   - override /algo: ppo
+  - override /protocol: as_run  # the published grids were trained so (16 envs)
   - override /sweeper_inputs: none
   - override /hydra/sweeper: basic
   - override /hydra/callbacks: landscape
