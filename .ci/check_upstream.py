@@ -23,13 +23,13 @@ WATCH = {
         "0.14.2",
         "jax stays at 0.9.2 until a brax release after 0.14.2 (the fix for jax >= 0.10 is on "
         "brax's main branch since 2026-03-25)",
-        "README Dependencies (the jax pin), requirements.lock jax/jaxlib, tests/gpu",
+        "docs/dependencies.md (the jax pin), requirements.lock jax/jaxlib, tests/gpu",
     ),
     "robosuite": (
         "1.5.2",
         "robosuite 1.5.1 because 1.5.2 forces numpy < 2; robosuite caps mujoco below 3.10, "
         "which holds mujoco at 3.9",
-        "README Dependencies (the robosuite and mujoco pins), hpo_rs/envs/wipe.py",
+        "docs/dependencies.md (the robosuite and mujoco pins), hpo_rs/envs/wipe.py",
     ),
 }
 
