@@ -17,6 +17,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hpo_rs.spec import most_specific, resolve_step_scale, scaled_steps
+from hpo_rs.spec import rollout_quantum as spec_rollout_quantum
 
 SEARCH_MODES = ("search", "random", "fixed")
 
@@ -30,14 +31,8 @@ def max_steps(*, _root_: DictConfig) -> int:
 
 
 def rollout_quantum(*, _root_: DictConfig) -> int:
-    """Env steps the algorithm trains in one indivisible unit.
-
-    SBX PPO: n_steps * n_envs; Brax PPO: batch_size * n_minibatches * n_steps; SAC: n_envs.
-    """
-    algo = _root_.algo
-    if algo.get("n_minibatches") is not None:
-        return int(algo.batch_size) * int(algo.n_minibatches) * int(algo.n_steps)
-    return int(algo.get("n_steps", 1)) * int(algo.n_envs)
+    """Env steps the algorithm trains in one indivisible unit (`hpo_rs.spec.rollout_quantum`)."""
+    return spec_rollout_quantum(_root_.algo)
 
 
 def _render(name: str, spec: Any, algo: DictConfig) -> Any:

@@ -263,14 +263,8 @@ class PpoHyperparameters:
 
     @property
     def rollout_steps(self) -> int:
-        """Env steps per PPO rollout: the granularity at which PPO can stop.
-
-        SBX: `n_steps * n_envs`. Brax collects `batch_size * n_minibatches` unrolls of
-        `n_steps` per update, whatever `n_envs`.
-        """
-        if self.n_minibatches is not None:
-            return self.batch_size * self.n_minibatches * self.n_steps
-        return self.n_steps * self.n_envs
+        """Env steps per PPO rollout: the granularity at which PPO can stop (`rollout_quantum`)."""
+        return rollout_quantum(dataclasses.asdict(self))
 
 
 @dataclass(frozen=True)
@@ -295,8 +289,25 @@ class SacHyperparameters:
 
     @property
     def rollout_steps(self) -> int:
-        """Env steps per collection step (one step of every env)."""
-        return self.n_envs
+        """Env steps per collection (`train_freq` steps of every env; `rollout_quantum`)."""
+        return rollout_quantum(dataclasses.asdict(self))
+
+
+def rollout_quantum(hyperparameters: Mapping[str, Any]) -> int:
+    """Env steps an algorithm trains in one indivisible unit: the one definition.
+
+    The run spec's `rollout_steps` and the sweeper's fidelity quantum (`hpo_rs.resolvers`)
+    both call it, on the typed fields or the raw `algo` config. SBX PPO: `n_steps * n_envs`
+    (a rollout); Brax PPO (it has `n_minibatches`): `batch_size * n_minibatches * n_steps`
+    per update, whatever `n_envs`; SAC: `train_freq` steps of every env.
+    """
+    hp = hyperparameters
+    n_envs = int(hp.get("n_envs", 1))
+    if hp.get("n_minibatches") is not None:
+        return int(hp["batch_size"]) * int(hp["n_minibatches"]) * int(hp["n_steps"])
+    if hp.get("n_steps") is not None:
+        return int(hp["n_steps"]) * n_envs
+    return int(hp.get("train_freq", 1)) * n_envs
 
 
 Hyperparameters = PpoHyperparameters | SacHyperparameters

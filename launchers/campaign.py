@@ -769,6 +769,12 @@ def run_side_by_side(tasks: list[Task], capacity: dict[str, float], max_sweeps: 
                 scheduler.finish(running.pop(future), future.result())
 
 
+def per_pair(table: Any, cell: Cell, default: Any = None) -> Any:
+    """A per-(env, algo) entry of the config: `<env>_<algo>`, `<env>`, `<algo>`, `default`."""
+    keys = (f"{cell.env}_{cell.algo}", cell.env, cell.algo, "default")
+    return next((table[k] for k in keys if k in table), default)
+
+
 def expected_hours(cell: Cell, preset: Preset) -> float:
     """A sweep's expected wall hours, used for the order only.
 
@@ -779,9 +785,8 @@ def expected_hours(cell: Cell, preset: Preset) -> float:
     hparams = OmegaConf.load(CONF / "hparams" / f"{cell.env}_{cell.algo}.yaml")
     budget = OmegaConf.load(CONF / "budget" / f"{preset.budget}.yaml")
     resources = OmegaConf.load(CONF / "config.yaml").job_resources
-    keys = (f"{cell.env}_{cell.algo}", cell.env, cell.algo, "default")
-    scale = next((float(budget.step_scale[k]) for k in keys if k in budget.step_scale), 1.0)
-    rate = next((float(resources.steps_per_s[k]) for k in keys if k in resources.steps_per_s), 1.0)
+    scale = float(per_pair(budget.step_scale, cell, 1.0))
+    rate = float(per_pair(resources.steps_per_s, cell, 1.0))
     brackets = int(budget.brackets[cell.algo])
     full_budgets = 8 / 3 * brackets  # a cycle of 3 brackets is 8 full budgets (eta 3)
     steps = float(hparams.training_steps) * scale * full_budgets * len(budget.seeds)

@@ -31,7 +31,6 @@ from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from omegaconf import OmegaConf
 
-from hpo_rs.spec import most_specific
 from launchers.campaign import (
     CONF,
     ROOT,
@@ -43,6 +42,7 @@ from launchers.campaign import (
     Task,
     _task_command,
     expected_hours,
+    per_pair,
 )
 
 log = logging.getLogger("campaign")
@@ -124,8 +124,8 @@ def cell_plan(cell: Cell, preset: Preset, folder: Path) -> Plan:
         record.get("n_trials"),
         tuple(int(s) for s in sweeper.seeds["values"]),
         str(sweeper.fidelity.key),
-        float(most_specific(resources.steps_per_s, "steps_per_s", cell.env, cell.algo)[1]),
-        int(most_specific(resources.cpus, "cpus", cell.env, cell.algo)[1]),
+        float(per_pair(resources.steps_per_s, cell)),
+        int(per_pair(resources.cpus, cell)),
     )
 
 

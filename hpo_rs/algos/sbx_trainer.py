@@ -27,7 +27,7 @@ from hpo_rs.algos.base import (
 from hpo_rs.envs import make_env
 from hpo_rs.evaluation import evaluate_episodes
 from hpo_rs.objectives import Objective
-from hpo_rs.spec import AlgoSpec, PpoHyperparameters, RunSpec
+from hpo_rs.spec import AlgoSpec, RunSpec
 from hpo_rs.tracking import evaluation_scalars, sb3_logger
 
 log = logging.getLogger(__name__)
@@ -71,9 +71,7 @@ def sbx_unit(algo: AlgoSpec) -> int:
     A PPO rollout (`n_steps` of every env), or a SAC collection of `train_freq` steps of
     every env.
     """
-    hp = algo.hyperparameters
-    per_env = hp.n_steps if isinstance(hp, PpoHyperparameters) else hp.train_freq
-    return per_env * hp.n_envs
+    return algo.hyperparameters.rollout_steps
 
 
 def sbx_total_timesteps(budget: int, algo: AlgoSpec) -> int:

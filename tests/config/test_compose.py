@@ -244,10 +244,21 @@ def test_help_offers_the_users_groups_and_only_existing_options():
         assert f"\n{internal}" not in out
     groups = dict(
         re.findall(
-            r"^(env|algo|search|objective|budget|protocol|scaling|logger):\s+(.+(?:\n {16}.+)*)", out, re.M
+            r"^(env|algo|search|objective|budget|protocol|scaling|logger):\s+(.+(?:\n {16}.+)*)",
+            out,
+            re.M,
         )
     )
-    assert set(groups) == {"env", "algo", "search", "objective", "budget", "protocol", "scaling", "logger"}
+    assert set(groups) == {
+        "env",
+        "algo",
+        "search",
+        "objective",
+        "budget",
+        "protocol",
+        "scaling",
+        "logger",
+    }
     for group, text in groups.items():
         plain = re.sub(r"\s+", " ", re.sub(r"\([^)]*\)", "", text))  # no notes, one line
         options = re.findall(r"(?:^|, ?)([a-z_]+)", plain.strip())
