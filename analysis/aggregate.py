@@ -43,6 +43,11 @@ def experiment_rank(hpo: str, rpo: str) -> int:
     return EXPERIMENT_ORDER.index((hpo, rpo))
 
 
+def cv_percent(mean: pd.Series, std: pd.Series) -> pd.Series:
+    """Each training's coefficient of variation over its episodes, 100 * std / |mean|."""
+    return 100.0 * std / mean.abs().replace(0.0, np.nan)
+
+
 def summarise_cells(df: pd.DataFrame, metric: str) -> pd.DataFrame:
     """One row per cell with n_runs, n_evaluations, median, median_std and median_cv_percent.
 
@@ -54,7 +59,7 @@ def summarise_cells(df: pd.DataFrame, metric: str) -> pd.DataFrame:
     mean_col, std_col = METRICS[metric]
     data = with_baselines_per_objective(df).assign(
         run=lambda d: run_label(d),
-        cv=lambda d: 100.0 * d[std_col] / d[mean_col].abs().replace(0.0, np.nan),
+        cv=lambda d: cv_percent(d[mean_col], d[std_col]),
     )
     per_run = data.groupby([*CELL_KEYS, "run"], sort=False).agg(
         mean=(mean_col, "median"),

@@ -42,7 +42,7 @@ from analysis.io import (
     read_landscape,
     read_sweep,
 )
-from analysis.landscapes import landscape_incumbents
+from analysis.landscapes import landscape_configurations
 from analysis.schema import InputTableError
 from analysis.stats import GROUPINGS
 from analysis.tables import (
@@ -171,8 +171,14 @@ def write_figures(evaluations: Path, out: Path) -> list[Path]:
         tables = [p for p in sorted(landscape_dir.glob("*.csv")) if ".missing" not in p.suffixes]
         grids = {p.stem: read_landscape(p) for p in tables}
         copies = landscape_copies(tables)
-        paths += landscape_figures(grids, out, copies=copies, incumbents=landscape_incumbents(df))
-        quirks += report.landscape_quirks(tables)
+        paths += landscape_figures(
+            grids,
+            out,
+            copies=copies,
+            incumbents=landscape_configurations(df, "dehb", "dehb"),
+            baseline=landscape_configurations(df, "base", "base").head(1),
+        )
+        quirks += report.landscape_quirks(copies)
     _write(out / report.QUIRKS, json.dumps(quirks, indent=2))
     return paths
 

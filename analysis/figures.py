@@ -17,19 +17,19 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from analysis.aggregate import run_label, with_baselines_per_objective
+from analysis.aggregate import cv_percent, run_label, with_baselines_per_objective
 from analysis.io import landscape_cell
 from analysis.landscapes import landscape_grid
 from analysis.plots import (
     BASELINE_COLOR,
     grouped_boxplot,
     incumbent_curves,
+    landscape_means,
     landscape_panel,
     unique_handles,
 )
-from analysis.schema import EXPERIMENT_ORDER, OBJECTIVES, display
+from analysis.schema import EXPERIMENT_ORDER, OBJECTIVES, display, environment_rank
 
-ENVIRONMENTS = ("lunar", "lunarlander", "ant", "humanoid", "wipe")  # the paper's row order
 HUE_COLORS = ("#7b2352", "#e3694a")  # single, multi objective (the paper's palette)
 DPI = 200
 
@@ -46,16 +46,14 @@ def _save(fig: Figure, out: Path, name: str) -> list[Path]:
 
 
 def _environments(df: pd.DataFrame) -> list[str]:
-    present = set(df["environment"])
-    return [e for e in ENVIRONMENTS if e in present] + sorted(present - set(ENVIRONMENTS))
+    """The environments present, in the paper's row order."""
+    return sorted(set(df["environment"]), key=lambda e: (environment_rank(e), e))
 
 
 def _experiment_label(hpo: str, rpo: str, sep: str = "\n") -> str:
-    """The paper's experiment label: `hpo=dehb, rpo=dehb (ours)`."""
-    label = f"hpo={hpo}{sep}rpo={rpo}"
-    return label + (
-        f"{sep if sep == chr(10) else ' '}(ours)" if (hpo, rpo) == ("dehb", "dehb") else ""
-    )
+    """The paper's experiment label: `hpo=dehb rpo=dehb (ours)`, one part per line in ticks."""
+    ours = (hpo, rpo) == ("dehb", "dehb")
+    return sep.join([f"hpo={hpo}", f"rpo={rpo}", *(["(ours)"] if ours else [])])
 
 
 def _direction_word(direction: str) -> str:
@@ -73,7 +71,7 @@ def boxplot_figures(df: pd.DataFrame, out: Path) -> list[Path]:
     """
     rows = with_baselines_per_objective(df).assign(
         run=lambda d: run_label(d),
-        cv=lambda d: 100.0 * d["o_goal_std"] / d["o_goal_mean"].abs().replace(0.0, np.nan),
+        cv=lambda d: cv_percent(d["o_goal_mean"], d["o_goal_std"]),
     )
     paths: list[Path] = []
     for algo in sorted(rows["algorithm"].unique()):
@@ -173,7 +171,7 @@ def incumbent_figures(
                 ax = axes[r][c]
                 column = mine[(mine["environment"] == env) & (mine["objective"] == objective)]
                 curves = {
-                    _experiment_label(h, rr, ", "): [
+                    _experiment_label(h, rr, " "): [
                         g.sort_values("step")["incumbent_value"].to_numpy()
                         for _, g in cell.groupby("optimisation_seed")
                     ]
@@ -232,6 +230,7 @@ def landscape_figures(
     *,
     copies: dict[str, str] | None = None,
     incumbents: pd.DataFrame | None = None,
+    baseline: pd.DataFrame | None = None,
 ) -> list[Path]:
     """The paper's landscape figures: `landscape_rewmin` and `landscape_algmin`, 3 x 3 grids.
 
@@ -239,9 +238,9 @@ def landscape_figures(
     hold 1 - gamma: drawn on its log scale, labelled as gamma), GAE lambda and the learning
     rate. Colour: the mean landing time over seeds on one log scale for all panels; blue:
     the optimal weight per hyperparameter value (rewmin) or the optimal hyperparameter per
-    weight (algmin); yellow: the baseline's values; black dots: the joint optimisations'
-    configurations (`incumbents`: one row per run with hyperparameter and weight columns in
-    display names). A table in `copies` (name -> the table it duplicates) is no data of its
+    weight (algmin); yellow: the baseline's values (`baseline`); black dots: the joint
+    optimisations' configurations (`incumbents`; both `landscapes.landscape_configurations`).
+    A table in `copies` (name -> the table it duplicates) is no data of its
     own: its panel says so and is not drawn. Other tables are drawn one per file.
     """
     copies = copies or {}
@@ -249,23 +248,24 @@ def landscape_figures(
     cells.pop(None, None)
     paths: list[Path] = []
     if cells:
-        real = [g for n, g in landscapes.items() if n in cells.values() and n not in copies]
-        values = pd.concat([g.groupby(["hp_value", "weight_value"])["o_goal"].mean() for g in real])
-        norm = LogNorm(vmin=max(float(values.min()), 1e-9), vmax=float(values.max()))
+        norm = _log_norm(
+            [landscape_means(landscapes[n]) for n in cells.values() if n not in copies]
+        )
         for optimal, name in (
             ("weight", "landscape_rewmin"),
             ("hyperparameter", "landscape_algmin"),
         ):
             paths += _save(
-                landscape_grid(landscapes, cells, copies, incumbents, optimal, norm), out, name
+                landscape_grid(landscapes, cells, copies, incumbents, baseline, optimal, norm),
+                out,
+                name,
             )
     for name, grid in sorted(landscapes.items()):
         if name in cells.values():
             continue
         fig, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
-        values = grid.groupby(["hp_value", "weight_value"])["o_goal"].mean()
         mesh = landscape_panel(
-            grid, optimal="weight", norm=LogNorm(float(values.min()), float(values.max())), ax=ax
+            grid, optimal="weight", norm=_log_norm([landscape_means(grid)]), ax=ax
         )
         fig.colorbar(mesh, ax=ax, label="mean o_goal")
         ax.set(
@@ -275,6 +275,13 @@ def landscape_figures(
         )
         paths += _save(fig, out, f"landscape_{name}")
     return paths
+
+
+def _log_norm(means: list[pd.DataFrame]) -> LogNorm:
+    """One log colour scale over every panel's mean values."""
+    low = min(float(np.nanmin(m.to_numpy())) for m in means)
+    high = max(float(np.nanmax(m.to_numpy())) for m in means)
+    return LogNorm(vmin=max(low, 1e-9), vmax=high)
 
 
 def sweep_figures(trials: pd.DataFrame, out: Path, name: str = "sweep") -> list[Path]:

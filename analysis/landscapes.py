@@ -17,15 +17,14 @@ from analysis.io import LANDSCAPE_HYPERPARAMETERS, LANDSCAPE_WEIGHTS
 from analysis.plots import landscape_panel, unique_handles
 from analysis.tables import display_configuration
 
-# the landscapes' axes: the protocol's names and the LunarLander PPO baseline (protocol.md 3)
-LANDSCAPE_DEFAULTS = {"gamma": 0.001, "gae_lambda": 0.98, "learning_rate": 3e-4}  # 1-gamma
+# the landscapes' axes, and each hyperparameter's name in `display_configuration`
 HP_LABELS = {
     "gamma": "discount $\\gamma$",
     "gae_lambda": "GAE $\\lambda$",
     "learning_rate": "learning rate",
 }
 WEIGHT_LABELS = {"tilt": "$w_{tilt}$", "distance": "$w_{dist}$", "velocity": "$w_{vel}$"}
-DISPLAY_TO_HP = {"gamma": "gamma", "GAE lambda": "gae_lambda", "learning rate": "learning_rate"}
+HP_DISPLAY = {"gamma": "gamma", "gae_lambda": "GAE lambda", "learning_rate": "learning rate"}
 
 
 def landscape_grid(
@@ -33,13 +32,15 @@ def landscape_grid(
     cells: dict[tuple[str, str] | None, str],
     copies: dict[str, str],
     incumbents: pd.DataFrame | None,
+    baseline: pd.DataFrame | None,
     optimal: str,
     norm: Normalize,
 ) -> Figure:
     """One of the paper's 3 x 3 landscape figures (`optimal`: "weight" or "hyperparameter").
 
     `cells` maps (hyperparameter, weight) to the table drawn there; a table in `copies`, or
-    a cell without one, is marked instead of drawn.
+    a cell without one, is marked instead of drawn. `incumbents` and `baseline` are
+    configurations in display names (`landscape_configurations`): dots, and dashed lines.
     """
     fig, axes = plt.subplots(3, 3, figsize=(10, 8.5), sharey=True, constrained_layout=True)
     mesh = None
@@ -57,13 +58,13 @@ def landscape_grid(
                 ax.set_facecolor("#eeeeee")
                 ax.set_xticks([])
             else:
-                dots = _incumbent_points(incumbents, hp, weight)
+                defaults = _grid_points(baseline, hp, weight)
                 mesh = landscape_panel(
                     landscapes[name],
                     optimal=optimal,
                     norm=norm,
-                    defaults=(LANDSCAPE_DEFAULTS[hp], 1.0),
-                    incumbents=dots,
+                    defaults=defaults[0] if defaults else None,
+                    incumbents=_grid_points(incumbents, hp, weight),
                     ax=ax,
                 )
                 if hp != "gae_lambda":
@@ -81,31 +82,34 @@ def landscape_grid(
     return fig
 
 
-def _incumbent_points(
-    incumbents: pd.DataFrame | None, hp: str, weight: str
+def _grid_points(
+    configurations: pd.DataFrame | None, hp: str, weight: str
 ) -> list[tuple[float, float]]:
-    """(hyperparameter value in the grid's units, weight) of each joint optimisation's run."""
-    if incumbents is None or incumbents.empty:
+    """(hyperparameter value in the grid's units, weight) of each configuration."""
+    column = HP_DISPLAY[hp]
+    if configurations is None or column not in configurations or weight not in configurations:
         return []
-    column = next((d for d, h in DISPLAY_TO_HP.items() if h == hp), hp)
-    if column not in incumbents or weight not in incumbents:
-        return []
-    x = incumbents[column].astype(float)
+    x = configurations[column].astype(float)
     if hp == "gamma":
         x = 1.0 - x  # display units hold the discount; the grid 1 - gamma
-    return list(zip(x.tolist(), incumbents[weight].astype(float).tolist(), strict=True))
+    return list(zip(x.tolist(), configurations[weight].astype(float).tolist(), strict=True))
 
 
-def landscape_incumbents(evaluations: pd.DataFrame) -> pd.DataFrame:
-    """One row per joint optimisation run of LunarLander PPO (dehb/dehb): its configuration."""
-    joint = evaluations[
+def landscape_configurations(evaluations: pd.DataFrame, hpo: str, rpo: str) -> pd.DataFrame:
+    """One row per LunarLander PPO run of a cell, its configuration in display names.
+
+    dehb/dehb: the joint optimisations' incumbents (the figures' dots); base/base: the
+    baseline (the dashed lines), whatever values it was given.
+    """
+    rows = evaluations[
         evaluations["environment"].isin(["lunar", "lunarlander"])
         & (evaluations["algorithm"] == "ppo")
-        & (evaluations["hpo"] == "dehb")
-        & (evaluations["rpo"] == "dehb")
+        & (evaluations["hpo"] == hpo)
+        & (evaluations["rpo"] == rpo)
     ]
-    if joint.empty or "config_json" not in joint:
+    if rows.empty or "config_json" not in rows:
         return pd.DataFrame()
-    runs = joint.drop_duplicates(["objective", "optimisation_seed"])
-    rows = [display_configuration(json.loads(t)) for t in runs["config_json"].dropna() if t]
-    return pd.DataFrame(rows)
+    runs = rows.drop_duplicates(["objective", "optimisation_seed"])
+    return pd.DataFrame(
+        [display_configuration(json.loads(t)) for t in runs["config_json"].dropna() if t]
+    )

@@ -87,6 +87,11 @@ def incumbent_curves(
     return ax
 
 
+def landscape_means(grid: pd.DataFrame) -> pd.DataFrame:
+    """The mean o_goal over seeds per grid point: weights (rows) x hyperparameter values."""
+    return grid.groupby(["weight_value", "hp_value"])["o_goal"].mean().unstack("hp_value")
+
+
 def landscape_panel(
     grid: pd.DataFrame,
     *,
@@ -105,7 +110,7 @@ def landscape_panel(
     optimisations' configurations as black dots. Returns the colour mesh (for a colorbar).
     """
     ax = _axes(ax)
-    means = grid.groupby(["weight_value", "hp_value"])["o_goal"].mean().unstack("hp_value")
+    means = landscape_means(grid)
     hp, weights = means.columns.to_numpy(), means.index.to_numpy()
     mesh = ax.pcolormesh(
         hp,

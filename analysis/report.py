@@ -14,12 +14,12 @@ import json
 import os
 import subprocess
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
-from analysis.io import landscape_copies
 from analysis.schema import CELL_KEYS
 
 PROVENANCE = "provenance.json"
@@ -78,11 +78,14 @@ def table_quirks(df: pd.DataFrame) -> list[str]:
     return quirks
 
 
-def landscape_quirks(paths: list[Path]) -> list[str]:
-    """Landscape tables that are byte copies of another (marked in the figures, not drawn)."""
+def landscape_quirks(copies: Mapping[str, str]) -> list[str]:
+    """Landscape tables that are byte copies of another (marked in the figures, not drawn).
+
+    `copies` as `analysis.io.landscape_copies` gives it: copy -> original.
+    """
     return [
         f"landscape {copy} is a byte copy of {original}: its panel is marked, not drawn"
-        for copy, original in landscape_copies(paths).items()
+        for copy, original in copies.items()
     ]
 
 

@@ -54,6 +54,12 @@ DISPLAY_NAMES = {
 """What tables and figures print for the tidy labels (a label not listed prints as itself)."""
 
 
+def environment_rank(name: str) -> int:
+    """An environment's place in the paper's order (LunarLander, Ant, Humanoid, Wipe)."""
+    order = {label: rank for rank, label in enumerate(DISPLAY_NAMES)}
+    return order.get(name, len(order))
+
+
 def display(label: str) -> str:
     """The name a person reads for a tidy label."""
     return DISPLAY_NAMES.get(label, label)

@@ -17,11 +17,11 @@ import pandas as pd
 from analysis.aggregate import METRICS, run_label, summarise_cells, with_baselines_per_objective
 from analysis.schema import (
     CELL_KEYS,
-    DISPLAY_NAMES,
     EXPERIMENT_ORDER,
     OBJECTIVES,
     SCALINGS,
     display,
+    environment_rank,
 )
 from analysis.stats import GROUPINGS, mixed_effects_test
 
@@ -64,8 +64,7 @@ def environment_order(column: pd.Series) -> pd.Series:
     """Sort key: environments in the paper's order (LunarLander, Ant, Humanoid, Wipe)."""
     if column.name != "environment":
         return column
-    order = {name: rank for rank, name in enumerate(DISPLAY_NAMES)}
-    return column.map(lambda v: order.get(v, len(order)))
+    return column.map(environment_rank)
 
 
 def best_cell(cells: pd.DataFrame, direction: str, decimals: int) -> int:

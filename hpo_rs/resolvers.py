@@ -54,10 +54,7 @@ def search_params(*, _root_: DictConfig) -> dict[str, Any]:
         space = OmegaConf.to_container(_root_.search_space.hpo, resolve=True)
         assert isinstance(space, dict)
         params.update({f"algo.{k!s}": _render(str(k), v, _root_.algo) for k, v in space.items()})
-    searched = reward_ranges(_root_.env.reward) if search.reward == "search" else {}
-    if search.reward == "random" and search.hyperparameters and _alpha_searched(search):
-        searched = {k: v for k, v in reward_ranges(_root_.env.reward).items() if k == SCALE_KEY}
-    for key, (low, high) in searched.items():
+    for key, (low, high) in _reward_split(_root_)[0].items():
         params[key] = f"interval({low}, {high})"
     return params
 
@@ -66,15 +63,29 @@ SCALE_KEY = "env.reward.scale"  # alpha, where it has a range (Brax SAC, explici
 ALPHA_MODES = ("drawn", "searched")
 
 
-def _alpha_searched(search: DictConfig) -> bool:
-    """Whether alpha joins DEHB's space where the weights are drawn (`search.alpha`)."""
+Ranges = dict[str, tuple[float, float]]
+
+
+def _reward_split(root: DictConfig) -> tuple[Ranges, Ranges]:
+    """The reward parameters DEHB searches, and those drawn per configuration (DEHB/RS).
+
+    `search.reward`: search (all searched), random (all drawn; alpha searched instead where
+    `search.alpha` is `searched` and hyperparameters are searched too), fixed (none).
+    """
+    search, ranges = root.search, reward_ranges(root.env.reward)
+    if search.reward == "search":
+        return ranges, {}
+    if search.reward != "random":
+        return {}, {}
     mode = search.get("alpha", "drawn")
     if mode not in ALPHA_MODES:
         raise ValueError(f"`search.alpha` is {mode!r}; allowed: {', '.join(ALPHA_MODES)}")
-    return bool(mode == "searched")
+    if mode == "searched" and search.hyperparameters and SCALE_KEY in ranges:
+        return {SCALE_KEY: ranges.pop(SCALE_KEY)}, ranges
+    return {}, ranges
 
 
-def reward_ranges(reward: DictConfig) -> dict[str, tuple[float, float]]:
+def reward_ranges(reward: DictConfig) -> Ranges:
     """The searched reward parameters: every weight, and alpha where it has a range."""
     ranges = {
         f"env.reward.weights.{t}": (float(lo), float(hi)) for t, (lo, hi) in reward.ranges.items()
@@ -87,13 +98,7 @@ def reward_ranges(reward: DictConfig) -> dict[str, tuple[float, float]]:
 
 def random_weights(*, _root_: DictConfig) -> dict[str, list[float]]:
     """`hydra.sweeper.random_weights`: reward parameters drawn per configuration (DEHB/RS)."""
-    search = _root_.search
-    if search.reward != "random":
-        return {}
-    drawn = reward_ranges(_root_.env.reward)
-    if search.hyperparameters and _alpha_searched(search):
-        drawn.pop(SCALE_KEY, None)  # DEHB searches it (search_params)
-    return {k: list(bounds) for k, bounds in drawn.items()}
+    return {k: list(bounds) for k, bounds in _reward_split(_root_)[1].items()}
 
 
 def job_minutes(*, _root_: DictConfig) -> int:

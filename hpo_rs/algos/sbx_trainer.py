@@ -65,15 +65,6 @@ def to_sbx_kwargs(algo: AlgoSpec) -> dict[str, Any]:
     return kwargs
 
 
-def sbx_unit(algo: AlgoSpec) -> int:
-    """Env steps SB3's `learn` loop adds per iteration.
-
-    A PPO rollout (`n_steps` of every env), or a SAC collection of `train_freq` steps of
-    every env.
-    """
-    return algo.hyperparameters.rollout_steps
-
-
 def sbx_total_timesteps(budget: int, algo: AlgoSpec) -> int:
     """`total_timesteps` for which SB3 trains within one unit of `budget`, never past it.
 
@@ -81,7 +72,7 @@ def sbx_total_timesteps(budget: int, algo: AlgoSpec) -> int:
     `ceil(total / unit) * unit` steps; asking for the whole units that fit trains exactly
     that many.
     """
-    unit = sbx_unit(algo)
+    unit = algo.hyperparameters.rollout_steps  # what SB3's `learn` loop adds per iteration
     return whole_units(budget, unit) * unit
 
 

@@ -158,6 +158,7 @@ def test_best_configurations_in_display_units_are_the_papers(published):
 
 
 def test_the_reports_data_quirks_are_the_published_datas(published):
+    from analysis.io import landscape_copies
     from analysis.report import incumbent_quirks, landscape_quirks, table_quirks
 
     assert table_quirks(published) == [
@@ -166,7 +167,7 @@ def test_the_reports_data_quirks_are_the_published_datas(published):
     ]
     grids = sorted((REFERENCE / "landscape_analysis").glob("*.csv"))
     # the angle-weight file holds learning-rate x distance (its header says so): the copy
-    assert landscape_quirks(grids) == [
+    assert landscape_quirks(landscape_copies(grids)) == [
         "landscape learning-rate_angle-weight is a byte copy of learning-rate_distance-weight: "
         "its panel is marked, not drawn"
     ]

@@ -15,7 +15,7 @@ import pytest
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
 
 from hpo_rs.algos.brax_trainer import brax_schedule, evaluation_count, to_brax_kwargs
-from hpo_rs.algos.sbx_trainer import sbx_total_timesteps, sbx_unit
+from hpo_rs.algos.sbx_trainer import sbx_total_timesteps
 from hpo_rs.spec import build_run_spec
 
 PAIRS = [
@@ -74,7 +74,7 @@ def test_every_rung_and_batch_choice_trains_within_one_unit(
                 else kwargs["num_envs"]
             )
         else:
-            unit = sbx_unit(spec.algo)
+            unit = spec.algo.hyperparameters.rollout_steps
             trained = _sb3_trains(sbx_total_timesteps(budget, spec.algo), unit)
         assert budget - unit < trained <= budget, (budget, batch, trained, unit)
         checked += 1
@@ -84,5 +84,5 @@ def test_every_rung_and_batch_choice_trains_within_one_unit(
 def test_sb3_alone_would_train_past_the_budget(compose_config):
     """The reason for the rule: the paper's full budget is no multiple of a PPO rollout."""
     spec = build_run_spec(compose_config("algo=ppo"))  # 1e6 steps, rollouts of 1024
-    assert _sb3_trains(spec.budget_steps, sbx_unit(spec.algo)) == 1_000_448
+    assert _sb3_trains(spec.budget_steps, spec.algo.hyperparameters.rollout_steps) == 1_000_448
     assert _sb3_trains(sbx_total_timesteps(spec.budget_steps, spec.algo), 1024) == 999_424

@@ -184,8 +184,7 @@ class SweepState:
         run.outcome, run.finished, run.errors = event.outcome, event.time, list(event.errors)
         self.job_to_run.pop(run.job_id or "", None)
         budget = self.pending[event.trial_id].trial.budget
-        if event.outcome.env_steps is not None:  # what it trained, not what was reserved
-            self.reserved_steps += event.outcome.env_steps - budget * run.n_seeds
+        self.reserved_steps += _cost(budget, run) - budget * run.n_seeds  # trained, not asked
         if event.outcome.ok and run.started is not None and budget > 0:
             per_step = (event.time - run.started) / budget
             self.seconds_per_step = max(self.seconds_per_step, per_step)
