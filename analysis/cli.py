@@ -32,7 +32,6 @@ from analysis.io import (
     CAMPAIGN_ENTRY,
     PUBLISHED_INCUMBENTS,
     PUBLISHED_LANDSCAPES,
-    landscape_copies,
     published_root,
     read_campaign,
     read_campaign_incumbents,
@@ -42,7 +41,7 @@ from analysis.io import (
     read_landscape,
     read_sweep,
 )
-from analysis.landscapes import landscape_configurations
+from analysis.landscapes import landscape_configurations, landscape_copies
 from analysis.schema import InputTableError
 from analysis.stats import GROUPINGS
 from analysis.tables import (

@@ -18,8 +18,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from analysis.aggregate import cv_percent, run_label, with_baselines_per_objective
-from analysis.io import landscape_cell
-from analysis.landscapes import landscape_grid
+from analysis.landscapes import landscape_cell, landscape_grid
 from analysis.plots import (
     BASELINE_COLOR,
     grouped_boxplot,

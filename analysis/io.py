@@ -6,7 +6,6 @@ Python-literal cells of the published files are parsed with `ast.literal_eval`, 
 from __future__ import annotations
 
 import ast
-import hashlib
 import json
 import logging
 from pathlib import Path
@@ -451,53 +450,3 @@ def read_landscape(path: Path) -> pd.DataFrame:
                 }
             )
     return pd.DataFrame(rows)
-
-
-LANDSCAPE_HYPERPARAMETERS = ("gamma", "gae_lambda", "learning_rate")
-LANDSCAPE_WEIGHTS = ("tilt", "distance", "velocity")  # the paper's row order
-_WEIGHT_ALIASES = {"angle": "tilt", "tilting": "tilt", "dist": "distance", "vel": "velocity"}
-
-
-def landscape_cell(name: str) -> tuple[str, str] | None:
-    """(hyperparameter, weight) of a landscape table from its name, in either dialect.
-
-    Ours: `gamma_distance`; the published: `gamma_distance-weight`, `gae-lambda_angle_weight`
-    (names mix `_` and `-`; the angle weight is protocol.md's tilt). None: not a grid of the
-    study's 3 x 3.
-    """
-    text = name.replace("-", "_")
-    for hp in LANDSCAPE_HYPERPARAMETERS:
-        if text.startswith(hp + "_"):
-            weight = text[len(hp) + 1 :].removesuffix("_weight").removesuffix("_rew")
-            weight = _WEIGHT_ALIASES.get(weight, weight)
-            return (hp, weight) if weight in LANDSCAPE_WEIGHTS else None
-    return None
-
-
-def landscape_copies(paths: list[Path]) -> dict[str, str]:
-    """Landscape tables that are byte copies of another: copy -> original (by name).
-
-    Of identical files the original is the one whose name agrees with its own header (the
-    published `learning-rate_angle-weight.csv` holds `learning_rate,distance_rew_weight`: a
-    copy of learning-rate x distance; the learning-rate x tilt landscape was not released).
-    A copy is no landscape of its own.
-    """
-    groups: dict[str, list[Path]] = {}
-    for path in sorted(paths):
-        groups.setdefault(hashlib.sha256(path.read_bytes()).hexdigest(), []).append(path)
-    copies = {}
-    for same in groups.values():
-        agrees = [p for p in same if landscape_cell(p.stem) == _header_cell(p)]
-        original = (agrees or same)[0]
-        copies.update({p.stem: original.stem for p in same if p != original})
-    return copies
-
-
-def _header_cell(path: Path) -> tuple[str, str] | None:
-    """The (hyperparameter, weight) a published table's header names (ours: its rows)."""
-    with path.open() as handle:
-        header = handle.readline().strip().split(",")
-        first = handle.readline().strip().split(",")
-    if tuple(header) == LANDSCAPE_COLUMNS and len(first) >= 2:
-        return landscape_cell(f"{first[0]}_{first[1]}")
-    return landscape_cell(f"{header[0]}_{header[1]}") if len(header) >= 2 else None

@@ -158,7 +158,7 @@ def test_best_configurations_in_display_units_are_the_papers(published):
 
 
 def test_the_reports_data_quirks_are_the_published_datas(published):
-    from analysis.io import landscape_copies
+    from analysis.landscapes import landscape_copies
     from analysis.report import incumbent_quirks, landscape_quirks, table_quirks
 
     assert table_quirks(published) == [
@@ -207,7 +207,7 @@ def test_the_papers_figures_by_name_from_the_published_data(tmp_path):
     from PIL import Image
 
     from analysis.cli import main
-    from analysis.io import landscape_cell
+    from analysis.landscapes import landscape_cell
 
     out = tmp_path / "figures"
     assert main(["figures", "--input", str(REFERENCE), "--out", str(out)]) == 0
