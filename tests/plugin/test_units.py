@@ -15,7 +15,13 @@ import numpy as np
 import pytest
 from ConfigSpace import Categorical, Float, Integer
 from hydra_plugins.hpo_rs_sweeper._fidelity import FidelityError, make_schedule
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, derive_seed
+from hydra_plugins.hpo_rs_sweeper._optimizer import (
+    DEHB,
+    HIGHER_RUNG_KINDS,
+    RandomSearch,
+    derive_seed,
+    kind_of,
+)
 from hydra_plugins.hpo_rs_sweeper._plan import draw_random_weights, format_value
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
 from hydra_plugins.hpo_rs_sweeper.files import SweepLockedError, sweep_lock, write_atomic
@@ -246,18 +252,26 @@ def test_a_higher_rung_evolves_from_the_best_of_the_rung_below():
     assert len(parents) == 4 and sum(tuple(p) in below for p in parents) == 1
 
 
-def test_the_promotion_share_matches_recent_successes():
+def test_the_kind_shares_match_recent_successes():
     opt = _opt_with()
-    assert opt._promotion_share(1) == 0.5  # no evidence: either kind
+    assert opt._kind_shares(1) == pytest.approx(dict.fromkeys(HIGHER_RUNG_KINDS, 1 / 3))
     opt._wins[1]["promotion"].extend([True] * 10)
     opt._wins[1]["mutation"].extend([False] * 10)
-    assert opt._promotion_share(1) == pytest.approx((11 / 12) / (11 / 12 + 1 / 12))
+    rates = {"promotion": 11 / 12, "mutation": 1 / 12, "mutation_same_rung": 1 / 2}
+    expected = {kind: r / sum(rates.values()) for kind, r in rates.items()}
+    assert opt._kind_shares(1) == pytest.approx(expected)
     opt._wins[1]["mutation"].extend([True] * 10)  # only the last SUCCESS_WINDOW count
-    assert opt._promotion_share(1) == pytest.approx(0.5)
+    assert opt._kind_shares(1)["mutation"] == pytest.approx(opt._kind_shares(1)["promotion"])
 
 
-def _later_promotion_rate(fn, seed):
-    """Share of promotions among higher-rung trials after the first Hyperband round."""
+def test_a_trial_counts_for_the_kind_it_was():
+    assert kind_of("promotion") == "promotion"
+    assert kind_of("mutation_same_rung_redrawn") == "mutation_same_rung"
+    assert kind_of("mutation_redrawn") == kind_of("random_fallback") == "mutation"
+
+
+def _later_kind_rates(fn, seed):
+    """Shares of promotions and own-rung mutations among higher-rung trials after round 1."""
     opt = _opt_with(seed, max_brackets=30)
     _run(opt, lambda c, b: fn(np.array([c["x0"], c["x1"], c["x2"]]), b))
     later = [
@@ -265,14 +279,16 @@ def _later_promotion_rate(fn, seed):
         for t in opt.trials.values()
         if t.bracket >= 3 and t.rung != opt.brackets[t.bracket].rungs[0]
     ]
-    return np.mean([t.origin == "promotion" for t in later])
+    promoted = np.mean([t.origin == "promotion" for t in later])
+    same_rung = np.mean([kind_of(t.origin) == "mutation_same_rung" for t in later])
+    return promoted, same_rung
 
 
-def test_promotions_fade_where_the_low_fidelities_mislead():
-    """Measured over seeds 0-19: 0.62 where fidelities agree, 0.53 where they point elsewhere.
+def test_higher_rungs_follow_the_low_fidelities_only_where_they_agree():
+    """Where the low fidelities point elsewhere, promotions fade and own-rung evolution grows.
 
-    (0.59 and 0.46 over seeds 0-4 before the first round sampled uniformly at every rung:
-    random full-budget members lose to neither kind as clearly as promoted ones did.)
+    Measured over seeds 0-19 (20-39): promotions 0.43 (0.43) where the fidelities agree, 0.33
+    (0.35) where they mislead; own-rung mutations 0.31 (0.29) and 0.37 (0.38).
     """
 
     def agree(x, budget):
@@ -281,9 +297,22 @@ def test_promotions_fade_where_the_low_fidelities_mislead():
     def mislead(x, budget):
         return float(np.sum((x - (0.3 if budget == 81 else 0.8)) ** 2))
 
-    agreeing = np.mean([_later_promotion_rate(agree, s) for s in range(20)])
-    misleading = np.mean([_later_promotion_rate(mislead, s) for s in range(20)])
-    assert agreeing > misleading + 0.05
+    agreeing = np.mean([_later_kind_rates(agree, s) for s in range(20)], axis=0)
+    misleading = np.mean([_later_kind_rates(mislead, s) for s in range(20)], axis=0)
+    assert agreeing[0] > misleading[0] + 0.05
+    assert misleading[1] > agreeing[1] + 0.03
+
+
+def test_an_own_rung_mutation_draws_its_parents_from_its_own_rung():
+    opt = _filled(_opt_with(), 6)
+    bracket = opt.brackets[3]  # s = 2: sizes 9, 3, 1
+    target = np.array(opt.population[1][0][0])
+    parents = {tuple(p) for p in opt._parents(bracket, 1, 1, target, same_rung=True)}
+    own = {v for v, _ in opt.population[1]}  # 3 members
+    everyone = {v for pop in opt.population for v, _ in pop}
+    assert tuple(target) not in parents and len(parents) == 3
+    assert own - {tuple(target)} < parents  # the other two members and a fresh random vector
+    assert not (parents - own) & everyone
 
 
 def test_no_configuration_is_asked_twice_at_one_budget():

@@ -15,15 +15,22 @@ runs there), one slot per member. As the reference implementation (`dehb` 0.0.5 
 
 Where we differ, measured by `make bench-dehb` (8 problems, 100 seeds, 30 and 50 brackets;
 the table is in the README's Performance section):
-- **Promotions after the first round.** The reference promotes (successive halving) only
-  in the first Hyperband round; afterwards a higher rung's trial is a mutant of the lower
-  rung's best crossed with the higher rung's own member, so a good basin found at a low
-  fidelity reaches the full budget only through that crossover. When the full-budget
-  population has settled in a poor basin this stalls (a Hartmann-3 run ended at regret 2.9
-  with the rung below in the global basin). Here a higher rung promotes into a full slot with
-  the share promotions have earned (`_promotion_share`: probability matching of recent
-  successes, as SaDE chooses its strategies), so promotions stay where the fidelities agree
-  and fade where they mislead. Worst regret on Branin at 50 brackets 0.38 against 1.72.
+- **Three kinds of higher-rung trial, chosen by their success.** The reference promotes
+  (successive halving) only in the first Hyperband round; afterwards a higher rung's trial
+  is a mutant of the lower rung's best crossed with the higher rung's own member. Both pull a
+  higher rung towards where the lower fidelity is good: a good basin found low reaches the
+  full budget only through that crossover (a Hartmann-3 run ended at regret 2.9 with the
+  rung below in the global basin), and where the low fidelities mislead, the full-budget
+  population is dragged towards their optimum. Here a trial aimed at a full slot of a higher
+  rung is a promotion, a mutation with the rung below's parents (the reference's rule), or a
+  mutation with the rung's own parents (`mutation_same_rung`, as a first rung evolves), each
+  with the share its recent wins earned there (`_kind_shares`: probability matching of
+  recent successes, as SaDE chooses its strategies). Promotions stay where the fidelities
+  agree (Branin's worst regret at 50 brackets 0.35 against dehb's 1.72); own-rung evolution
+  takes over where they mislead: on the shifted-optimum problem, median regret 0.39 / 0.17
+  at 30 / 50 brackets against 0.42 / 0.26 with two kinds (P(three beat two) 0.59 and 0.63,
+  p 0.03 and 0.001) and dehb's 0.46 / 0.24; elsewhere the two versions do not differ
+  significantly (P 0.42-0.54, every p > 0.05).
 - **A tenth of the lowest rung's evolved trials are uniform samples** (`RANDOM_FRACTION`;
   BOHB keeps a third): the cheapest insurance against every population converging on a wrong
   basin. With both changes the mixed problem's worst regret is 0.02 against 0.30.
@@ -73,7 +80,7 @@ class Trial:
     budget: int
     vector: tuple[float, ...]  # the configuration in [0, 1]^d
     config: dict[str, Any]  # parameter path -> typed value
-    origin: str  # random | promotion | mutation
+    origin: str  # random | promotion | mutation | mutation_same_rung (+ _redrawn) | ...
     target: int | None = None  # population slot it competes for (DE), if any
 
 
@@ -110,8 +117,17 @@ def derive_seed(values: dict[str, Any], sweep_seed: int) -> int:
 
 MAX_REDRAWS = 10  # mutant redraws, then fresh random vectors, before a duplicate is accepted
 MIN_PARENTS = 3  # rand1 needs three distinct parents
-SUCCESS_WINDOW = 10  # recent selections per rung and kind that set the promotion share
+SUCCESS_WINDOW = 10  # recent selections per rung and kind that set the kinds' shares
 RANDOM_FRACTION = 0.1  # of the lowest rung's evolved trials, drawn uniformly instead
+# what a higher rung's trial into a full slot can be; each earns its share by its wins there
+HIGHER_RUNG_KINDS = ("promotion", "mutation", "mutation_same_rung")
+
+
+def kind_of(origin: str) -> str:
+    """The higher-rung kind a trial's origin counts for (a fallback counts as a mutation)."""
+    if origin == "promotion" or origin.startswith("mutation_same_rung"):
+        return origin.removesuffix("_redrawn")
+    return "mutation"
 
 
 def config_key(config: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
@@ -174,9 +190,9 @@ class DEHB:
             [None] * n for n in capacity
         ]
         self._next_slot = [0] * n_rungs
-        # per rung, whether recent promotions and mutations won their slot (SaDE's memory)
+        # per rung, whether recent trials of each kind won their slot (SaDE's memory)
         self._wins: list[dict[str, deque[bool]]] = [
-            {kind: deque(maxlen=SUCCESS_WINDOW) for kind in ("promotion", "mutation")}
+            {kind: deque(maxlen=SUCCESS_WINDOW) for kind in HIGHER_RUNG_KINDS}
             for _ in range(n_rungs)
         ]
         self.brackets: list[_Bracket] = []
@@ -225,8 +241,7 @@ class DEHB:
         slots = self.slots[trial.rung]
         member = slots[trial.target]
         if member is not None and trial.rung > 0:
-            kind = "promotion" if trial.origin == "promotion" else "mutation"
-            self._wins[trial.rung][kind].append(fitness <= member[1])
+            self._wins[trial.rung][kind_of(trial.origin)].append(fitness <= member[1])
         if member is None or fitness <= member[1]:
             slots[trial.target] = (trial.vector, fitness)
 
@@ -282,14 +297,20 @@ class DEHB:
             t in self.fitness for t in bracket.asked[k]
         )
 
-    def _promotion_share(self, rung: int) -> float:
-        """P(promote) at a full slot: probability matching of the two kinds' recent success.
+    def _kind_shares(self, rung: int) -> dict[str, float]:
+        """P(each kind) at a full slot of a higher rung: probability matching of recent wins.
 
         Success = the trial won its slot; Laplace-smoothed rates over the last
         `SUCCESS_WINDOW` of each kind (the learning period of SaDE, Qin and Suganthan 2009).
         """
         rate = {kind: (sum(wins) + 1) / (len(wins) + 2) for kind, wins in self._wins[rung].items()}
-        return rate["promotion"] / (rate["promotion"] + rate["mutation"])
+        total = sum(rate.values())
+        return {kind: r / total for kind, r in rate.items()}
+
+    def _choose_kind(self, rung: int) -> str:
+        shares = self._kind_shares(rung)
+        index = np.searchsorted(np.cumsum(list(shares.values())), self.rng.random(), "right")
+        return list(shares)[min(int(index), len(shares) - 1)]
 
     def _is_new(self, rung: int, vector: npt.NDArray[np.float64]) -> bool:
         return (rung, config_key(vector_to_config(self.space, vector))) not in self._asked
@@ -319,10 +340,11 @@ class DEHB:
         self._next_slot[rung] = (target + 1) % self.capacity[rung]
         member = self.slots[rung][target]
         vector: npt.NDArray[np.float64] | None = None
-        # a higher rung promotes into an empty slot (SH), into a full one with the share
-        # that promotions have earned there against mutations; a bracket's first rung samples
+        # a higher rung promotes into an empty slot (SH); into a full one it promotes or
+        # evolves, each kind with the share it has earned there; a bracket's first rung samples
         # uniformly in the first Hyperband round (the reference's random initial populations)
-        if k > 0 and (member is None or self.rng.random() < self._promotion_share(rung)):
+        kind = None if k == 0 else "promotion" if member is None else self._choose_kind(rung)
+        if kind == "promotion":
             vector, origin = self._promotion(bracket, k, rung), "promotion"
         if vector is None:
             if member is None or (k == 0 and bracket.index <= self.schedule.s_max):
@@ -330,7 +352,8 @@ class DEHB:
             elif rung == 0 and self.rng.random() < RANDOM_FRACTION:
                 vector, origin = self._fresh_random(rung, "random")
             else:
-                vector, origin = self._evolve(bracket, k, rung, np.asarray(member[0]))
+                same_rung = kind == "mutation_same_rung"
+                vector, origin = self._evolve(bracket, k, rung, np.asarray(member[0]), same_rung)
         config = vector_to_config(self.space, vector)
         self._asked.add((rung, config_key(config)))
         trial = Trial(
@@ -353,28 +376,45 @@ class DEHB:
         return vector, origin if new else "exhausted"
 
     def _evolve(
-        self, bracket: _Bracket, k: int, rung: int, target: npt.NDArray[np.float64]
+        self,
+        bracket: _Bracket,
+        k: int,
+        rung: int,
+        target: npt.NDArray[np.float64],
+        same_rung: bool = False,
     ) -> tuple[npt.NDArray[np.float64], str]:
         """A DE trial vector for `target`, redrawn while its configuration was asked before."""
-        parents = self._parents(bracket, k, rung, target)
+        parents = self._parents(bracket, k, rung, target, same_rung)
+        origin = "mutation_same_rung" if same_rung else "mutation"
         for attempt in range(MAX_REDRAWS):
             vector = self._mutate_and_cross(target, parents)
             if self._is_new(rung, vector):
-                return vector, "mutation" if attempt == 0 else "mutation_redrawn"
+                return vector, origin if attempt == 0 else f"{origin}_redrawn"
         return self._fresh_random(rung, "random_fallback")
 
     def _parents(
-        self, bracket: _Bracket, k: int, rung: int, target: npt.NDArray[np.float64]
+        self,
+        bracket: _Bracket,
+        k: int,
+        rung: int,
+        target: npt.NDArray[np.float64],
+        same_rung: bool = False,
     ) -> npt.NDArray[np.float64]:
         """The mutation parent pool (reference: `DEHB._acquire_config`, `_sample_population`).
 
         The best `n` of the own fidelity's population for a bracket's first rung, of the next
-        lower fidelity's for its higher rungs (n: the rung's size). Fewer than three are
-        filled, as the reference does, with one more than needed of rand1 mutants of every
-        rung's population together; the target itself is never a parent.
+        lower fidelity's for its higher rungs (n: the rung's size); `same_rung`: the whole own
+        population of a higher rung. Fewer than three are filled, as the reference does, with
+        one more than needed of rand1 mutants of every rung's population together; the target
+        itself is never a parent.
         """
-        source = self.population[rung] if k == 0 else self.population[bracket.rungs[k - 1]]
-        best = [v for v, _ in sorted(source, key=lambda vf: vf[1])[: bracket.sizes[k]]]
+        if same_rung:
+            source, n = self.population[rung], self.capacity[rung]
+        elif k == 0:
+            source, n = self.population[rung], bracket.sizes[0]
+        else:
+            source, n = self.population[bracket.rungs[k - 1]], bracket.sizes[k]
+        best = [v for v, _ in sorted(source, key=lambda vf: vf[1])[:n]]
         pool = np.asarray(best, dtype=float).reshape(-1, self.dim)
         if len(pool) < MIN_PARENTS:
             everyone = self._without_target(
