@@ -353,7 +353,10 @@ class DEHB:
                 vector, origin = self._fresh_random(rung, "random")
             else:
                 same_rung = kind == "mutation_same_rung"
-                vector, origin = self._evolve(bracket, k, rung, np.asarray(member[0]), same_rung)
+                current = np.asarray(member[0])
+                parents = self._parents(bracket, k, rung, current, same_rung)
+                origin = "mutation_same_rung" if same_rung else "mutation"
+                vector, origin = self._evolve(rung, current, parents, origin)
         config = vector_to_config(self.space, vector)
         self._asked.add((rung, config_key(config)))
         trial = Trial(
@@ -377,15 +380,12 @@ class DEHB:
 
     def _evolve(
         self,
-        bracket: _Bracket,
-        k: int,
         rung: int,
         target: npt.NDArray[np.float64],
-        same_rung: bool = False,
+        parents: npt.NDArray[np.float64],
+        origin: str,
     ) -> tuple[npt.NDArray[np.float64], str]:
         """A DE trial vector for `target`, redrawn while its configuration was asked before."""
-        parents = self._parents(bracket, k, rung, target, same_rung)
-        origin = "mutation_same_rung" if same_rung else "mutation"
         for attempt in range(MAX_REDRAWS):
             vector = self._mutate_and_cross(target, parents)
             if self._is_new(rung, vector):
