@@ -33,7 +33,10 @@ the table is in the README's Performance section):
   significantly (P 0.42-0.54, every p > 0.05).
 - **A tenth of the lowest rung's evolved trials are uniform samples** (`RANDOM_FRACTION`;
   BOHB keeps a third): the cheapest insurance against every population converging on a wrong
-  basin. With both changes the mixed problem's worst regret is 0.02 against 0.30.
+  basin. Measured when it came in (2026-12-15, with promotions after the first round): the
+  mixed problem's worst regret 0.02 against 0.30; today a run that keeps the wrong optimiser
+  category at the full budget still ends at 0.30 now and then (once in 100 at 50 brackets,
+  as dehb: 0.303 against 0.302).
 - **Empty slots**: a trial aimed at one is sampled uniformly (first rung) or promoted (higher
   rungs), and in the first Hyperband round (brackets 0..s_max) every bracket's first rung
   samples uniformly. The reference starts with random vectors of fitness inf and evolves
