@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from dehb_compare import tail_test  # noqa: E402
+from dehb_compare import tail_test
 
 
 def test_the_tail_criterion_flags_a_heavier_tail_but_not_one_unlucky_maximum():
