@@ -98,6 +98,20 @@ BREAKS = [
         ("tests/unit/test_brax_env.py",),
     ),
     Break(
+        "own-rung mutations take the rung below's parents",
+        f"{PLUGIN}/_optimizer.py",
+        "source, n = self.population[rung], self.capacity[rung]",
+        "source, n = self.population[bracket.rungs[k - 1]], bracket.sizes[k]",
+        ("tests/plugin/test_units.py",),
+    ),
+    Break(
+        "the higher-rung kinds ignore their wins",
+        f"{PLUGIN}/_optimizer.py",
+        "rate = {kind: (sum(wins) + 1) / (len(wins) + 2) for kind, wins in self._wins[rung].items()}",
+        "rate = {kind: 1.0 for kind in self._wins[rung]}",
+        ("tests/plugin/test_units.py",),
+    ),
+    Break(
         "duplicates are not avoided",
         f"{PLUGIN}/_optimizer.py",
         "return (rung, config_key(vector_to_config(self.space, vector))) not in self._asked",
