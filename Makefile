@@ -57,7 +57,8 @@ test-fast: install  ## Tests without the slow tier (real trainings, subprocesses
 # keeps the work tree off sys.path, so only the installed copy can be imported.
 SWEEPER_VENV ?= .cache/sweeper-venv
 SWEEPER_STAMP := $(SWEEPER_VENV)/.installed
-$(SWEEPER_STAMP): launchers/pyproject.toml requirements.lock
+# a copy, not editable: reinstalled whenever a plugin source changes (new modules included)
+$(SWEEPER_STAMP): launchers/pyproject.toml requirements.lock $(shell find launchers/hydra_plugins -name '*.py')
 	rm -rf $(SWEEPER_VENV) launchers/build  # a stale build/ would ship deleted modules
 	python3 -m venv $(SWEEPER_VENV)
 	$(SWEEPER_VENV)/bin/python -m pip install --quiet --upgrade 'pip>=24'

@@ -26,7 +26,8 @@ from pathlib import Path
 from hydra_plugins.hpo_rs_sweeper._backends import Outcome
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
 from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from omegaconf import OmegaConf

@@ -15,15 +15,11 @@ import numpy as np
 import pytest
 from ConfigSpace import Categorical, Float, Integer
 from hydra_plugins.hpo_rs_sweeper._fidelity import FidelityError, make_schedule
-from hydra_plugins.hpo_rs_sweeper._optimizer import (
-    DEHB,
-    HIGHER_RUNG_KINDS,
-    RandomSearch,
-    derive_seed,
-    kind_of,
-)
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, HIGHER_RUNG_KINDS, kind_of
 from hydra_plugins.hpo_rs_sweeper._plan import draw_random_weights, format_value
+from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
+from hydra_plugins.hpo_rs_sweeper._trials import derive_seed
 from hydra_plugins.hpo_rs_sweeper.files import SweepLockedError, sweep_lock, write_atomic
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
@@ -451,7 +447,7 @@ def test_every_event_kind_survives_its_journal_line():
         Tell,
         from_json,
     )
-    from hydra_plugins.hpo_rs_sweeper._optimizer import Trial
+    from hydra_plugins.hpo_rs_sweeper._trials import Trial
 
     trial = Trial(3, 1, 0, 10, (0.25, 0.5), {"x": 1.5, "c": "a"}, "mutation", target=2)
     events = [

@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 
 from hydra_plugins.hpo_rs_sweeper._backends import Outcome
 from hydra_plugins.hpo_rs_sweeper._files import naming_a_full_disk
-from hydra_plugins.hpo_rs_sweeper._optimizer import Trial
+from hydra_plugins.hpo_rs_sweeper._trials import Trial
 
 log = logging.getLogger(__name__)
 

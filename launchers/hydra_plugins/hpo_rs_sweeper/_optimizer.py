@@ -1,4 +1,4 @@
-"""Our DEHB core (and random search) behind ask/tell.
+"""Our DEHB core behind ask/tell (random search: `_random_search.py`).
 
 DEHB (Awad, Mallik, Hutter, IJCAI 2021): differential evolution inside Hyperband brackets.
 Each rung (fidelity) keeps a population of fixed size (the most configurations any bracket
@@ -59,66 +59,23 @@ Trials are keyed by id; configurations are compared only to avoid duplicates.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from ConfigSpace import CategoricalHyperparameter, ConfigurationSpace
+from ConfigSpace import ConfigurationSpace
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
+from hydra_plugins.hpo_rs_sweeper._trials import (
+    MAX_REDRAWS,
+    Trial,
+    config_key,
+    draw_new,
+    vector_to_config,
+)
 
-
-@dataclass(frozen=True)
-class Trial:
-    """One configuration at one budget, as asked."""
-
-    trial_id: int
-    bracket: int  # bracket index, 0-based
-    rung: int  # global rung index (0 = smallest budget)
-    budget: int
-    vector: tuple[float, ...]  # the configuration in [0, 1]^d
-    config: dict[str, Any]  # parameter path -> typed value
-    origin: str  # random | promotion | mutation | mutation_same_rung (+ _redrawn) | ...
-    target: int | None = None  # population slot it competes for (DE), if any
-
-
-def vector_to_config(space: ConfigurationSpace, vector: npt.NDArray[np.float64]) -> dict[str, Any]:
-    """Typed parameter values of a vector in [0, 1]^d (hyperparameters in sorted name order)."""
-    config: dict[str, Any] = {}
-    for u, hp in zip(vector, sorted(space.values(), key=lambda h: h.name), strict=True):
-        if isinstance(hp, CategoricalHyperparameter):
-            index = min(int(u * len(hp.choices)), len(hp.choices) - 1)
-            value = hp.choices[index]
-        else:
-            value = hp.to_value(np.float64(u))
-        config[hp.name] = value.item() if isinstance(value, np.generic) else value
-    return config
-
-
-def derive_seed(values: dict[str, Any], sweep_seed: int) -> int:
-    """A seed from explicit inputs: a configuration's parameter values and the sweep seed.
-
-    Used for random reward weights (DEHB/RS): the same hyperparameters keep the same weights
-    across seeds and budgets. Canonical JSON, so dict order and int/float spelling of equal
-    numbers do not matter.
-    """
-    canonical = json.dumps(
-        {
-            k: float(v) if isinstance(v, int | float) and not isinstance(v, bool) else v
-            for k, v in sorted(values.items())
-        },
-        sort_keys=True,
-    )
-    digest = hashlib.sha256(f"{sweep_seed}|{canonical}".encode()).digest()
-    return int.from_bytes(digest[:8], "little") % 2**32
-
-
-MAX_REDRAWS = 10  # mutant redraws, then fresh random vectors, before a duplicate is accepted
 MIN_PARENTS = 3  # rand1 needs three distinct parents
 SUCCESS_WINDOW = 10  # recent selections per rung and kind that set the kinds' shares
 RANDOM_FRACTION = 0.1  # of the lowest rung's evolved trials, drawn uniformly instead
@@ -131,22 +88,6 @@ def kind_of(origin: str) -> str:
     if origin == "promotion" or origin.startswith("mutation_same_rung"):
         return origin.removesuffix("_redrawn")
     return "mutation"
-
-
-def config_key(config: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
-    """A hashable identity of a typed configuration (what a training actually receives)."""
-    return tuple(sorted(config.items()))
-
-
-def draw_new(
-    rng: np.random.Generator, dim: int, is_new: Callable[[npt.NDArray[np.float64]], bool]
-) -> tuple[npt.NDArray[np.float64], bool]:
-    """A uniform vector that `is_new`, in up to `MAX_REDRAWS` draws; False: none was."""
-    for _ in range(MAX_REDRAWS):
-        vector = rng.random(dim)
-        if is_new(vector):
-            return vector, True
-    return vector, False
 
 
 @dataclass
@@ -456,67 +397,3 @@ class DEHB:
         outside = (trial < 0) | (trial > 1)
         trial[outside] = self.rng.random(int(outside.sum()))
         return trial
-
-
-class RandomSearch:
-    """Uniform random configurations at the full budget (none asked twice), DEHB's interface."""
-
-    def __init__(
-        self, space: ConfigurationSpace, schedule: Schedule, seed: int, *, max_trials: int | None
-    ) -> None:
-        self.space = space
-        self.schedule = schedule
-        self.dim = len(list(space.values()))
-        self.rng = np.random.default_rng(seed)
-        self.max_trials = max_trials
-        self.trials: dict[int, Trial] = {}
-        self.fitness: dict[int, float] = {}
-        self._asked: set[tuple[tuple[str, Any], ...]] = set()
-
-    def next_budget(self) -> int | None:
-        """The budget of the next `ask` (None once `max_trials` were asked)."""
-        if self.max_trials is not None and len(self.trials) >= self.max_trials:
-            return None
-        return self.schedule.budgets[-1]
-
-    def ask(self) -> Trial | None:
-        """A fresh random configuration at the maximum budget (None once `max_trials` asked)."""
-        if self.max_trials is not None and len(self.trials) >= self.max_trials:
-            return None
-        vector, new = draw_new(
-            self.rng,
-            self.dim,
-            lambda v: config_key(vector_to_config(self.space, v)) not in self._asked,
-        )
-        config = vector_to_config(self.space, vector)
-        origin = "random" if new else "exhausted"  # exhausted: a finite space, all asked
-        self._asked.add(config_key(config))
-        trial = Trial(
-            len(self.trials),
-            bracket=len(self.trials),
-            rung=self.schedule.s_max,
-            budget=self.schedule.budgets[-1],
-            vector=tuple(float(x) for x in vector),
-            config=config,
-            origin=origin,
-        )
-        self.trials[trial.trial_id] = trial
-        return trial
-
-    def tell(self, trial_id: int, fitness: float) -> None:
-        """Record a trial's fitness."""
-        if trial_id in self.fitness:
-            raise ValueError(f"trial {trial_id} was already told")
-        self.fitness[trial_id] = fitness
-
-    def is_finished(self) -> bool:
-        """All allowed trials were asked and told."""
-        return self.max_trials is not None and len(self.fitness) >= self.max_trials
-
-    def incumbent(self, any_fidelity: bool = False) -> tuple[Trial, float] | None:
-        """Best trial so far (all are at the maximum fidelity)."""
-        del any_fidelity
-        if not self.fitness:
-            return None
-        best = min(self.fitness.items(), key=lambda tf: (tf[1], tf[0]))
-        return self.trials[best[0]], best[1]

@@ -15,8 +15,10 @@ import numpy as np
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra_plugins.hpo_rs_sweeper._events import Seed
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, Trial, derive_seed
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
+from hydra_plugins.hpo_rs_sweeper._trials import Trial, derive_seed
 from hydra_plugins.hpo_rs_sweeper.config import DEConf, SweeperConf
 from omegaconf import DictConfig, OmegaConf
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from hydra_plugins.hpo_rs_sweeper._files import naming_a_full_disk, write_atomic
-from hydra_plugins.hpo_rs_sweeper._optimizer import Trial
+from hydra_plugins.hpo_rs_sweeper._trials import Trial
 from omegaconf import OmegaConf
 
 log = logging.getLogger(__name__)

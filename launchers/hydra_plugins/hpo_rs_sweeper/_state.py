@@ -26,8 +26,10 @@ from hydra_plugins.hpo_rs_sweeper._events import (
     Submit,
     Tell,
 )
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, RandomSearch, Trial
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._records import IncumbentRecord, TrialRecord
+from hydra_plugins.hpo_rs_sweeper._trials import Trial
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
 
 Optimizer = DEHB | RandomSearch

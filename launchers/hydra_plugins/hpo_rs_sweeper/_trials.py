@@ -1,0 +1,81 @@
+"""What an optimiser asks: the trial, the configuration encoding, new-configuration draws.
+
+Shared by DEHB (`_optimizer.py`) and random search (`_random_search.py`): a configuration is a
+vector in [0, 1]^d (hyperparameters in sorted name order), typed by `vector_to_config`;
+`config_key` is what a training receives, so two vectors with one key are one training.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from ConfigSpace import CategoricalHyperparameter, ConfigurationSpace
+
+MAX_REDRAWS = 10  # mutant redraws, then fresh random vectors, before a duplicate is accepted
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One configuration at one budget, as asked."""
+
+    trial_id: int
+    bracket: int  # bracket index, 0-based
+    rung: int  # global rung index (0 = smallest budget)
+    budget: int
+    vector: tuple[float, ...]  # the configuration in [0, 1]^d
+    config: dict[str, Any]  # parameter path -> typed value
+    origin: str  # random | promotion | mutation | mutation_same_rung (+ _redrawn) | ...
+    target: int | None = None  # population slot it competes for (DE), if any
+
+
+def vector_to_config(space: ConfigurationSpace, vector: npt.NDArray[np.float64]) -> dict[str, Any]:
+    """Typed parameter values of a vector in [0, 1]^d (hyperparameters in sorted name order)."""
+    config: dict[str, Any] = {}
+    for u, hp in zip(vector, sorted(space.values(), key=lambda h: h.name), strict=True):
+        if isinstance(hp, CategoricalHyperparameter):
+            index = min(int(u * len(hp.choices)), len(hp.choices) - 1)
+            value = hp.choices[index]
+        else:
+            value = hp.to_value(np.float64(u))
+        config[hp.name] = value.item() if isinstance(value, np.generic) else value
+    return config
+
+
+def derive_seed(values: dict[str, Any], sweep_seed: int) -> int:
+    """A seed from explicit inputs: a configuration's parameter values and the sweep seed.
+
+    Used for random reward weights (DEHB/RS): the same hyperparameters keep the same weights
+    across seeds and budgets. Canonical JSON, so dict order and int/float spelling of equal
+    numbers do not matter.
+    """
+    canonical = json.dumps(
+        {
+            k: float(v) if isinstance(v, int | float) and not isinstance(v, bool) else v
+            for k, v in sorted(values.items())
+        },
+        sort_keys=True,
+    )
+    digest = hashlib.sha256(f"{sweep_seed}|{canonical}".encode()).digest()
+    return int.from_bytes(digest[:8], "little") % 2**32
+
+
+def config_key(config: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
+    """A hashable identity of a typed configuration (what a training actually receives)."""
+    return tuple(sorted(config.items()))
+
+
+def draw_new(
+    rng: np.random.Generator, dim: int, is_new: Callable[[npt.NDArray[np.float64]], bool]
+) -> tuple[npt.NDArray[np.float64], bool]:
+    """A uniform vector that `is_new`, in up to `MAX_REDRAWS` draws; False: none was."""
+    for _ in range(MAX_REDRAWS):
+        vector = rng.random(dim)
+        if is_new(vector):
+            return vector, True
+    return vector, False
