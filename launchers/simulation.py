@@ -32,19 +32,18 @@ from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from omegaconf import OmegaConf
 
-from launchers.campaign import (
+from launchers.campaign_plan import (
     CONF,
     ROOT,
     WORKERS,
     CampaignError,
     Cell,
     Preset,
-    Scheduler,
-    Task,
-    _task_command,
     expected_hours,
     per_pair,
+    task_command,
 )
+from launchers.campaign_schedule import Scheduler, Task
 
 log = logging.getLogger("campaign")
 NOISE_SIGMA = 0.25  # lognormal spread of a job's duration around budget / steps_per_s
@@ -101,7 +100,7 @@ class Plan:
 def cell_plan(cell: Cell, preset: Preset, folder: Path) -> Plan:
     """Run the sweep's dry run (it writes fidelity_schedule.yaml) and read its plan."""
     sweep_dir = folder / cell.folder
-    command = _task_command(
+    command = task_command(
         [
             *cell.overrides(preset.budget),
             *preset.overrides,

@@ -15,12 +15,7 @@ from helpers_campaign import TINY
 from omegaconf import OmegaConf
 
 from analysis.io import read_campaign, read_evaluations, read_incumbent_table
-from launchers.campaign import (
-    CampaignError,
-    Cell,
-    cells,
-    load_preset,
-)
+from launchers.campaign_plan import CampaignError, Cell, cells, load_preset
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -205,7 +200,7 @@ def test_tasks_run_side_by_side_within_their_pools():
     import threading
     import time
 
-    from launchers.campaign import Task, run_side_by_side
+    from launchers.campaign_schedule import Task, run_side_by_side
 
     lock = threading.Lock()
     running = {"cpu": 0, "gpu": 0}
