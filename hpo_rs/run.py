@@ -26,8 +26,9 @@ from hpo_rs.records import (
     to_jsonable,
     write_record,
 )
-from hpo_rs.spec import ConfigError, InfeasibleConfig, RunSpec, build_run_spec
+from hpo_rs.spec import RunSpec, build_run_spec
 from hpo_rs.tracking import check_tracker, make_tracker
+from hpo_rs.typed import ConfigError, InfeasibleConfig
 
 log = logging.getLogger(__name__)
 resolvers.register()  # before Hydra composes: the sweeper's inputs are derived from the config

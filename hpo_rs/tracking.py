@@ -19,7 +19,7 @@ from typing import Any, Literal, Protocol, cast
 from stable_baselines3.common.logger import KVWriter, Logger
 
 from hpo_rs.algos.base import ScalarSink
-from hpo_rs.spec import ConfigError
+from hpo_rs.typed import ConfigError
 
 TRACKERS = ("none", "tensorboard", "wandb")
 

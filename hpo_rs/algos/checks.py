@@ -6,7 +6,8 @@ sweeper's task check too. The trainer registry binds each to its family.
 
 from __future__ import annotations
 
-from hpo_rs.spec import Hyperparameters, PpoHyperparameters, require
+from hpo_rs.spec import Hyperparameters, PpoHyperparameters
+from hpo_rs.typed import require
 
 
 def check_sbx(hp: Hyperparameters) -> None:

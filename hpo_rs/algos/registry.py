@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 from hpo_rs.algos.base import Trainer
 from hpo_rs.algos.checks import check_brax, check_sbx
-from hpo_rs.spec import ConfigError, Hyperparameters
+from hpo_rs.spec import Hyperparameters
+from hpo_rs.typed import ConfigError
 
 
 def _sbx() -> Trainer:

@@ -11,7 +11,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from hpo_rs.spec import ConfigError, EnvSpec
+from hpo_rs.spec import EnvSpec
+from hpo_rs.typed import ConfigError
 
 BACKENDS = ("generalized", "spring", "positional", "mjx")
 """Brax physics pipelines; the paper used `generalized`."""

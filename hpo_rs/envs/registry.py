@@ -11,7 +11,8 @@ from gymnasium.wrappers import TransformReward
 
 from hpo_rs.envs import brax_envs, wipe
 from hpo_rs.envs.lunarlander import make_lunarlander
-from hpo_rs.spec import ConfigError, EnvSpec
+from hpo_rs.spec import EnvSpec
+from hpo_rs.typed import ConfigError
 
 EnvFactory = Callable[[EnvSpec, Mapping[str, float] | None], Any]
 """(spec, reward weights or None for the upstream reward) -> env reporting o_goal.

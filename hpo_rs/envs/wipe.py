@@ -21,7 +21,8 @@ import numpy as np
 import numpy.typing as npt
 
 from hpo_rs.evaluation import O_GOAL_DETAILS_INFO_KEY, O_GOAL_INFO_KEY
-from hpo_rs.spec import ConfigError, EnvSpec, InfeasibleConfig
+from hpo_rs.spec import EnvSpec
+from hpo_rs.typed import ConfigError, InfeasibleConfig
 
 REWARD_KEYS = (
     "unit_wiped_reward",

@@ -10,7 +10,8 @@ from brax import envs
 from hpo_rs.envs import make_env
 from hpo_rs.envs.brax_envs import make_brax_env, validate
 from hpo_rs.run import prepare
-from hpo_rs.spec import ConfigError, InfeasibleConfig, build_run_spec
+from hpo_rs.spec import build_run_spec
+from hpo_rs.typed import ConfigError, InfeasibleConfig
 
 
 def _rollout(env, n_steps: int, seed: int):

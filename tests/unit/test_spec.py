@@ -10,7 +10,6 @@ import pytest
 from hpo_rs.algos.sbx_trainer import to_sbx_kwargs
 from hpo_rs.run import prepare
 from hpo_rs.spec import (
-    ConfigError,
     PpoHyperparameters,
     build_run_spec,
     derive_seeds,
@@ -19,6 +18,7 @@ from hpo_rs.spec import (
     resolve_episodes,
     resolve_step_scale,
 )
+from hpo_rs.typed import ConfigError
 
 
 def test_gamma_conversion_round_trips():
@@ -186,7 +186,7 @@ def test_the_tasks_infeasible_and_invalid_errors_reach_the_sweeper_as_such():
     from hydra.core.utils import JobReturn, JobStatus
     from hydra_plugins.hpo_rs_sweeper._backends import outcome_from_return
 
-    from hpo_rs.spec import ConfigError, InfeasibleConfig
+    from hpo_rs.typed import ConfigError, InfeasibleConfig
 
     def failed(error):
         job = JobReturn()

@@ -19,7 +19,8 @@ from hpo_rs.envs.wipe import (
     validate,
 )
 from hpo_rs.run import prepare
-from hpo_rs.spec import ConfigError, InfeasibleConfig, build_run_spec
+from hpo_rs.spec import build_run_spec
+from hpo_rs.typed import ConfigError, InfeasibleConfig
 
 
 @pytest.fixture
