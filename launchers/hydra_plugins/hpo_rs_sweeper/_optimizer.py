@@ -253,8 +253,7 @@ class DEHB:
 
     def _choose_kind(self, rung: int) -> str:
         shares = self._kind_shares(rung)
-        index = np.searchsorted(np.cumsum(list(shares.values())), self.rng.random(), "right")
-        return list(shares)[min(int(index), len(shares) - 1)]
+        return str(self.rng.choice(list(shares), p=list(shares.values())))
 
     def _is_new(self, rung: int, vector: npt.NDArray[np.float64]) -> bool:
         return (rung, config_key(vector_to_config(self.space, vector))) not in self._asked
