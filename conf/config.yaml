@@ -13,8 +13,9 @@ defaults:
   # ... and where the protocol changes it (as_run inverts Humanoid's normalisation).
   - optional protocol_scaling@env.reward: ${env}_${algo}_${scaling}_${protocol}
   # The baseline hyperparameters of the chosen (env, algo): conf/hparams/<env>_<algo>.yaml
-  # (protocol.md section 3, the paper's values).
-  - hparams@algo: ${env}_${algo}
+  # (protocol.md section 3, the paper's values); an env without one trains with the library
+  # defaults in conf/algo/<algo>.yaml (env=brax: conf/hparams/brax_<algo>.yaml).
+  - optional hparams@algo: ${env}_${algo}
   - objective: single
   - budget: paper
   # A sweep (-m) searches what `search` names; the paper's method by default. A single
@@ -64,6 +65,11 @@ job_resources:
     humanoid_ppo: 2700  # 36 h x 6 GPUs / 399
     humanoid_sac: 970  # 60 h x 6 GPUs / 240
     wipe_sac: 30  # measured here: 5 subprocess envs, SBX SAC, 2 gradient steps per step
+    # any other env (env=gymnasium, env=brax, your own): conservative per-algorithm rates,
+    # SBX on one CPU core (MuJoCo PPO ~1,000 steps/s, SAC update-bound ~50); override
+    # job_resources.steps_per_s.<env>_<algo> for yours
+    ppo: 1000
+    sac: 50
   cpus: {default: 1, wipe: 6, ant: 8, humanoid: 8}  # Wipe: 5 env processes + the learner
 
 hydra:

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -72,11 +73,12 @@ def _reward_split(root: DictConfig) -> tuple[Ranges, Ranges]:
     `search.reward`: search (all searched), random (all drawn; alpha searched instead where
     `search.alpha` is `searched` and hyperparameters are searched too), fixed (none).
     """
-    search, ranges = root.search, reward_ranges(root.env.reward)
+    search = root.search
+    if search.reward not in ("search", "random"):
+        return {}, {}
+    ranges = reward_ranges(root.env)
     if search.reward == "search":
         return ranges, {}
-    if search.reward != "random":
-        return {}, {}
     mode = search.get("alpha", "drawn")
     if mode not in ALPHA_MODES:
         raise ValueError(f"`search.alpha` is {mode!r}; allowed: {', '.join(ALPHA_MODES)}")
@@ -85,13 +87,24 @@ def _reward_split(root: DictConfig) -> tuple[Ranges, Ranges]:
     return {}, ranges
 
 
-def reward_ranges(reward: DictConfig) -> Ranges:
-    """The searched reward parameters: every weight, and alpha where it has a range."""
+def reward_ranges(env: DictConfig) -> Ranges:
+    """The searched reward parameters: every weight, and alpha where it has a range.
+
+    A generic env's terms are discovered by its adapter (`hpo_rs.envs.complete_env`); a
+    weight the config does not name is added to it (Hydra's `++`), so the trials' overrides
+    need no key the env's file could not know.
+    """
+    from hpo_rs.envs import complete_env  # imports the env libraries: only for a reward search
+
+    written = cast(dict[str, Any], OmegaConf.to_container(env, resolve=True))
+    reward = complete_env(written)["reward"]
+    named = set((written.get("reward") or {}).get("weights") or {})
     ranges = {
-        f"env.reward.weights.{t}": (float(lo), float(hi)) for t, (lo, hi) in reward.ranges.items()
+        f"{'' if t in named else '++'}env.reward.weights.{t}": (float(lo), float(hi))
+        for t, (lo, hi) in reward["ranges"].items()
     }
     if reward.get("scale_range") is not None:
-        low, high = reward.scale_range
+        low, high = reward["scale_range"]
         ranges[SCALE_KEY] = (float(low), float(high))
     return ranges
 
@@ -162,6 +175,15 @@ def landscape_axis(name: str, *, _root_: DictConfig) -> str:
     return ",".join(repr(v) for v in values)
 
 
+def env_name(env_id: str) -> str:
+    """A generic env's name from its id: lower case, `_` for anything but letters and digits.
+
+    `Hopper-v5` -> `hopper_v5`: a folder name and a key of the per-(env, algo) mappings
+    (`budget.step_scale`, `job_resources`) that Hydra's override grammar accepts.
+    """
+    return re.sub(r"[^0-9a-z]+", "_", env_id.lower()).strip("_")
+
+
 def register() -> None:
     """Register the resolvers once (idempotent)."""
     for name, fn in (
@@ -173,6 +195,7 @@ def register() -> None:
         ("hpo_rs.job_cpus", job_cpus),
         ("hpo_rs.landscape_axis", landscape_axis),
         ("hpo_rs.cpu_count", lambda: os.cpu_count() or 1),
+        ("hpo_rs.env_name", env_name),
     ):
         if not OmegaConf.has_resolver(name):
             OmegaConf.register_new_resolver(name, fn)

@@ -17,7 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from hpo_rs import resolvers
 from hpo_rs.algos.registry import make_trainer, trainer_entry
-from hpo_rs.envs import env_adapter
+from hpo_rs.envs import complete_env, env_adapter
 from hpo_rs.objectives import Objective
 from hpo_rs.records import (
     RECORD_NAME,
@@ -124,7 +124,8 @@ def prepare(config: dict[str, Any]) -> RunSpec:
         ConfigError: for invalid configuration, naming the key and the allowed values.
         InfeasibleConfig: for valid values the environment cannot run together.
     """
-    spec = build_run_spec(config)
+    # a generic env's terms are discovered by its adapter before the spec can be validated
+    spec = build_run_spec({**config, "env": complete_env(config["env"])})
     check_cpu_isa(config.get("xla_cpu_max_isa"))
     env_adapter(spec.env).validate(spec.env)
     trainer_entry(spec.env.trainer).check(spec.algo.hyperparameters)

@@ -62,6 +62,12 @@ class RewardSpec:
     normalization: str = "none"
     l1_norm: float | None = None
     scaling: str | None = None  # explicit | implicit where the study compared both (Brax SAC)
+    # Generic envs (`hpo_rs.envs.reward_terms`): where the terms come from, and the weights
+    # with which they sum to the env's own reward (base) and the default-shaped reward's.
+    terms: tuple[str, ...] | None = None  # None: discovered (`info` / metrics keys `reward_*`)
+    terms_fn: str | None = None  # package.module:function adding terms beside the own reward
+    defaults: Mapping[str, float] = field(default_factory=dict)
+    base_weights: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def effective_weights(self) -> Mapping[str, float]:
@@ -86,6 +92,12 @@ class TaskObjectiveSpec:
     name: str
     direction: Direction
     time_limit: int = 1000  # LunarLander: landing time of an episode that never came to rest
+    # Generic envs: `return` (the own, unshaped return), `info` (an info key's aggregate over
+    # the episode) or `function` (package.module:function of (rewards, infos) -> number).
+    key: str | None = None
+    aggregate: str = "last"  # last | sum | mean | max | min
+    function: str | None = None
+    failure_value: float | None = None  # o_goal of an episode that never reported `key`
 
 
 @dataclass(frozen=True)
@@ -95,10 +107,12 @@ class EnvSpec:
     name: str
     trainer: str  # trainer adapter family: sbx | brax
     id: str  # upstream id (Gymnasium id, Brax env name, robosuite env name)
-    max_episode_steps: int
+    max_episode_steps: int | None  # None: the Gymnasium registration's own limit
     reward: RewardSpec
     task_objective: TaskObjectiveSpec
     options: Mapping[str, Any] = field(default_factory=dict)  # env-specific; the env validates
+    adapter: str | None = None  # `hpo_rs.envs.registry.ENVS` key; None: `name`
+    kwargs: Mapping[str, Any] = field(default_factory=dict)  # the upstream constructor's own
     evaluation_envs: int = 32  # parallel evaluation envs unless `evaluation.n_envs` says
 
 
@@ -279,7 +293,8 @@ def _validate_reward(reward: RewardSpec, env: str) -> None:
         require(term in reward.weights, f"missing reward weight `env.reward.weights.{term}`")
         require(
             len(bounds) == 2 and bounds[0] <= bounds[1],
-            f"`env.reward.ranges.{term}` must be [low, high]",
+            f"`env.reward.ranges.{term}` is {list(bounds)}; it must be [low, high] with "
+            "low <= high",
         )
         low, high = bounds
         value = reward.weights[term]
@@ -443,7 +458,10 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
 
     env_cfg = dict(cfg["env"])
     env = from_mapping(EnvSpec, env_cfg, "env")
-    require(env.max_episode_steps >= 1, "`env.max_episode_steps` must be >= 1")
+    require(
+        env.max_episode_steps is None or env.max_episode_steps >= 1,
+        "`env.max_episode_steps` must be >= 1 (or null: the registration's own limit)",
+    )
     _validate_reward(env.reward, env.name)
     asked = cfg.get("scaling", {}).get("name", "explicit")
     require(

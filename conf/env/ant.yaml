@@ -2,6 +2,7 @@
 # alpha * (forward * x_velocity + healthy * 1 - ctrl * sum(a^2)), recomposed from the terms
 # Brax logs in `state.metrics`; o_goal = the episode's summed x_velocity (distance travelled).
 name: ant
+adapter: brax
 trainer: brax
 id: ant
 max_episode_steps: 1000

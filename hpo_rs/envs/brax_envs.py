@@ -1,16 +1,30 @@
-"""Brax Ant and Humanoid on upstream `brax.envs`, with the reward recomposed from its own terms.
+"""Any Brax env on upstream `brax.envs` (`env=brax env.name=<env>`), its reward re-weighted term by term.
 
 Brax logs every reward term in `state.metrics`. We build the upstream env with unit term
 weights, so each logged term is its raw value (forward velocity, 1 while alive, minus the
 squared action), and the reward becomes `alpha * sum_k w_k * term_k`. At the upstream weights
-this is the upstream reward (a test checks it on a jitted rollout). Nothing of Brax is copied.
+this is the upstream reward (a test checks it on a jitted rollout). Ant and Humanoid are two
+configurations of this adapter that map their weights to metrics (`env.options.terms`); any
+other env's weights are its `reward_*` metrics, discovered by a jitted probe and re-weighted
+as `reward + sum_k (w_k - base_k) * metric_k`. Nothing of Brax is copied.
 """
 
 from __future__ import annotations
 
+import difflib
+import functools
+import json
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
+from hpo_rs.envs.reward_terms import (
+    DEFAULT_TERM_PATTERN,
+    DiscoveredTerms,
+    as_number,
+    check_sum,
+    complete_reward,
+)
 from hpo_rs.spec import EnvSpec
 from hpo_rs.typed import ConfigError
 
@@ -19,20 +33,28 @@ BACKENDS = ("generalized", "spring", "positional", "mjx")
 
 NORMALIZATIONS = ("none", "l1")
 
-OPTION_KEYS = ("backend", "unit_weights", "terms", "o_goal_metric")
-"""`env.options`: the backend; the constructor arguments that make every logged term raw; the
-`state.metrics` key of each reward term; the metric whose episode sum is o_goal."""
+OPTION_DEFAULTS: Mapping[str, Any] = MappingProxyType(
+    {"backend": "generalized", "unit_weights": {}, "terms": None, "o_goal_metric": "reward"}
+)
+"""`env.options` and their defaults: the backend; the constructor arguments that make every
+logged term raw; the `state.metrics` key of each reward weight (None: the weights are the
+discovered `reward_*` metrics themselves, `hpo_rs.envs.reward_terms`); the metric whose episode
+sum is o_goal (`reward`: the env's own return)."""
+
+PROBE_STEPS = 20
+"""Jitted random-action steps of the probe that checks discovered terms against the reward."""
 
 
-def _options(spec: EnvSpec) -> dict[str, Any]:
-    unknown = sorted(set(spec.options) - set(OPTION_KEYS))
-    missing = sorted(set(OPTION_KEYS) - set(spec.options))
-    if unknown or missing:
+def _options(spec: EnvSpec | Mapping[str, Any]) -> dict[str, Any]:
+    options = spec.options if isinstance(spec, EnvSpec) else spec.get("options") or {}
+    name = spec.name if isinstance(spec, EnvSpec) else spec.get("name")
+    unknown = sorted(set(options) - set(OPTION_DEFAULTS))
+    if unknown:
         raise ConfigError(
-            f"`env.options` of Brax env `{spec.name}`: unknown {unknown}, missing {missing}; "
-            f"the keys are {', '.join(OPTION_KEYS)}"
+            f"`env.options` of Brax env `{name}`: unknown {unknown}; the keys are "
+            f"{', '.join(OPTION_DEFAULTS)}"
         )
-    return dict(spec.options)
+    return {**OPTION_DEFAULTS, **options}
 
 
 def validate(spec: EnvSpec) -> None:
@@ -52,16 +74,104 @@ def validate(spec: EnvSpec) -> None:
             f"`env.reward.normalization` is {spec.reward.normalization!r} for Brax env "
             f"`{spec.name}`; allowed: {', '.join(NORMALIZATIONS)}"
         )
-    if set(options["terms"]) != set(spec.reward.weights):
+    if spec.max_episode_steps is None:
+        raise ConfigError(f"Brax env `{spec.name}` needs `env.max_episode_steps` (an episode length)")
+    if spec.reward.terms_fn is not None:
         raise ConfigError(
-            f"`env.options.terms` ({sorted(options['terms'])}) must name a metric for every "
+            "`env.reward.terms_fn` is for Gymnasium envs; a Brax env's terms are its "
+            "`state.metrics` (`env.reward.terms: [...]` lists them)"
+        )
+    terms = options["terms"]
+    if terms is not None and set(terms) != set(spec.reward.weights):
+        raise ConfigError(
+            f"`env.options.terms` ({sorted(terms)}) must name a metric for every "
             f"reward weight ({sorted(spec.reward.weights)})"
         )
 
 
+def _probe(env_cfg: Mapping[str, Any]) -> DiscoveredTerms:
+    import jax
+    from brax import envs
+
+    options = _options(env_cfg)
+    reward = env_cfg.get("reward") or {}
+    names = reward.get("terms")
+    try:
+        env = envs.get_environment(
+            str(env_cfg["id"]), backend=options["backend"], **dict(env_cfg.get("kwargs") or {})
+        )
+    except KeyError as err:
+        known = sorted(envs._envs)  # noqa: SLF001  (Brax lists its registry nowhere else)
+        close = difflib.get_close_matches(str(env_cfg["id"]), known, n=5)
+        raise ConfigError(
+            f"`env.name`/`env.id` {env_cfg['id']!r} is no Brax env; known: {', '.join(known)}"
+            + (f" (close: {', '.join(close)})" if close else "")
+        ) from err
+    except TypeError as err:
+        raise ConfigError(f"`env.kwargs` for Brax env `{env_cfg['id']}`: {err}") from err
+    key = jax.random.PRNGKey(0)
+    state = jax.jit(env.reset)(key)
+    present = sorted(state.metrics)
+    if names is None:
+        names = [k for k in state.metrics if k.startswith(DEFAULT_TERM_PATTERN)]
+        if not names:
+            raise ConfigError(
+                f"Brax env `{env_cfg['id']}` logs no metric starting with "
+                f"{DEFAULT_TERM_PATTERN!r} (its metrics: {present}); list the terms "
+                "(`env.reward.terms: [...]`)"
+            )
+    missing = [n for n in names if n not in state.metrics]
+    if missing:
+        raise ConfigError(
+            f"`env.reward.terms` names {missing}, which Brax env `{env_cfg['id']}` does not "
+            f"log in `state.metrics`; its metrics: {present}"
+        )
+    defaults = dict(reward.get("defaults") or {})
+    base = {str(t): float(defaults.get(t, 1.0)) for t in names}
+    step = jax.jit(env.step)
+    for i in range(PROBE_STEPS):
+        key, action_key = jax.random.split(key)
+        action = jax.random.uniform(action_key, (env.action_size,), minval=-1.0, maxval=1.0)
+        state = step(state, action)
+        terms = {t: as_number(state.metrics[t], f"`state.metrics[{t!r}]`") for t in base}
+        check_sum(terms, base, float(state.reward), i, f"Brax env `{env_cfg['id']}`")
+    return DiscoveredTerms(base)
+
+
+@functools.lru_cache(maxsize=16)
+def _discover_cached(key: str) -> DiscoveredTerms:
+    return _probe(json.loads(key))
+
+
+def complete(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """The env section with every weight and range: as written where `env.options.terms` maps
+    the weights to metrics (Ant, Humanoid), else from the discovered `reward_*` metrics.
+
+    Raises:
+        ConfigError: for an unknown env, terms it does not log, or terms that do not sum to
+            its reward.
+    """
+    if _options(env_cfg)["terms"] is not None:
+        return dict(env_cfg)
+    reward = env_cfg.get("reward") or {}
+    key = {
+        "id": env_cfg["id"],
+        "kwargs": env_cfg.get("kwargs") or {},
+        "options": _options(env_cfg),
+        "reward": {k: reward.get(k) for k in ("terms", "defaults")},
+    }
+    terms = _discover_cached(json.dumps(key, sort_keys=True, default=str))
+    return {**env_cfg, "reward": complete_reward(reward, terms)}
+
+
 def reward_facts(spec: EnvSpec) -> dict[str, Any]:
     """The derived reward for the record: the weights actually used (after normalisation)."""
-    return {"effective_weights": dict(spec.reward.effective_weights)}
+    facts: dict[str, Any] = {"effective_weights": dict(spec.reward.effective_weights)}
+    if spec.reward.base_weights:
+        facts["terms"] = list(spec.reward.base_weights)
+        facts["base_weights"] = dict(spec.reward.base_weights)
+        facts["default_weights"] = dict(spec.reward.defaults)
+    return facts
 
 
 def make_brax_env(spec: EnvSpec, weights: Mapping[str, float] | None) -> Any:
@@ -76,9 +186,17 @@ def make_brax_env(spec: EnvSpec, weights: Mapping[str, float] | None) -> Any:
 
     options = _options(spec)
     backend = options["backend"]
+    kwargs = dict(spec.kwargs)
+    if options["terms"] is None:  # discovered terms: the correction form, exact at the base
+        env = envs.get_environment(spec.id, backend=backend, **kwargs)
+        chosen = spec.reward.defaults if weights is None else weights
+        base = spec.reward.base_weights
+        if all(chosen[t] == base[t] for t in chosen):
+            return env
+        return ReweightedReward(env, {t: t for t in chosen}, dict(chosen), base=base)
     if weights is None:
-        return envs.get_environment(spec.id, backend=backend)
-    raw = envs.get_environment(spec.id, backend=backend, **dict(options["unit_weights"]))
+        return envs.get_environment(spec.id, backend=backend, **kwargs)
+    raw = envs.get_environment(spec.id, backend=backend, **dict(options["unit_weights"]), **kwargs)
     return ReweightedReward(raw, dict(options["terms"]), dict(weights))
 
 

@@ -9,7 +9,7 @@ from typing import Any, Literal
 import gymnasium as gym
 from gymnasium.wrappers import TransformReward
 
-from hpo_rs.envs import brax_envs, wipe
+from hpo_rs.envs import brax_envs, gymnasium_env, wipe
 from hpo_rs.envs.lunarlander import make_lunarlander
 from hpo_rs.spec import EnvSpec
 from hpo_rs.typed import ConfigError
@@ -37,6 +37,10 @@ def _no_facts(spec: EnvSpec) -> dict[str, Any]:
     return {}
 
 
+def _as_written(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
+    return dict(env_cfg)
+
+
 def _scale_gymnasium_reward(env: gym.Env[Any, Any], scale: float) -> gym.Env[Any, Any]:
     return TransformReward(env, lambda r: scale * float(r))
 
@@ -46,6 +50,9 @@ class EnvAdapter:
     """How to build one environment family, check its config, and report derived reward values."""
 
     factory: EnvFactory
+    # the `env` config section with every reward term's weight and range (a generic adapter
+    # probes the env for its terms); before the run spec is built and the sweeper's space
+    complete: Callable[[Mapping[str, Any]], dict[str, Any]] = _as_written
     validate: Callable[[EnvSpec], None] = _no_checks  # env-specific checks, before any training
     reward_facts: Callable[[EnvSpec], dict[str, Any]] = _no_facts  # for the run record
     scale_reward: Callable[[Any, float], Any] = _scale_gymnasium_reward  # alpha times the reward
@@ -60,27 +67,50 @@ def _lunarlander(spec: EnvSpec, weights: Mapping[str, float] | None) -> gym.Env[
 ENVS: dict[str, EnvAdapter] = {
     "lunarlander": EnvAdapter(_lunarlander),
     "wipe": EnvAdapter(wipe.make_wipe, validate=wipe.validate, reward_facts=wipe.reward_facts),
-    **{
-        name: EnvAdapter(
-            brax_envs.make_brax_env,
-            validate=brax_envs.validate,
-            reward_facts=brax_envs.reward_facts,
-            scale_reward=brax_envs.scale_reward,
-        )
-        for name in ("ant", "humanoid")
-    },
+    # any Gymnasium env whose reward is a sum of named terms (env=gymnasium env.id=...)
+    "gymnasium": EnvAdapter(
+        gymnasium_env.make_gymnasium,
+        complete=gymnasium_env.complete,
+        validate=gymnasium_env.validate,
+        reward_facts=gymnasium_env.reward_facts,
+    ),
+    # any Brax env (env=brax env.name=...); Ant and Humanoid are two configurations of it
+    "brax": EnvAdapter(
+        brax_envs.make_brax_env,
+        complete=brax_envs.complete,
+        validate=brax_envs.validate,
+        reward_facts=brax_envs.reward_facts,
+        scale_reward=brax_envs.scale_reward,
+    ),
 }
 
 
+def _adapter(key: str, name: str) -> EnvAdapter:
+    if key not in ENVS:
+        raise ConfigError(
+            f"`env.adapter` of env `{name}` is {key!r}; known: {', '.join(ENVS)} (your own "
+            "environment: env=gymnasium env.id=<id> or env=brax env.name=<name>)"
+        )
+    return ENVS[key]
+
+
 def env_adapter(spec: EnvSpec) -> EnvAdapter:
-    """The adapter of `spec.env.name`.
+    """The adapter of `spec.adapter` (or, without one, of `spec.name`).
 
     Raises:
-        ConfigError: for an env name without an adapter, listing the known ones.
+        ConfigError: for an env without an adapter, listing the known ones.
     """
-    if spec.name not in ENVS:
-        raise ConfigError(f"`env.name` is {spec.name!r}; known: {', '.join(ENVS)}")
-    return ENVS[spec.name]
+    return _adapter(spec.adapter or spec.name, spec.name)
+
+
+def complete_env(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """The `env` config section completed by its adapter (every reward term's weight, range).
+
+    Raises:
+        ConfigError: for an unknown adapter, or what the adapter's probe refuses.
+    """
+    name = str(env_cfg.get("name"))
+    return _adapter(str(env_cfg.get("adapter") or name), name).complete(env_cfg)
 
 
 def make_env(spec: EnvSpec, *, reward: Literal["shaped", "canonical"]) -> Any:
