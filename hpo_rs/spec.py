@@ -115,6 +115,17 @@ class EnvSpec:
     kwargs: Mapping[str, Any] = field(default_factory=dict)  # the upstream constructor's own
     evaluation_envs: int = 32  # parallel evaluation envs unless `evaluation.n_envs` says
 
+    @property
+    def episode_steps(self) -> int:
+        """The episode length, for an env that needs one (Brax, robosuite, LunarLander).
+
+        Raises:
+            ConfigError: where `env.max_episode_steps` is null.
+        """
+        if self.max_episode_steps is None:
+            raise ConfigError(f"env `{self.name}` needs `env.max_episode_steps` (an integer)")
+        return self.max_episode_steps
+
 
 VecEnvKind = Literal["dummy", "subproc"]  # training envs in this process or one process each
 

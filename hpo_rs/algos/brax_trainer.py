@@ -186,7 +186,7 @@ class _Evaluations:
                 self._env,
                 self.make_policy,
                 n,
-                self._spec.env.max_episode_steps,
+                self._spec.env.episode_steps,
                 str(self._spec.env.options["o_goal_metric"]),
             )
         o_goal, returns, lengths = jax.device_get(
@@ -237,7 +237,7 @@ class BraxTrainer:
         common: dict[str, Any] = {
             "environment": shaped,
             "num_timesteps": steps,
-            "episode_length": spec.env.max_episode_steps,
+            "episode_length": spec.env.episode_steps,
             "num_evals": n_evals + 1,  # Brax counts the one before training
             "seed": spec.seed,
             **kwargs,

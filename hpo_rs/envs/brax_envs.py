@@ -1,4 +1,4 @@
-"""Any Brax env on upstream `brax.envs` (`env=brax env.name=<env>`), its reward re-weighted term by term.
+"""Any Brax env on upstream `brax.envs` (`env=brax env.name=<env>`), re-weighted term by term.
 
 Brax logs every reward term in `state.metrics`. We build the upstream env with unit term
 weights, so each logged term is its raw value (forward velocity, 1 while alive, minus the
@@ -75,7 +75,9 @@ def validate(spec: EnvSpec) -> None:
             f"`{spec.name}`; allowed: {', '.join(NORMALIZATIONS)}"
         )
     if spec.max_episode_steps is None:
-        raise ConfigError(f"Brax env `{spec.name}` needs `env.max_episode_steps` (an episode length)")
+        raise ConfigError(
+            f"Brax env `{spec.name}` needs `env.max_episode_steps` (an episode length)"
+        )
     if spec.reward.terms_fn is not None:
         raise ConfigError(
             "`env.reward.terms_fn` is for Gymnasium envs; a Brax env's terms are its "
@@ -101,7 +103,7 @@ def _probe(env_cfg: Mapping[str, Any]) -> DiscoveredTerms:
             str(env_cfg["id"]), backend=options["backend"], **dict(env_cfg.get("kwargs") or {})
         )
     except KeyError as err:
-        known = sorted(envs._envs)  # noqa: SLF001  (Brax lists its registry nowhere else)
+        known = sorted(envs._envs)  # Brax lists its registry nowhere else
         close = difflib.get_close_matches(str(env_cfg["id"]), known, n=5)
         raise ConfigError(
             f"`env.name`/`env.id` {env_cfg['id']!r} is no Brax env; known: {', '.join(known)}"
@@ -144,8 +146,10 @@ def _discover_cached(key: str) -> DiscoveredTerms:
 
 
 def complete(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """The env section with every weight and range: as written where `env.options.terms` maps
-    the weights to metrics (Ant, Humanoid), else from the discovered `reward_*` metrics.
+    """The env section with every weight and range (discovered, or as written).
+
+    As written where `env.options.terms` maps the weights to metrics (Ant, Humanoid); else
+    from the discovered `reward_*` metrics.
 
     Raises:
         ConfigError: for an unknown env, terms it does not log, or terms that do not sum to

@@ -60,9 +60,11 @@ def make_upstream(env_id: str, max_episode_steps: int | None, kwargs: Mapping[st
         ConfigError: for an id Gymnasium does not know (naming close matches) or arguments
             its constructor refuses.
     """
-    limit = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
+    arguments: dict[str, Any] = dict(kwargs)
+    if max_episode_steps is not None:
+        arguments["max_episode_steps"] = max_episode_steps
     try:
-        return gym.make(env_id, **limit, **dict(kwargs))
+        return gym.make(env_id, **arguments)
     except gym.error.Error as err:
         close = difflib.get_close_matches(env_id, list(gym.registry), n=5, cutoff=0.6)
         hint = f"; close matches: {', '.join(close)}" if close else ""
@@ -354,7 +356,9 @@ def make_gymnasium(spec: EnvSpec, weights: Mapping[str, float] | None) -> gym.En
     env = EpisodeObjective(env, episode_measure(spec.task_objective))
     reward = spec.reward
     source = _TermSource(reward.terms, reward.terms_fn)
-    return ShapedTerms(env, source, reward.defaults if weights is None else weights, reward.base_weights)
+    return ShapedTerms(
+        env, source, reward.defaults if weights is None else weights, reward.base_weights
+    )
 
 
 def reward_facts(spec: EnvSpec) -> dict[str, Any]:

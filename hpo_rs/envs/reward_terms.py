@@ -19,7 +19,7 @@ import importlib
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from hpo_rs.typed import ConfigError
 
@@ -116,7 +116,7 @@ def load_function(path: str, key: str) -> Callable[..., Any]:
     function = getattr(module, attribute, None)
     if not callable(function):
         raise ConfigError(f"`{key}`: module {module_name!r} has no function {attribute!r}")
-    return function
+    return cast(Callable[..., Any], function)
 
 
 def as_number(value: Any, what: str) -> float:

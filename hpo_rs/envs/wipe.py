@@ -113,7 +113,7 @@ def validate(spec: EnvSpec) -> None:
 def reward_facts(spec: EnvSpec) -> dict[str, float]:
     """Derived reward values for the run record (robosuite computes them internally)."""
     factor = normalization_factor(
-        spec.reward.weights, spec.max_episode_steps, int(default_task_config()["num_markers"])
+        spec.reward.weights, spec.episode_steps, int(default_task_config()["num_markers"])
     )
     return {
         "task_complete_reward": task_complete_reward(spec.reward.weights),
@@ -246,7 +246,7 @@ def make_robosuite_wipe(
         robots=options["robot"],
         controller_configs=controller,
         control_freq=options["control_freq"],
-        horizon=spec.max_episode_steps,
+        horizon=spec.episode_steps,
         reward_shaping=True,
         reward_scale=1.0 if normalize else None,
         task_config=task_config,

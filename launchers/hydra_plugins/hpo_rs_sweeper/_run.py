@@ -145,6 +145,16 @@ def run_sweep(
     if conf.dry_run:
         write_plan()
         log.info(
+            "search space, %d parameter(s):%s",
+            len(sweep.params),
+            "".join(f"\n  {name}: {space}" for name, space in sorted(sweep.params.items())),
+        )
+        if conf.random_weights:
+            log.info(
+                "drawn per configuration:%s",
+                "".join(f"\n  {k}: uniform{tuple(v)}" for k, v in conf.random_weights.items()),
+            )
+        log.info(
             "dry run: nothing launched; the schedule is in %s/fidelity_schedule.yaml", sweep_dir
         )
         return sweep.record

@@ -1,0 +1,222 @@
+"""The generic Gymnasium adapter (`env=gymnasium env.id=...`) on real MuJoCo and classic envs."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hpo_rs.envs import make_env
+from hpo_rs.envs.reward_terms import paper_range
+from hpo_rs.resolvers import env_name
+from hpo_rs.run import prepare
+from hpo_rs.typed import ConfigError
+
+USER_TERMS = "user_terms"  # tests/unit/user_terms.py, on sys.path beside this file
+
+
+@pytest.fixture
+def generic(compose_config):
+    def _spec(env_id, *overrides, algo="sac"):
+        config = compose_config("env=gymnasium", f"env.id={env_id}", f"algo={algo}", *overrides)
+        return prepare(config)
+
+    return _spec
+
+
+def _rewards(env, n_steps, seed):
+    """Rewards and infos of a seeded random-action rollout with resets."""
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    out = []
+    for _ in range(n_steps):
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        out.append((reward, info))
+        if terminated or truncated:
+            env.reset()
+    return out
+
+
+@pytest.mark.parametrize("env_id", ["Hopper-v5", "HalfCheetah-v5", "Pusher-v5"])
+def test_default_weights_give_the_env_reward_bit_for_bit(generic, env_id):
+    spec = generic(env_id)
+
+    upstream = _rewards(gym.make(env_id), 1000, seed=3)
+    for reward in ("shaped", "canonical"):
+        ours = _rewards(make_env(spec.env, reward=reward), 1000, seed=3)
+        assert [r for r, _ in ours] == [r for r, _ in upstream]  # bit for bit
+
+
+def test_the_discovered_terms_are_the_info_reward_keys_with_the_paper_ranges(generic):
+    spec = generic("Hopper-v5")
+    assert list(spec.env.reward.weights) == ["reward_forward", "reward_ctrl", "reward_survive"]
+    assert set(spec.env.reward.weights.values()) == {1.0}
+    assert dict(spec.env.reward.ranges) == dict.fromkeys(spec.env.reward.weights, (0.0, 10.0))
+    assert spec.env.name == "hopper_v5"
+    assert env_name("ALE/Pong-v5") == "ale_pong_v5"
+
+
+def test_a_weight_re_weights_its_term(generic):
+    spec = generic("HalfCheetah-v5", "+env.reward.weights.reward_ctrl=3.5")
+    upstream = _rewards(gym.make("HalfCheetah-v5"), 200, seed=1)
+    ours = _rewards(make_env(spec.env, reward="shaped"), 200, seed=1)
+    expected = [r + 2.5 * float(info["reward_ctrl"]) for r, info in upstream]
+    np.testing.assert_allclose([r for r, _ in ours], expected, rtol=1e-12)
+    canonical = _rewards(make_env(spec.env, reward="canonical"), 200, seed=1)
+    assert [r for r, _ in canonical] == [r for r, _ in upstream]
+
+
+def test_the_constructor_arguments_pass_through(generic):
+    spec = generic("HalfCheetah-v5", "+env.kwargs.ctrl_cost_weight=0.05")
+    env = make_env(spec.env, reward="shaped")
+    env.reset(seed=0)
+    action = np.full(6, 0.5, dtype=np.float32)
+    _, _, _, _, info = env.step(action)
+    assert info["reward_ctrl"] == pytest.approx(-0.05 * float(np.sum(action**2)))
+
+
+def test_the_objective_is_the_own_unshaped_return_by_default(generic):
+    spec = generic("Hopper-v5", "+env.reward.weights.reward_survive=0.0")
+    env = make_env(spec.env, reward="shaped")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    own, shaped, done = 0.0, 0.0, False
+    while not done:
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        shaped += float(reward)
+        own += float(reward) + float(info["reward_survive"])  # the weight-0 term back in
+        done = terminated or truncated
+    assert info["o_goal"] == pytest.approx(own)
+    assert info["o_goal"] != pytest.approx(shaped)
+
+
+def test_a_terms_function_adds_terms_beside_the_own_reward(generic):
+    fn = f"{USER_TERMS}:speed"
+    spec = generic("MountainCar-v0", f"env.reward.terms_fn={fn}", algo="ppo")
+    assert dict(spec.env.reward.weights) == {"reward": 1.0, "speed": 0.0}
+    upstream = _rewards(gym.make("MountainCar-v0"), 300, seed=2)
+    default = _rewards(make_env(spec.env, reward="shaped"), 300, seed=2)
+    assert [r for r, _ in default] == [r for r, _ in upstream]
+    spec = generic(
+        "MountainCar-v0", f"env.reward.terms_fn={fn}", "+env.reward.weights.speed=10.0", algo="ppo"
+    )
+    env = make_env(spec.env, reward="shaped")
+    env.reset(seed=2)
+    env.action_space.seed(2)
+    _, reward, _, _, _ = env.step(2)
+    raw = gym.make("MountainCar-v0")
+    raw.reset(seed=2)
+    next_obs, own, *_ = raw.step(2)
+    assert reward == pytest.approx(own + 10.0 * abs(float(next_obs[1])))
+
+
+def test_the_shipped_energy_example_loads(generic):
+    spec = generic("MountainCar-v0", "env.reward.terms_fn=hpo_rs.examples.mountain_car:energy")
+    assert list(spec.env.reward.weights) == ["reward", "energy"]
+    assert spec.env.reward.ranges["energy"] == (0.0, 10.0)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (("env.id=Hoper-v5",), "close matches: Hopper-v5"),
+        (("env.id=CartPole-v1",), "no `info` key starts with 'reward_'"),
+        (("env.reward.terms=[reward_forward,reward_speed]",), "its keys: ['reward_ctrl'"),
+        (("env.reward.terms=[reward_forward]",), "residual"),
+        (
+            ("+env.reward.ranges.reward_ctrl=[5.0,1.0]",),
+            "`env.reward.ranges.reward_ctrl` is [5.0, 1.0]",
+        ),
+        (("+env.reward.weights.reward_survive=1.0",), "did you mean"),
+        (("+env.reward.weights.reward_ctrl=20.0",), "outside its range [0.0, 10.0]"),
+        (
+            ("+env.reward.defaults.reward_run=0.5",),
+            "`env.reward.defaults` names term(s) ['reward_run']",
+        ),
+        (
+            ("env.reward.terms_fn=user_terms:not_a_number",),
+            "term 'speed' of `user_terms:not_a_number` is 'fast'",
+        ),
+        (("env.reward.terms_fn=user_terms:not_a_mapping",), "returned float"),
+        (("env.reward.terms_fn=user_terms:omits_a_term",), "missing ['height']"),
+        (("env.reward.terms_fn=user_terms:raises",), "ZeroDivisionError: division by zero"),
+        (("env.reward.terms_fn=user_terms:nowhere",), "has no function 'nowhere'"),
+        (("env.reward.terms_fn=no_such_module:f",), "cannot import module 'no_such_module'"),
+        (
+            ("env.task_objective.name=distance",),
+            "allowed for a generic env: return, info, function",
+        ),
+        (("env.task_objective.name=info",), "needs `env.task_objective.key`"),
+    ],
+)
+def test_bad_input_is_one_config_error_before_any_training(compose_config, overrides, message):
+    env_id = next((o for o in overrides if o.startswith("env.id=")), "env.id=HalfCheetah-v5")
+    rest = [o for o in overrides if not o.startswith("env.id=")]
+    if any("terms_fn" in o for o in rest):
+        env_id = "env.id=MountainCar-v0"
+    config = compose_config("env=gymnasium", env_id, "algo=ppo", *rest)
+    with pytest.raises(ConfigError) as err:
+        prepare(config)
+    assert message in str(err.value)
+
+
+def test_an_info_objective_aggregates_its_key(generic):
+    spec = generic(
+        "HalfCheetah-v5",
+        "env.task_objective.name=info",
+        "env.task_objective.key=x_position",
+        "env.task_objective.aggregate=last",
+        "+env.max_episode_steps=50",
+    )
+    env = make_env(spec.env, reward="canonical")
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        done = terminated or truncated
+    assert info["o_goal"] == info["x_position"]
+
+
+def test_a_function_objective_sees_the_episode(generic):
+    spec = generic(
+        "MountainCar-v0",
+        "env.task_objective.name=function",
+        f"env.task_objective.function={USER_TERMS}:final_position",
+        f"env.reward.terms_fn={USER_TERMS}:speed",
+        "env.max_episode_steps=30",
+        algo="ppo",
+    )
+    env = make_env(spec.env, reward="canonical")
+    env.reset(seed=0)
+    for _ in range(30):
+        *_, truncated, info = env.step(0)
+    assert truncated and info["o_goal"] == 30.0
+
+
+@pytest.mark.parametrize(
+    ("default", "bounds"),
+    [
+        (1.0, (0.0, 10.0)),
+        (0.5, (0.0, 1.0)),
+        (50.0, (0.0, 100.0)),
+        (-10.0, (-100.0, 0.0)),
+        (0.0, (0.0, 10.0)),
+    ],
+)
+def test_the_paper_range_rule(default, bounds):
+    assert paper_range(default) == bounds
+
+
+def test_a_generic_env_composes_with_the_library_defaults(compose_config):
+    ppo = compose_config("env=gymnasium", "env.id=Hopper-v5", "algo=ppo")["algo"]
+    assert (ppo["n_steps"], ppo["batch_size"], ppo["n_epochs"], ppo["one_minus_gamma"]) == (
+        2048,
+        64,
+        10,
+        0.01,
+    )
+    sac = compose_config("env=gymnasium", "env.id=Hopper-v5", "algo=sac")["algo"]
+    assert (sac["learning_starts"], sac["tau"], sac["batch_size"]) == (100, 0.005, 256)
+    # a preset still wins key by key: the paper's LunarLander PPO baseline
+    lunar = compose_config("env=lunarlander", "algo=ppo")["algo"]
+    assert (lunar["n_steps"], lunar["n_epochs"], lunar["one_minus_gamma"]) == (1024, 4, 0.001)
