@@ -24,7 +24,7 @@ def _options(group: str) -> list[str]:
 
 
 def test_groups_have_the_promised_options():
-    assert _options("env") == ["ant", "humanoid", "lunarlander", "wipe"]
+    assert _options("env") == ["ant", "brax", "gymnasium", "humanoid", "lunarlander", "wipe"]
     assert _options("scaling") == ["explicit", "implicit"]
     assert _options("algo") == ["ppo", "sac"]
     assert _options("objective") == ["multi", "single"]
@@ -33,8 +33,9 @@ def test_groups_have_the_promised_options():
     assert (CONF / "hydra" / "launcher" / "local.yaml").is_file()
 
 
-# The study's (env, algo) pairs: those with a baseline file, conf/hparams/<env>_<algo>.yaml.
-PAIRS = [tuple(stem.split("_", 1)) for stem in _options("hparams")]
+# The study's (env, algo) pairs: those with a baseline file, conf/hparams/<env>_<algo>.yaml
+# (brax_<algo>: the generic Brax env's defaults, composed below with a Brax env name).
+PAIRS = [tuple(stem.split("_", 1)) for stem in _options("hparams") if not stem.startswith("brax_")]
 COMBINATIONS = [
     (env, algo, *rest)
     for (env, algo), rest in itertools.product(
@@ -43,11 +44,17 @@ COMBINATIONS = [
 ]
 
 
-def test_every_env_and_algo_has_a_baseline_and_only_those_pairs_compose(compose_config):
-    assert {e for e, _ in PAIRS} == set(_options("env"))
+def test_every_paper_env_has_a_baseline_and_any_other_pair_takes_the_library_defaults(
+    compose_config,
+):
+    assert {e for e, _ in PAIRS} == set(_options("env")) - {"brax", "gymnasium"}
     assert {a for _, a in PAIRS} <= set(_options("algo"))
-    with pytest.raises(MissingConfigException, match="hparams/wipe_ppo"):
-        compose_config("env=wipe", "algo=ppo")  # the study runs Wipe with SAC only
+    # the study runs Wipe with SAC only; PPO composes with SB3's defaults (conf/algo/ppo.yaml)
+    wipe_ppo = compose_config("env=wipe", "algo=ppo")["algo"]
+    assert (wipe_ppo["n_steps"], wipe_ppo["n_epochs"]) == (2048, 10)
+    brax = compose_config("env=brax", "env.name=hopper", "algo=ppo")
+    assert brax["algo"] == {**compose_config("env=ant", "algo=ppo")["algo"]}
+    assert (brax["env"]["name"], brax["env"]["id"]) == ("hopper", "hopper")
 
 
 @pytest.mark.parametrize(("env", "algo", "objective", "budget", "protocol"), COMBINATIONS)
