@@ -146,13 +146,14 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[
         if done is not None:
             log.info("reusing the finished record of this exact configuration in %s", output_dir)
             return done
+    # before anything starts JAX: a generic Brax env's probe (in `prepare`) compiles already
+    cap_cpu_isa(config.get("xla_cpu_max_isa"))
+    use_compilation_cache(config.get("compilation_cache_dir"))
     try:
         spec = prepare(config)
     except InfeasibleConfig as err:
         write_record(output_dir / RECORD_NAME, build_infeasible_record(config, str(err), overrides))
         raise
-    cap_cpu_isa(config.get("xla_cpu_max_isa"))
-    use_compilation_cache(config.get("compilation_cache_dir"))
     objective = make_objective(spec)
     trainer = make_trainer(spec.env.trainer)
     tracker = make_tracker(config.get("logger") or {}, output_dir, config)
