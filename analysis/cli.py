@@ -144,8 +144,14 @@ def write_tables(
     return paths
 
 
-def write_figures(evaluations: Path, out: Path) -> list[Path]:
-    """Boxplots from the evaluations; incumbent curves and landscapes where the data have them."""
+def write_figures(
+    evaluations: Path, out: Path, landscape_cell: tuple[str, str] = ("lunarlander", "ppo")
+) -> list[Path]:
+    """Boxplots from the evaluations; incumbent curves and landscapes where the data have them.
+
+    `landscape_cell`: the (environment, algorithm) whose runs the landscape figures mark
+    (`--landscape-cell`; the study's landscapes are LunarLander PPO's).
+    """
     out.mkdir(parents=True, exist_ok=True)
     df = read_evaluations(evaluations)
     paths = boxplot_figures(df, out)
@@ -174,8 +180,8 @@ def write_figures(evaluations: Path, out: Path) -> list[Path]:
             grids,
             out,
             copies=copies,
-            incumbents=landscape_configurations(df, "dehb", "dehb"),
-            baseline=landscape_configurations(df, "base", "base").head(1),
+            incumbents=landscape_configurations(df, "dehb", "dehb", *landscape_cell),
+            baseline=landscape_configurations(df, "base", "base", *landscape_cell).head(1),
         )
         quirks += report.landscape_quirks(copies)
     _write(out / report.QUIRKS, json.dumps(quirks, indent=2))
@@ -232,6 +238,15 @@ def main(argv: list[str] | None = None) -> int:
             p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
         if name == "report":
             p.add_argument("--figures", type=Path, required=True)
+        if name == "figures":
+            p.add_argument(
+                "--landscape-cell",
+                nargs=2,
+                metavar=("ENV", "ALGO"),
+                default=("lunarlander", "ppo"),
+                help="the environment and algorithm of the landscape grids (default: the "
+                "study's, lunarlander ppo)",
+            )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.command == "published":
@@ -268,7 +283,7 @@ def _run(args: argparse.Namespace) -> list[Path]:
             args.baselines_compete,
         )
     if args.command == "figures":
-        return write_figures(args.input, args.out)
+        return write_figures(args.input, args.out, tuple(args.landscape_cell))
     if args.command == "sweep":
         args.out = args.out or args.dir / "figures"
         return sweep_figures(read_sweep(args.dir), args.out)

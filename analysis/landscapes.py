@@ -18,6 +18,7 @@ from matplotlib.ticker import FuncFormatter
 
 from analysis.io import LANDSCAPE_COLUMNS
 from analysis.plots import landscape_panel, unique_handles
+from analysis.schema import display
 from analysis.tables import display_configuration
 
 LANDSCAPE_HYPERPARAMETERS = ("gamma", "gae_lambda", "learning_rate")
@@ -148,15 +149,19 @@ def _grid_points(
     return list(zip(x.tolist(), configurations[weight].astype(float).tolist(), strict=True))
 
 
-def landscape_configurations(evaluations: pd.DataFrame, hpo: str, rpo: str) -> pd.DataFrame:
-    """One row per LunarLander PPO run of a cell, its configuration in display names.
+def landscape_configurations(
+    evaluations: pd.DataFrame, hpo: str, rpo: str, environment: str, algorithm: str
+) -> pd.DataFrame:
+    """One row per run of a cell of the landscape's (environment, algorithm), in display names.
 
     dehb/dehb: the joint optimisations' incumbents (the figures' dots); base/base: the
-    baseline (the dashed lines), whatever values it was given.
+    baseline (the dashed lines), whatever values it was given. Environments compare by their
+    display name, so the published data's label matches ours.
     """
+    same_env = evaluations["environment"].map(display) == display(environment)
     rows = evaluations[
-        evaluations["environment"].isin(["lunar", "lunarlander"])
-        & (evaluations["algorithm"] == "ppo")
+        same_env
+        & (evaluations["algorithm"] == algorithm)
         & (evaluations["hpo"] == hpo)
         & (evaluations["rpo"] == rpo)
     ]

@@ -55,7 +55,11 @@ DISPLAY_NAMES = {
 
 
 def environment_rank(name: str) -> int:
-    """An environment's place in the paper's order (LunarLander, Ant, Humanoid, Wipe)."""
+    """An environment's place in the paper's order (LunarLander, Ant, Humanoid, Wipe).
+
+    Any other environment (env=gymnasium, env=brax, a user's own) ranks after them; callers
+    break that tie by name, so their order is stable.
+    """
     order = {label: rank for rank, label in enumerate(DISPLAY_NAMES)}
     return order.get(name, len(order))
 

@@ -61,10 +61,10 @@ def metric_direction(metric: str, task_direction: str) -> str:
 
 
 def environment_order(column: pd.Series) -> pd.Series:
-    """Sort key: environments in the paper's order (LunarLander, Ant, Humanoid, Wipe)."""
+    """Sort key: the paper's environments in its order, then any other by name (stable)."""
     if column.name != "environment":
         return column
-    return column.map(environment_rank)
+    return column.map(lambda name: f"{environment_rank(name):04d} {name}")
 
 
 def best_cell(cells: pd.DataFrame, direction: str, decimals: int) -> int:

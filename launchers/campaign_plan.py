@@ -242,7 +242,7 @@ def cells(preset: Preset, only: Sequence[str] = (), exclude: Sequence[str] = ())
     for env, algo, objective, experiment in itertools.product(
         preset.environments, preset.algorithms, preset.objectives, preset.experiments
     ):
-        if not (CONF / "hparams" / f"{env}_{algo}.yaml").is_file():
+        if not runs_pair(env, algo):
             continue  # e.g. Wipe with PPO: not part of the study
         for cell in _with_scalings(Cell(env, algo, objective, experiment), preset.scalings):
             if only and not any(fnmatch.fnmatch(cell.label, pattern) for pattern in only):
@@ -255,6 +255,17 @@ def cells(preset: Preset, only: Sequence[str] = (), exclude: Sequence[str] = ())
             f"no experiment cell selected (--only {list(only)}, --exclude {list(exclude)})"
         )
     return out
+
+
+def runs_pair(env: str, algo: str) -> bool:
+    """Whether a campaign runs (env, algo).
+
+    A paper env runs with the algorithms it has a baseline for (conf/hparams/<env>_<algo>.yaml;
+    the study ran Wipe with SAC only); any env without presets of its own (env=gymnasium with
+    its id in the preset's `overrides`, a user's env) runs with both, on the library defaults.
+    """
+    presets = list((CONF / "hparams").glob(f"{env}_*.yaml"))
+    return not presets or (CONF / "hparams" / f"{env}_{algo}.yaml").is_file()
 
 
 def _with_scalings(cell: Cell, scalings: Sequence[str]) -> list[Cell]:
@@ -287,7 +298,9 @@ def expected_hours(cell: Cell, preset: Preset) -> float:
     equivalents, the seeds, `job_resources.steps_per_s` (conf/config.yaml) and the sweep's
     workers, read from the raw config files (the campaign composes nothing).
     """
-    hparams = OmegaConf.load(CONF / "hparams" / f"{cell.env}_{cell.algo}.yaml")
+    baseline = CONF / "hparams" / f"{cell.env}_{cell.algo}.yaml"
+    defaults = OmegaConf.load(CONF / "algo" / f"{cell.algo}.yaml")  # an env without a preset
+    hparams = OmegaConf.merge(defaults, OmegaConf.load(baseline) if baseline.is_file() else {})
     budget = OmegaConf.load(CONF / "budget" / f"{preset.budget}.yaml")
     resources = OmegaConf.load(CONF / "config.yaml").job_resources
     scale = float(per_pair(budget.step_scale, cell, 1.0))

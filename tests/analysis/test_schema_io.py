@@ -287,3 +287,14 @@ def test_our_configs_show_in_the_papers_units():
     assert display_configuration(lunar) == {"gamma": 0.999, "distance": 1.0}  # no alpha
     published = {"model_kwargs": {"gamma": 0.03579}, "reward_shape": {"angle_rew_weight": 0.5}}
     assert display_configuration(published) == {"gamma": pytest.approx(0.96421), "tilt": 0.5}
+
+
+def test_environments_the_paper_does_not_know_sort_after_its_own_by_name():
+    import pandas as pd
+
+    from analysis.tables import environment_order
+
+    names = pd.Series(["walker2d_v5", "wipe", "hopper", "lunar", "ant", "hopper", "humanoid"])
+    names.name = "environment"
+    ordered = names.iloc[environment_order(names).argsort(kind="stable")].tolist()
+    assert ordered == ["lunar", "ant", "humanoid", "wipe", "hopper", "hopper", "walker2d_v5"]

@@ -47,6 +47,34 @@ def test_no_module_outside_analysis_lists_the_tidy_columns():
         assert not any(f'"{name}"' in text for name in tidy_only), path
 
 
+def test_a_users_preset_runs_a_generic_env_with_both_algorithms(tmp_path):
+    from launchers.campaign_plan import expected_hours
+
+    preset_file = tmp_path / "mine.yaml"
+    preset_file.write_text(
+        OmegaConf.to_yaml(
+            {
+                **OmegaConf.to_container(OmegaConf.load(ROOT / "conf/campaign/smoke.yaml")),
+                "name": "mine",
+                "environments": ["gymnasium", "wipe"],
+                "algorithms": ["ppo", "sac"],
+                "overrides": ["env.id=Hopper-v5"],
+            }
+        )
+    )
+    preset = load_preset(str(preset_file))
+    selected = cells(preset)
+    # the generic env has no preset, so both algorithms; Wipe keeps the study's SAC only
+    assert sorted(c.label for c in selected if c.env == "gymnasium") == [
+        "gymnasium/ppo/single/base/base",
+        "gymnasium/ppo/single/dehb/dehb",
+        "gymnasium/sac/single/base/base",
+        "gymnasium/sac/single/dehb/dehb",
+    ]
+    assert {c.algo for c in selected if c.env == "wipe"} == {"sac"}
+    assert all(expected_hours(c, preset) > 0 for c in selected)
+
+
 def test_presets_load_and_the_paper_preset_is_exactly_the_papers_cells():
     paper = load_preset("paper")
     selected = cells(paper)
