@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import hashlib
 import json
 import os
+import platform
 import subprocess
 import tempfile
 from collections.abc import Mapping
@@ -51,6 +53,51 @@ def package_versions() -> dict[str, str | None]:
         except metadata.PackageNotFoundError:
             versions[name] = None
     return versions
+
+
+def host_key(cpuinfo: str | None = None) -> str:
+    """A name for this kind of CPU: the machine type and a digest of its feature flags.
+
+    XLA:CPU compiles for the host's features, so a cache shared over a cluster's file system
+    must not hand one node's programs to a node without those features (SIGILL).
+    """
+    if cpuinfo is None:
+        path = Path("/proc/cpuinfo")
+        cpuinfo = path.read_text() if path.is_file() else platform.processor()
+    flags = next((line for line in cpuinfo.splitlines() if line.startswith("flags")), cpuinfo)
+    digest = hashlib.sha256(" ".join(sorted(flags.split())).encode()).hexdigest()[:12]
+    return f"{platform.machine()}-{digest}"
+
+
+def cpu_model() -> str:
+    """The CPU's model name (`/proc/cpuinfo`), or what the platform says elsewhere."""
+    path = Path("/proc/cpuinfo")
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def platform_facts() -> dict[str, Any]:
+    """What a training's numbers depend on beside the code and the packages.
+
+    The same training on the same machine is exactly reproducible; on another CPU XLA
+    compiles other code (instruction sets, vector widths) and float results may differ. So the
+    record names the CPU, its feature digest (`host_key`), the XLA flags in force (the
+    instruction-set cap among them), the threads this process may use, Python and the OS.
+    """
+    affinity = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    return {
+        "cpu": cpu_model(),
+        "cpu_features": host_key(),
+        "cpu_count": os.cpu_count(),
+        "threads_available": len(affinity) if affinity is not None else os.cpu_count(),
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
+        "jax_platforms": os.environ.get("JAX_PLATFORMS", ""),
+        "python": platform.python_version(),
+        "os": platform.platform(),
+    }
 
 
 def git_revision() -> str | None:
@@ -149,6 +196,7 @@ class RunRecord:
     gamma: float
     reward: dict[str, Any]
     versions: dict[str, str | None]
+    platform: dict[str, Any]
     git_revision: str | None
 
     def to_json(self) -> dict[str, Any]:
@@ -217,6 +265,7 @@ def build_record(
             **reward_facts,
         },
         versions=package_versions(),
+        platform=platform_facts(),
         git_revision=git_revision(),
     ).to_json()
 
@@ -232,6 +281,7 @@ def build_infeasible_record(
         "overrides": overrides,
         "config": to_jsonable(config),
         "versions": package_versions(),
+        "platform": platform_facts(),
         "git_revision": git_revision(),
     }
 

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import os
-import platform
 import time
 from pathlib import Path
 from typing import Any, cast
@@ -23,6 +21,7 @@ from hpo_rs.records import (
     RECORD_NAME,
     build_infeasible_record,
     build_record,
+    host_key,
     to_jsonable,
     write_record,
 )
@@ -41,20 +40,6 @@ def make_objective(spec: RunSpec) -> Objective:
         mean_weight=spec.objective.mean_weight,
         std_weight=spec.objective.std_weight,
     )
-
-
-def host_key(cpuinfo: str | None = None) -> str:
-    """A name for this kind of CPU: the machine type and a digest of its feature flags.
-
-    XLA:CPU compiles for the host's features, so a cache shared over a cluster's file system
-    must not hand one node's programs to a node without those features (SIGILL).
-    """
-    if cpuinfo is None:
-        path = Path("/proc/cpuinfo")
-        cpuinfo = path.read_text() if path.is_file() else platform.processor()
-    flags = next((line for line in cpuinfo.splitlines() if line.startswith("flags")), cpuinfo)
-    digest = hashlib.sha256(" ".join(sorted(flags.split())).encode()).hexdigest()[:12]
-    return f"{platform.machine()}-{digest}"
 
 
 XLA_CPU_ISAS = ("SSE4_2", "AVX", "AVX2", "AVX512", "AVX512_VNNI", "AVX512_BF16", "AMX", "AMX_FP16")

@@ -202,7 +202,7 @@ def test_the_tasks_infeasible_and_invalid_errors_reach_the_sweeper_as_such():
 
 def test_the_compilation_cache_is_kept_per_kind_of_cpu():
     """A cache on a shared file system never hands one CPU kind's programs to another."""
-    from hpo_rs.run import host_key
+    from hpo_rs.records import host_key
 
     avx512 = "processor\t: 0\nflags\t\t: fpu sse2 avx2 avx512f\n"
     reordered = "processor\t: 0\nflags\t\t: avx512f avx2 sse2 fpu\n"
