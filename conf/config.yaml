@@ -47,6 +47,10 @@ xla_cpu_max_isa: AVX2
 # A job whose output folder already holds a finished record of exactly this resolved config
 # returns it instead of training again (landscapes: rerun the same command to resume).
 reuse_records: false
+# Every training writes its selected policy beside its record (policy.zip, the SB3 model file
+# SBX loads: about 0.6 MB for PPO's 64x64 networks, 1.5 MB for SAC's 256x256, more for larger
+# nets); `python -m hpo_rs play <job dir>` renders it. false: no policy files (large sweeps).
+save_policy: true
 
 # What one training job asks a cluster for (hydra/launcher=slurm and slurm_gpu read it).
 # Time limit = start-up and compilation + safety_factor x (its steps / steps_per_s), for the

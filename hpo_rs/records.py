@@ -195,6 +195,7 @@ class RunRecord:
     spec: dict[str, Any]
     gamma: float
     reward: dict[str, Any]
+    policy: dict[str, Any] | None  # the selected policy's file beside the record
     versions: dict[str, str | None]
     platform: dict[str, Any]
     git_revision: str | None
@@ -212,11 +213,13 @@ def build_record(
     overrides: list[str],
     wall_s: float,
     reward_facts: Mapping[str, Any],
+    policy: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The run record of a finished training (o_goal and returns from the fresh re-evaluation).
 
     `reward_facts` are the env's derived reward values (normalisation factors, normalised
-    weights), recorded beside the weights as configured.
+    weights), recorded beside the weights as configured; `policy` the saved policy file
+    (`save_policy`), None where none was written.
     """
     final = _point(result.final, objective)
     selected = _point(result.selected, objective)
@@ -264,6 +267,7 @@ def build_record(
             "normalization": spec.env.reward.normalization,
             **reward_facts,
         },
+        policy=dict(policy) if policy is not None else None,
         versions=package_versions(),
         platform=platform_facts(),
         git_revision=git_revision(),
@@ -283,6 +287,37 @@ def build_infeasible_record(
         "versions": package_versions(),
         "platform": platform_facts(),
         "git_revision": git_revision(),
+    }
+
+
+POLICY_NAME = "policy.zip"
+
+
+def save_policy(result: TrainResult, output_dir: Path) -> dict[str, Any] | None:
+    """Write the selected policy beside the record, atomically; its entry in the record.
+
+    None where the trainer cannot save one (Brax: not yet). The checksum lets a reader
+    (`hpo_rs.load_policy`) refuse a file that is not the one this record describes.
+    """
+    if result.save_policy is None:
+        return None
+    output_dir.mkdir(parents=True, exist_ok=True)
+    path = output_dir / POLICY_NAME
+    fd, tmp = tempfile.mkstemp(dir=output_dir, prefix=f".{path.name}.", suffix=".zip")
+    os.close(fd)
+    try:
+        policy_format = result.save_policy(Path(tmp))
+        Path(tmp).replace(path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    data = path.read_bytes()
+    return {
+        "file": POLICY_NAME,
+        "format": policy_format,
+        "sha256": hashlib.sha256(data).hexdigest(),
+        "bytes": len(data),
+        "env_steps": result.selected.env_steps,  # the selected checkpoint's
     }
 
 

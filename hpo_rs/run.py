@@ -22,6 +22,7 @@ from hpo_rs.records import (
     build_infeasible_record,
     build_record,
     host_key,
+    save_policy,
     to_jsonable,
     write_record,
 )
@@ -147,8 +148,9 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[
     finally:
         tracker.close()
     facts = env_adapter(spec.env).reward_facts(spec.env)
+    policy = save_policy(result, output_dir) if config.get("save_policy", True) else None
     record = build_record(
-        config, spec, objective, result, overrides, time.perf_counter() - start, facts
+        config, spec, objective, result, overrides, time.perf_counter() - start, facts, policy
     )
     write_record(output_dir / RECORD_NAME, record)
     return record

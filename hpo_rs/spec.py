@@ -463,6 +463,7 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         "job_resources",  # what a cluster job asks for (the SLURM profiles; not training)
         "landscape",  # a landscape grid's definition (the sweeper's and its callback's data)
         "reuse_records",  # rerun: return a finished record of the same config (execution)
+        "save_policy",  # write the selected policy beside the record (execution)
     }
     unknown = sorted(set(cfg) - known)
     require(not unknown, f"unknown top-level key(s) {unknown}; allowed: {', '.join(sorted(known))}")

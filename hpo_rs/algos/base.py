@@ -10,6 +10,7 @@ import logging
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol
 
 from hpo_rs.evaluation import EpisodeBatch
@@ -38,6 +39,9 @@ class TrainResult:
     env_steps: int  # env steps actually trained (may round up to the rollout size)
     wall_s: float
     eval_wall_s: float = 0.0  # part of `wall_s` spent evaluating (periodic and final)
+    selected_params: Any = None  # the selected checkpoint's policy parameters
+    # writes the selected policy to a path and returns its format (None: the trainer cannot)
+    save_policy: Callable[[Path], str] | None = None
 
     @property
     def selected(self) -> EvalPoint:
@@ -175,4 +179,5 @@ class Checkpoints:
             env_steps=env_steps,
             wall_s=time.perf_counter() - self._start,
             eval_wall_s=self.eval_wall_s,
+            selected_params=self.params[index],
         )

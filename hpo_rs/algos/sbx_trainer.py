@@ -6,6 +6,7 @@ import dataclasses
 import time
 from collections.abc import Callable
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -97,6 +98,24 @@ class _PeriodicEvaluation(BaseCallback):
             self._record()
 
 
+def pool_size(spec: RunSpec) -> int:
+    """Canonical envs the evaluations run on (a saved policy is re-evaluated on as many)."""
+    evaluation = spec.evaluation
+    return min(evaluation.n_envs, max(evaluation.n_episodes, evaluation.final_n_episodes))
+
+
+POLICY_FORMAT = "sb3-zip"
+"""The policy file: SB3's model file (`sbx.PPO.load`/`sbx.SAC.load`), the selected actor in it."""
+
+
+def _save_selected(model: BaseAlgorithm, params: Any, path: Path) -> str:
+    """Write the model with the selected checkpoint's actor parameters to `path` (a .zip)."""
+    jax_policy: Any = model.policy
+    jax_policy.actor_state = jax_policy.actor_state.replace(params=params)
+    model.save(path)
+    return POLICY_FORMAT
+
+
 class SbxTrainer:
     """Trains SBX PPO or SAC on the shaped env; evaluates on the canonical env."""
 
@@ -117,11 +136,7 @@ class SbxTrainer:
         ] * hp.n_envs
         # VecMonitor: SB3 logs the training episodes' returns (rollout/ep_rew_mean) from it
         train_env = VecMonitor(VEC_ENVS[hp.vec_env](env_fns))
-        pool_size = min(
-            spec.evaluation.n_envs,
-            max(spec.evaluation.n_episodes, spec.evaluation.final_n_episodes),
-        )
-        eval_envs = [make_env(spec.env, reward="canonical") for _ in range(pool_size)]
+        eval_envs = [make_env(spec.env, reward="canonical") for _ in range(pool_size(spec))]
         model = SBX_ALGORITHMS[spec.algo.name](
             "MlpPolicy", train_env, seed=spec.seed, verbose=0, **to_sbx_kwargs(spec.algo)
         )
@@ -149,7 +164,10 @@ class SbxTrainer:
             # recorded (or, in a short training, everything) reaches the tracker here
             if model.logger.name_to_value:
                 model.logger.dump(step=int(model.num_timesteps))
-            return checkpoints.result(int(model.num_timesteps))
+            result = checkpoints.result(int(model.num_timesteps))
+            return dataclasses.replace(
+                result, save_policy=partial(_save_selected, model, result.selected_params)
+            )
         finally:
             train_env.close()
             for env in eval_envs:

@@ -121,10 +121,18 @@ class LandingTime(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorAr
 
 
 def make_lunarlander(
-    env_id: str, max_episode_steps: int, weights: Mapping[str, float] | None, time_limit: int
+    env_id: str,
+    max_episode_steps: int,
+    weights: Mapping[str, float] | None,
+    time_limit: int,
+    kwargs: Mapping[str, Any] | None = None,
 ) -> gym.Env[Any, Any]:
-    """LunarLander with shaping `weights` (None: upstream reward) and the landing-time report."""
-    env: gym.Env[Any, Any] = gym.make(env_id, max_episode_steps=max_episode_steps)
+    """LunarLander with shaping `weights` (None: upstream reward) and the landing-time report.
+
+    `kwargs`: Gymnasium's own constructor arguments (`render_mode`, `gravity`, ...).
+    """
+    kwargs = kwargs or {}
+    env: gym.Env[Any, Any] = gym.make(env_id, max_episode_steps=max_episode_steps, **kwargs)
     if weights is not None:
         env = ReweightedLunarShaping(env, weights)
     return LandingTime(env, time_limit=time_limit)

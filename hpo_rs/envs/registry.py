@@ -59,7 +59,9 @@ class EnvAdapter:
 
 
 def _lunarlander(spec: EnvSpec, weights: Mapping[str, float] | None) -> gym.Env[Any, Any]:
-    return make_lunarlander(spec.id, spec.episode_steps, weights, spec.task_objective.time_limit)
+    return make_lunarlander(
+        spec.id, spec.episode_steps, weights, spec.task_objective.time_limit, spec.kwargs
+    )
 
 
 ENVS: dict[str, EnvAdapter] = {
