@@ -17,7 +17,7 @@ TABLES ?= tables
 FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-fast test-sweeper-alone published-data lint type format bench bench-dehb bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
+.PHONY: help install demo demo-lunarlander bench-demo test test-fast test-sweeper-alone published-data lint type format bench bench-dehb bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
@@ -35,8 +35,15 @@ $(STAMP): pyproject.toml requirements.lock
 
 install: $(STAMP)  ## Create .venv with the pinned dependency set (idempotent)
 
-demo: install  ## The main job: a DEHB sweep of LunarLander PPO (combined search, smoke budget), then its baseline, then one verdict line
-	$(PY) -m launchers.demo
+DEMO_SEED ?= 5
+demo: install  ## The main job: DEHB shapes MountainCar-v0 (PPO, energy term) against its baseline; verdict, figure, policy (~6 min)
+	$(PY) -m launchers.demo --seed $(DEMO_SEED)
+
+demo-lunarlander: install  ## The previous demo: a DEHB sweep of LunarLander PPO (smoke budget) against its baseline
+	$(PY) -m launchers.demo --env lunarlander
+
+bench-demo: install  ## The main demo on seeds 1-5: better beyond 2 standard errors on >= 3, worse on none (~30 min)
+	$(PY) tests/benchmarks/demo.py $(BENCH_DEMO_ARGS)
 
 CAMPAIGN ?= smoke
 campaign: install  ## The experiment campaign CAMPAIGN (conf/campaign/<name>.yaml) into RESULTS; resumable

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -95,7 +96,9 @@ def reevaluate(job_dir: str | Path) -> EpisodeBatch:
             env.close()
 
 
-def play(job_dir: str | Path, out: str | Path, episodes: int = 1, fps: int = 30) -> list[str]:
+def play(
+    job_dir: str | Path, out: str | Path, episodes: int = 1, fps: int = 30, downsample: int = 1
+) -> list[str]:
     """Render `episodes` episodes of the saved policy (the record's first final seeds) to a GIF.
 
     Returns one line per episode: its o_goal and default-shaped return beside the record's.
@@ -133,7 +136,9 @@ def play(job_dir: str | Path, out: str | Path, episodes: int = 1, fps: int = 30)
             f"{recorded['default_return'][i]:.4g})"
         )
     env.close()
-    iio.imwrite(Path(out), np.stack(frames), duration=1000 / fps, loop=0)
+    iio.imwrite(
+        Path(out), np.stack(frames)[:, ::downsample, ::downsample], duration=1000 / fps, loop=0
+    )
     return lines
 
 
@@ -147,9 +152,12 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--out", type=Path, default=Path("episode.gif"))
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--fps", type=int, default=30)
+    parser.add_argument("--downsample", type=int, default=1, help="keep every n-th pixel")
     args = parser.parse_args(argv)
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # rgb_array rendering needs no screen
+    os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
     try:
-        lines = play(args.job_dir, args.out, args.episodes, args.fps)
+        lines = play(args.job_dir, args.out, args.episodes, args.fps, args.downsample)
     except PolicyError as err:
         sys.stderr.write(f"error: {err}\n")
         return 2

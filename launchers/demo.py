@@ -1,13 +1,18 @@
 """`make demo`: the paper's method in minutes, and whether it beat the baseline.
 
-One DEHB bracket of LunarLander PPO over hyperparameters and reward weights together
-(`search=combined`, smoke budget: 90k steps at the full rung) through `python -m hpo_rs -m`,
-then the baseline trained at the same full budget on the same seeds, then one line:
-`incumbent <value> vs baseline <value> (<direction>)`, with the per-seed values, their standard
-errors over the final evaluation episodes, a verdict that calls a difference within two
-standard errors what it is, where everything is and the sweep's figure (`python -m analysis
-sweep`). It composes command lines and reads the files the sweeper and the task write; it
-imports neither.
+The main demo shapes MountainCar-v0 (PPO): its own reward (-1 per step until the flag) is
+hard to learn from in 50,000 steps, and a potential-based energy term
+(`hpo_rs/examples/mountain_car.py`, a terms function as a user writes one) can be weighted
+in. DEHB searches PPO's hyperparameters and both weights together (`search=combined`,
+`budget=demo`: two brackets, 50k steps at the full rung) through `python -m hpo_rs -m`; then
+the baseline (the environment's own reward, SB3's PPO defaults) trains at the same full
+budget on the same seed; both are judged by the environment's own, unshaped return. Then one
+line, `incumbent <value> vs baseline <value> (<direction>)`, the per-seed values, their
+standard errors over the final evaluation episodes, a verdict that calls a difference within
+two standard errors what it is, the sweep's figure (`python -m analysis sweep`) and the
+incumbent's saved policy with the command that renders it. `--env lunarlander` runs the
+previous demo (LunarLander PPO, smoke budget). It composes command lines and reads the files
+the sweeper and the task write; it imports neither.
 """
 
 from __future__ import annotations
@@ -25,11 +30,26 @@ from typing import Any
 from omegaconf import OmegaConf
 
 ROOT = Path(__file__).resolve().parent.parent
-TASK = ["env=lunarlander", "algo=ppo", "budget=smoke"]
+DEMOS = {
+    "mountaincar": [
+        "env=gymnasium",
+        "env.id=MountainCar-v0",
+        "env.reward.terms_fn=hpo_rs.examples.mountain_car:energy",
+        "algo=ppo",
+        "budget=demo",
+    ],
+    "lunarlander": ["env=lunarlander", "algo=ppo", "budget=smoke"],
+}
+"""The sweep's task of each demo; the baseline is the same task with no weight overridden."""
 
 
-def _run(args: list[str]) -> None:
-    done = subprocess.run([sys.executable, "-m", "hpo_rs", *args], cwd=ROOT)
+def _run(args: list[str], quiet: bool = False) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "hpo_rs", *args],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL if quiet else None,
+        stderr=subprocess.DEVNULL if quiet else None,
+    )
     if done.returncode != 0:
         raise SystemExit(f"demo: `python -m hpo_rs {' '.join(args)}` failed ({done.returncode})")
 
@@ -76,26 +96,68 @@ def _incumbent(sweep: Path) -> tuple[list[dict[str, Any]], str]:
     results: Any = OmegaConf.to_container(OmegaConf.load(sweep / "optimization_results.yaml"))
     trials = [json.loads(x) for x in (sweep / "trials.jsonl").read_text().splitlines()]
     best = next(t for t in trials if t["trial_id"] == results["trial_id"])
-    records = [json.loads((sweep / d / "run_record.json").read_text()) for d in best["job_dirs"]]
+    records = [
+        {**json.loads((sweep / d / "run_record.json").read_text()), "_dir": str(sweep / d)}
+        for d in best["job_dirs"]
+    ]
     return records, best["direction"]
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Sweep, baseline, verdict."""
-    parser = argparse.ArgumentParser(prog="python -m launchers.demo", description=__doc__)
-    parser.add_argument("--out", type=Path, default=Path("outputs/demo"))
-    args = parser.parse_args(argv)
-    out = (ROOT / args.out).resolve() if not args.out.is_absolute() else args.out
-    sweep = out / time.strftime("%Y-%m-%d_%H-%M-%S")
-    _run([*TASK, f"hydra.sweep.dir={sweep}", "-m"])
+@dataclass(frozen=True)
+class DemoResult:
+    """What one demo run found: both estimates, the verdict and where its files are."""
+
+    incumbent: Estimate
+    baseline: Estimate
+    direction: str
+    verdict: str
+    sweep: Path
+    incumbent_dirs: tuple[Path, ...]
+    baseline_dirs: tuple[Path, ...]
+    seconds: float
+
+
+def run_demo(demo: str, seed: int, out: Path, quiet: bool = False) -> DemoResult:
+    """Sweep (DEHB seeded with `seed`, trainings on seed `seed`), baseline, verdict."""
+    start = time.perf_counter()
+    task = DEMOS[demo]
+    sweep = out / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_seed{seed}"
+    seeding = [f"budget.seeds=[{seed}]", f"hydra.sweeper.seed={seed}"]
+    _run([*task, *seeding, f"hydra.sweep.dir={sweep}", "-m"], quiet)
     seeds = OmegaConf.load(sweep / "multirun.yaml").hydra.sweeper.seeds["values"]
-    baseline = []
-    for seed in seeds:  # the baseline at the full budget, on the sweep's own seeds
-        run_dir = sweep / "baseline" / f"seed_{seed}"
-        _run([*TASK, f"seed={seed}", f"hydra.run.dir={run_dir}"])
+    baseline, baseline_dirs = [], []
+    for training_seed in seeds:  # the baseline at the full budget, on the sweep's own seeds
+        run_dir = sweep / "baseline" / f"seed_{training_seed}"
+        _run([*task, f"seed={training_seed}", f"hydra.run.dir={run_dir}"], quiet)
         baseline.append(json.loads((run_dir / "run_record.json").read_text()))
+        baseline_dirs.append(run_dir)
     records, direction = _incumbent(sweep)
     ours, base = estimate(records), estimate(baseline)
+    return DemoResult(
+        incumbent=ours,
+        baseline=base,
+        direction=direction,
+        verdict=verdict(ours, base, direction),
+        sweep=sweep,
+        incumbent_dirs=tuple(Path(r["_dir"]) for r in records),
+        baseline_dirs=tuple(baseline_dirs),
+        seconds=time.perf_counter() - start,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Sweep, baseline, verdict, figure, policy."""
+    parser = argparse.ArgumentParser(prog="python -m launchers.demo", description=__doc__)
+    parser.add_argument("--out", type=Path, default=Path("outputs/demo"))
+    parser.add_argument("--env", choices=sorted(DEMOS), default="mountaincar")
+    parser.add_argument(
+        "--seed", type=int, default=5, help="the trainings' seed and DEHB's (default 5)"
+    )
+    args = parser.parse_args(argv)
+    out = (ROOT / args.out).resolve() if not args.out.is_absolute() else args.out
+    result = run_demo(args.env, args.seed, out)
+    sweep, ours, base, direction = result.sweep, result.incumbent, result.baseline, result.direction
+    seeds = [args.seed]
     drawn = subprocess.run(
         [sys.executable, "-m", "analysis", "sweep", str(sweep)], cwd=ROOT, capture_output=True
     )
@@ -109,11 +171,27 @@ def main(argv: list[str] | None = None) -> int:
         f"  per seed {seeds}: incumbent {[round(v, 4) for v in ours.per_seed]}, baseline "
         f"{[round(v, 4) for v in base.per_seed]}; standard errors {ours.error:.3g} and "
         f"{base.error:.3g}\n"
-        f"  the incumbent is {verdict(ours, base, direction)}\n"
+        f"  the incumbent is {result.verdict}\n"
         f"  sweep: {sweep} (trials.jsonl, optimization_results.yaml, final_config.yaml)\n"
         f"  figure: {figure}\n"
+        f"  {_policy_line('incumbent', result.incumbent_dirs[0])}\n"
+        f"  {_policy_line('baseline', result.baseline_dirs[0])}\n"
+        f"  ({result.seconds / 60:.1f} min)\n"
     )
     return 0
+
+
+def _policy_line(name: str, job_dir: Path) -> str:
+    policy = job_dir / "policy.zip"
+    if not policy.is_file():
+        return f"{name}'s policy: none saved in {job_dir}"
+    gif = job_dir / "episode.gif"
+    try:
+        shown = job_dir.relative_to(ROOT)
+        gif = gif.relative_to(ROOT)
+    except ValueError:
+        shown = job_dir
+    return f"{name}'s policy: {policy}; watch it: python -m hpo_rs play {shown} --out {gif}"
 
 
 if __name__ == "__main__":

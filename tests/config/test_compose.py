@@ -28,7 +28,7 @@ def test_groups_have_the_promised_options():
     assert _options("scaling") == ["explicit", "implicit"]
     assert _options("algo") == ["ppo", "sac"]
     assert _options("objective") == ["multi", "single"]
-    assert _options("budget") == ["paper", "small", "smoke"]
+    assert _options("budget") == ["demo", "paper", "small", "smoke"]
     assert _options("protocol") == ["as_printed", "as_run"]
     assert (CONF / "hydra" / "launcher" / "local.yaml").is_file()
 

@@ -22,7 +22,7 @@ template: |
   search:         combined (hyperparameters and reward weights; the default), hpo, rpo,
                   combined_rs (weights drawn at random), none (a plain training)
   objective:      single, multi (the paper's scalarisation: mean -/+ std of the task objective)
-  budget:         paper, small, smoke
+  budget:         paper, small, smoke, demo (the main demo's: 50k PPO steps)
   protocol:       as_printed (the paper's text; the default), as_run (what produced the
                   published data: README, "Protocols")
   scaling:        explicit, implicit (Brax SAC reward scaling)
