@@ -151,6 +151,8 @@ class Outputs:
             "trial_id": trial.trial_id,
             "budget": trial.budget,
             "overrides": record.overrides,
+            # the incumbent's job folders: what its task wrote (hpo-rs: record and policy)
+            "job_dirs": list(record.job_dirs),
             "full_budget_best": summary(bests["full_budget"]),
             "any_fidelity_best": summary(bests["any_fidelity"]),
         }
