@@ -191,7 +191,12 @@ def _policy_line(name: str, job_dir: Path) -> str:
         gif = gif.relative_to(ROOT)
     except ValueError:
         shown = job_dir
-    return f"{name}'s policy: {policy}; watch it: python -m hpo_rs play {shown} --out {gif}"
+    python = Path(sys.executable)
+    try:
+        python = python.relative_to(ROOT)
+    except ValueError:
+        pass
+    return f"{name}'s policy: {policy}; watch it: {python} -m hpo_rs play {shown} --out {gif}"
 
 
 if __name__ == "__main__":

@@ -152,9 +152,9 @@ def check_sum(
             f"{where}: the reward terms do not sum to the reward at probe step {step}: reward "
             f"{reward:.6g}, terms {listed} (base weights {dict(base)}), residual {residual:.6g}. "
             "Fix: list the terms that make up the reward (`env.reward.terms: [...]`, with "
-            "`env.reward.defaults.<term>` where a term enters with another weight than 1), or, "
-            "for a Gymnasium env, give a terms function (`env.reward.terms_fn: package.module:function`), which "
-            "keeps the own reward as the term `reward`"
+            "`env.reward.defaults.<term>` where a term enters with another weight than 1), "
+            "or, for a Gymnasium env, give a terms function (`env.reward.terms_fn: "
+            "package.module:function`), which keeps the own reward as the term `reward`"
         )
 
 
