@@ -37,3 +37,17 @@ def test_verdict_needs_more_than_two_standard_errors(
     ours = estimate([_record(incumbent, 40.0, 16)])
     base = estimate([_record(baseline, 40.0, 16)])
     assert verdict(ours, base, direction).startswith(word)
+
+
+def test_the_main_demo_shapes_mountaincar_and_its_baseline_is_the_own_reward(compose_config):
+    from hpo_rs.run import prepare
+    from launchers.demo import DEMOS
+
+    spec = prepare(compose_config(*DEMOS["mountaincar"]))
+    assert spec.env.id == "MountainCar-v0" and spec.algo.name == "ppo"
+    # the baseline: SB3's PPO defaults on the environment's own reward, judged by it
+    assert dict(spec.env.reward.weights) == {"reward": 1.0, "energy": 0.0}
+    assert spec.env.task_objective.name == "return"
+    hp = spec.algo.hyperparameters
+    assert (hp.learning_rate, hp.n_steps, hp.batch_size, hp.n_epochs) == (3e-4, 2048, 64, 10)
+    assert spec.max_budget_steps == 50_000
