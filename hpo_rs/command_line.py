@@ -18,7 +18,12 @@ from hydra.errors import OverrideParseException
 
 # Hydra's options that take a value: the next argument is no override
 _VALUED = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
-           "--config-dir", "-cd", "--info", "-i", "--experimental-rerun"}  # fmt: skip
+           "--config-dir", "-cd", "--info", "-i", "--experimental-rerun",
+           "--shell-completion", "-sc"}  # fmt: skip
+
+
+# `--info` takes an optional value, one of these (Hydra's own choices)
+_INFO_CHOICES = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
 
 
 class QuotingError(ValueError):
@@ -32,7 +37,9 @@ def _overrides(argv: list[str]) -> list[int]:
         if skip:
             skip = False
         elif arg.startswith("-"):
-            skip = arg in _VALUED and arg not in ("--info", "-i")
+            following = argv[i + 1] if i + 1 < len(argv) else ""
+            # `--info` and `-i` take a value only when it is one of Hydra's choices
+            skip = arg in _VALUED and (arg not in ("--info", "-i") or following in _INFO_CHOICES)
         else:
             positions.append(i)
     return positions

@@ -63,3 +63,41 @@ def test_overrides_on_both_sides_of_an_option_reach_hydra_together():
         "hydra.sweeper.dry_run=true",
         "y=1",
     ]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--info", "plugins"],
+        ["-i", "searchpath"],
+        ["--info=plugins"],
+        ["--info"],
+        ["--info", "env=ant"],  # --info alone, then an override
+    ],
+)
+def test_info_takes_hydras_choices_in_every_form(argv):
+    assert prepare_argv(argv) == argv
+
+
+def test_info_plugins_runs():
+    done = subprocess.run(
+        [sys.executable, "-m", "hpo_rs", "--info", "plugins"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "DEHBSweeper" in done.stdout or "hpo_rs_sweeper" in done.stdout
+
+
+def test_the_console_script_is_the_same_command_line():
+    from pathlib import Path
+
+    script = Path(sys.executable).parent / "hpo-rs"
+    assert script.is_file(), "the `hpo-rs` console script is installed with the package"
+    done = subprocess.run([str(script), "--help"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.startswith("hpo_rs: one RL training")
+    completion = subprocess.run(
+        [str(script), "-sc", "install=bash"], capture_output=True, text=True, timeout=120
+    )
+    assert completion.returncode == 0 and "complete" in completion.stdout
