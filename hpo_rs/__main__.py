@@ -1,4 +1,4 @@
-"""`python -m hpo_rs ...` (or `hpo-rs ...`): the Hydra task; `... play <job dir>`: watch a policy."""
+"""`python -m hpo_rs ...` or `hpo-rs ...`: the Hydra task; `... play <job dir>`: watch a policy."""
 
 import sys
 
