@@ -194,6 +194,10 @@ def test_permanent_failures_abort_past_the_rate_with_the_basic_launcher(tmp_path
         ("hydra.sweeper.de.mutation_factor=-3", "`hydra.sweeper.de.mutation_factor` is -3"),
         ("hydra.sweeper.failure.max_retries=-1", "`hydra.sweeper.failure.max_retries` is -1"),
         ("hydra.sweeper.poll_interval_s=-1", "`hydra.sweeper.poll_interval_s` is -1"),
+        ("hydra.sweeper.poll_interval_s=1000000", "it must be <= 60"),
+        ("hydra.sweeper.failure.failed_value=nan", "it must be a finite number"),
+        ("hydra.sweeper.failure.failed_value=inf", "it must be a finite number"),
+        ("hydra.sweeper.failure.failed_value=-inf", "it must be a finite number"),
         ("x=1.0", "`x` is in the search space, so its fixed value 'x=1.0' would be ignored"),
     ],
 )

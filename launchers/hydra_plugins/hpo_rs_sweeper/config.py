@@ -24,6 +24,9 @@ def _choice(key: str, value: str, allowed: tuple[str, ...]) -> None:
         raise ValueError(f"`hydra.sweeper.{key}` is {value!r}; allowed: {', '.join(allowed)}")
 
 
+MAX_POLL_INTERVAL_S = 60.0
+
+
 def _at_least(key: str, value: float | None, low: float, strict: bool = False) -> None:
     if value is not None and (value <= low if strict else value < low):
         raise ValueError(
@@ -106,12 +109,17 @@ class FailureConf:
             )
         if self.failed_value != "worst":
             try:
-                float(self.failed_value)
+                value = float(self.failed_value)
             except ValueError:
                 raise ValueError(
                     f"`hydra.sweeper.failure.failed_value` is {self.failed_value!r}; "
                     "allowed: worst or a number"
                 ) from None
+            if not math.isfinite(value):  # a NaN or inf tell is journaled, then fails replay
+                raise ValueError(
+                    f"`hydra.sweeper.failure.failed_value` is {self.failed_value!r}; it must "
+                    "be a finite number (or worst): a failed trial is told this value"
+                )
 
 
 @dataclass
@@ -166,6 +174,11 @@ class SweeperConf:
         _at_least("n_workers", self.n_workers, 1)
         _at_least("max_batch_size", self.max_batch_size, 1)
         _at_least("poll_interval_s", self.poll_interval_s, 0)
+        if self.poll_interval_s > MAX_POLL_INTERVAL_S:  # the driver sleeps this long when idle
+            raise ValueError(
+                f"`hydra.sweeper.poll_interval_s` is {self.poll_interval_s}; it must be <= "
+                f"{MAX_POLL_INTERVAL_S:g} (an idle driver sleeps that long between polls)"
+            )
         limits = self.limits
         if all(v is None for v in (limits.brackets, limits.n_trials, limits.env_steps)) and (
             limits.wall_time_s is None
