@@ -521,3 +521,24 @@ def test_the_wall_time_limit_stops_new_trials_and_drains(tmp_path):
     trials = _trials(tmp_path)
     assert 1 <= len(trials) < 13  # it stopped asking before one bracket was done
     assert all(t["status"] == "ok" for t in trials) and not backend.running  # drained
+
+
+def test_finite_seed_values_whose_mean_overflows_are_a_failed_trial(tmp_path):
+    """1e308 on both seeds averages to inf: told as a failure, never as an infinite `ok`."""
+    loop, _ = _loop(
+        tmp_path,
+        lambda p, job: Outcome(True, values=(1e308,)) if job < 2 else ok(p, job),
+        brackets=1,
+        failed_value="7.5",
+        max_retries=0,
+        max_failure_rate=1.0,
+    )
+    loop.run()
+    trials = _trials(tmp_path)
+    first = next(t for t in trials if t["trial_id"] == 0)
+    assert first["status"] == "failed" and first["value"] == 7.5
+    assert any("not finite" in e for e in first["errors"])
+    assert all(t["status"] == "ok" for t in trials if t["trial_id"] != 0)
+    for name in ("trials.jsonl", "sweeper_events.jsonl", "incumbent.jsonl"):
+        text = (tmp_path / name).read_text()
+        assert "Infinity" not in text and "NaN" not in text, name

@@ -9,6 +9,7 @@ finished. The derived outputs follow every tell.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -234,17 +235,24 @@ class SweepLoop:
         outcomes = [r.outcome for r in state.runs if r.outcome is not None]
         values = [v for o in outcomes if o.ok for v in o.values]
         failed = [o for o in outcomes if not o.ok]
+        mean, mean_error = math.nan, ""
+        if not failed:  # finite values can still average to inf (1e308 twice): checked here
+            with np.errstate(over="ignore", invalid="ignore"):
+                mean = float(np.mean(values))
+            if not math.isfinite(mean):
+                mean_error = f"the mean of the seeds' values {list(values)} is {mean}, not finite"
         raw: float | None
-        if failed:
+        if failed or mean_error:
             worst, given = self.state.worst_raw, self.conf.failure.failed_value
             raw = worst if given == "worst" else float(given)
             # Infeasible: the task refused the configuration itself; it says nothing about
             # the health of the sweep, so it does not count towards the failure rate.
-            status = "failed" if any(o.retryable for o in failed) else "infeasible"
+            retryable = bool(mean_error) or any(o.retryable for o in failed)
+            status = "failed" if retryable else "infeasible"
         else:
-            raw, status = float(np.mean(values)), "ok"
+            raw, status = mean, "ok"
         fitness = self.conf.sign * raw if raw is not None else self.conf.failed_fitness
-        errors = tuple(e for r in state.runs for e in r.errors)
+        errors = (*(e for r in state.runs for e in r.errors), *([mean_error] if mean_error else []))
         event = Tell(state.trial.trial_id, status, raw, fitness, tuple(values), errors, time.time())
         changed = self._log(event)
         trials, bests = self.state.trials, self.state.bests()
