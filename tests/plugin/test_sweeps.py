@@ -177,6 +177,8 @@ def test_permanent_failures_abort_past_the_rate_with_the_basic_launcher(tmp_path
             "`nope`: no such key in the composed config",
         ),
         ("hydra.sweeper.params.x='choice()'", "`x`"),
+        ("hydra.sweeper.params.x='interval(0.0, inf)'", "`x`: bounds must be finite numbers"),
+        ("hydra.sweeper.params.x='interval(nan, 1.0)'", "`x`: bounds must be finite numbers"),
         (
             "hydra.sweeper.incumbent=best",
             "`hydra.sweeper.incumbent` is 'best'; allowed: full_budget, any_fidelity",
@@ -246,6 +248,20 @@ def test_dry_run_plans_without_launching(tmp_path):
     assert "total_full_budget_equivalents: 133.0" in plan and "- 111616" in plan
     assert "env steps with 2 seed(s)" in out.stdout + out.stderr
     assert not (tmp_path / "s" / "0").exists()
+
+
+def test_a_dry_run_into_a_live_or_finished_sweep_writes_nothing_there(tmp_path):
+    sweep_dir = tmp_path / "s"
+    done = _sweep(sweep_dir, "hydra/launcher=basic", "hydra.sweeper.limits.n_trials=2")
+    assert done.returncode == 0, done.stderr[-2000:]
+    before = {p: p.read_bytes() for p in sweep_dir.iterdir() if p.is_file()}
+    out = _sweep(
+        sweep_dir, "hydra/launcher=basic", "hydra.sweeper.dry_run=true", "hydra.sweeper.seed=9"
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "holds a sweep" in out.stdout + out.stderr
+    after = {p: p.read_bytes() for p in sweep_dir.iterdir() if p.is_file()}
+    assert after == before  # multirun.yaml and fidelity_schedule.yaml are the sweep's own
 
 
 @pytest.mark.slow

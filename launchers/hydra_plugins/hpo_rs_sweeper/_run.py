@@ -143,7 +143,16 @@ def run_sweep(
         write_atomic(sweep_dir / "fidelity_schedule.yaml", sweep.text)
 
     if conf.dry_run:
-        write_plan()
+        if (sweep_dir / EVENTS).exists():  # a sweep lives here: its plan files stay its own
+            log.info(
+                "dry run into %s, which holds a sweep (%s): nothing written there; the "
+                "schedule it would have:\n%s",
+                sweep_dir,
+                EVENTS,
+                sweep.text,
+            )
+        else:
+            write_plan()
         log.info(
             "search space, %d parameter(s):%s",
             len(sweep.params),

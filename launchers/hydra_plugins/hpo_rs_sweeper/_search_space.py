@@ -8,6 +8,7 @@ job starts, naming the parameter.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -24,6 +25,8 @@ class SearchSpaceError(ValueError):
 def _numeric(name: str, low: Any, high: Any, log: bool, integer: bool) -> Any:
     if not isinstance(low, int | float) or not isinstance(high, int | float):
         raise SearchSpaceError(f"`{name}`: bounds must be numbers, got {low!r}, {high!r}")
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise SearchSpaceError(f"`{name}`: bounds must be finite numbers, got {low!r}, {high!r}")
     if low > high:
         raise SearchSpaceError(f"`{name}`: lower bound {low} > upper bound {high}")
     if log and low <= 0:
