@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import io
 import json
 import os
 import sys
@@ -49,21 +50,25 @@ def load_policy(job_dir: str | Path) -> PolicyFn:
         PolicyError: for a folder without a finished record or policy, or a policy file whose
             checksum is not the record's.
     """
+    job_dir = Path(job_dir)
+    return _load(job_dir, _record(job_dir))
+
+
+def _load(job_dir: Path, record: dict[str, Any]) -> PolicyFn:
     import sbx
 
-    job_dir = Path(job_dir)
-    record = _record(job_dir)
     entry = record["policy"]
     path = job_dir / entry["file"]
     if not path.is_file():
         raise PolicyError(f"{path}: the policy file the record names is missing")
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    data = path.read_bytes()  # read once: checked, then loaded
+    digest = hashlib.sha256(data).hexdigest()
     if digest != entry["sha256"]:
         raise PolicyError(
             f"{path}: checksum {digest[:12]} is not the record's {entry['sha256'][:12]}"
         )
     algorithms: dict[str, Any] = {"ppo": sbx.PPO, "sac": sbx.SAC}
-    model = algorithms[record["algorithm"]].load(path, device="cpu")
+    model = algorithms[record["algorithm"]].load(io.BytesIO(data), device="cpu")
     return lambda obs: np.asarray(model.predict(obs, deterministic=True)[0])
 
 
@@ -87,7 +92,7 @@ def reevaluate(job_dir: str | Path) -> EpisodeBatch:
     job_dir = Path(job_dir)
     record = _record(job_dir)
     spec = run_spec(record)
-    policy = load_policy(job_dir)
+    policy = _load(job_dir, record)
     envs = [make_env(spec.env, reward="canonical") for _ in range(pool_size(spec))]
     try:
         return evaluate_episodes(policy, envs, record["final_evaluation_seeds"])
@@ -115,7 +120,7 @@ def play(
     if record["spec"]["env"]["trainer"] != "sbx":
         raise PolicyError(f"{job_dir}: `play` renders Gymnasium envs (SBX trainings) only, so far")
     spec = run_spec(record, render_mode="rgb_array")
-    policy = load_policy(job_dir)
+    policy = _load(job_dir, record)
     env = make_env(spec.env, reward="canonical")
     seeds = record["final_evaluation_seeds"][:episodes]
     frames, lines = [], []

@@ -94,13 +94,11 @@ def verdict(incumbent: Estimate, baseline: Estimate, direction: str) -> str:
 def _incumbent(sweep: Path) -> tuple[list[dict[str, Any]], str]:
     """The run records of the sweep's full-budget incumbent (one per seed), and the direction."""
     results: Any = OmegaConf.to_container(OmegaConf.load(sweep / "optimization_results.yaml"))
-    trials = [json.loads(x) for x in (sweep / "trials.jsonl").read_text().splitlines()]
-    best = next(t for t in trials if t["trial_id"] == results["trial_id"])
     records = [
         {**json.loads((sweep / d / "run_record.json").read_text()), "_dir": str(sweep / d)}
-        for d in best["job_dirs"]
+        for d in results["job_dirs"]  # the incumbent's job folders
     ]
-    return records, best["direction"]
+    return records, results["direction"]
 
 
 @dataclass(frozen=True)

@@ -12,18 +12,20 @@ as `reward + sum_k (w_k - base_k) * metric_k`. Nothing of Brax is copied.
 from __future__ import annotations
 
 import difflib
-import functools
-import json
 from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
 from hpo_rs.envs.reward_terms import (
-    DEFAULT_TERM_PATTERN,
     DiscoveredTerms,
     as_number,
     check_sum,
     complete_reward,
+    discover,
+    discovered_facts,
+    reported_base,
+    select_terms,
+    weight_deltas,
 )
 from hpo_rs.spec import EnvSpec
 from hpo_rs.typed import ConfigError
@@ -113,36 +115,19 @@ def _probe(env_cfg: Mapping[str, Any]) -> DiscoveredTerms:
         raise ConfigError(f"`env.kwargs` for Brax env `{env_cfg['id']}`: {err}") from err
     key = jax.random.PRNGKey(0)
     state = jax.jit(env.reset)(key)
-    present = sorted(state.metrics)
-    if names is None:
-        names = [k for k in state.metrics if k.startswith(DEFAULT_TERM_PATTERN)]
-        if not names:
-            raise ConfigError(
-                f"Brax env `{env_cfg['id']}` logs no metric starting with "
-                f"{DEFAULT_TERM_PATTERN!r} (its metrics: {present}); list the terms "
-                "(`env.reward.terms: [...]`)"
-            )
-    missing = [n for n in names if n not in state.metrics]
-    if missing:
-        raise ConfigError(
-            f"`env.reward.terms` names {missing}, which Brax env `{env_cfg['id']}` does not "
-            f"log in `state.metrics`; its metrics: {present}"
-        )
-    defaults = dict(reward.get("defaults") or {})
-    base = {str(t): float(defaults.get(t, 1.0)) for t in names}
+    where = f"Brax env `{env_cfg['id']}`"
+    names = select_terms(
+        None if names is None else tuple(names), state.metrics, where, "state.metrics"
+    )
+    base = reported_base(names, reward.get("defaults") or {})
     step = jax.jit(env.step)
     for i in range(PROBE_STEPS):
         key, action_key = jax.random.split(key)
         action = jax.random.uniform(action_key, (env.action_size,), minval=-1.0, maxval=1.0)
         state = step(state, action)
         terms = {t: as_number(state.metrics[t], f"`state.metrics[{t!r}]`") for t in base}
-        check_sum(terms, base, float(state.reward), i, f"Brax env `{env_cfg['id']}`")
+        check_sum(terms, base, float(state.reward), i, where)
     return DiscoveredTerms(base)
-
-
-@functools.lru_cache(maxsize=16)
-def _discover_cached(key: str) -> DiscoveredTerms:
-    return _probe(json.loads(key))
 
 
 def complete(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
@@ -155,27 +140,24 @@ def complete(env_cfg: Mapping[str, Any]) -> dict[str, Any]:
         ConfigError: for an unknown env, terms it does not log, or terms that do not sum to
             its reward.
     """
-    if _options(env_cfg)["terms"] is not None:
+    options = _options(env_cfg)
+    if options["terms"] is not None:
         return dict(env_cfg)
     reward = env_cfg.get("reward") or {}
     key = {
         "id": env_cfg["id"],
         "kwargs": env_cfg.get("kwargs") or {},
-        "options": _options(env_cfg),
+        "options": options,
         "reward": {k: reward.get(k) for k in ("terms", "defaults")},
     }
-    terms = _discover_cached(json.dumps(key, sort_keys=True, default=str))
-    return {**env_cfg, "reward": complete_reward(reward, terms)}
+    return {**env_cfg, "reward": complete_reward(reward, discover(_probe, key))}
 
 
 def reward_facts(spec: EnvSpec) -> dict[str, Any]:
     """The derived reward for the record: the weights actually used (after normalisation)."""
-    facts: dict[str, Any] = {"effective_weights": dict(spec.reward.effective_weights)}
-    if spec.reward.base_weights:
-        facts["terms"] = list(spec.reward.base_weights)
-        facts["base_weights"] = dict(spec.reward.base_weights)
-        facts["default_weights"] = dict(spec.reward.defaults)
-    return facts
+    if spec.reward.base_weights:  # discovered terms
+        return discovered_facts(spec.reward)
+    return {"effective_weights": dict(spec.reward.effective_weights)}
 
 
 def make_brax_env(spec: EnvSpec, weights: Mapping[str, float] | None) -> Any:
@@ -194,10 +176,11 @@ def make_brax_env(spec: EnvSpec, weights: Mapping[str, float] | None) -> Any:
     if options["terms"] is None:  # discovered terms: the correction form, exact at the base
         env = envs.get_environment(spec.id, backend=backend, **kwargs)
         chosen = spec.reward.defaults if weights is None else weights
-        base = spec.reward.base_weights
-        if all(chosen[t] == base[t] for t in chosen):
-            return env
-        return ReweightedReward(env, {t: t for t in chosen}, dict(chosen), base=base)
+        if not weight_deltas(chosen, spec.reward.base_weights):
+            return env  # the env's own reward
+        return ReweightedReward(
+            env, {t: t for t in chosen}, dict(chosen), base=spec.reward.base_weights
+        )
     if weights is None:
         return envs.get_environment(spec.id, backend=backend, **kwargs)
     raw = envs.get_environment(spec.id, backend=backend, **dict(options["unit_weights"]), **kwargs)

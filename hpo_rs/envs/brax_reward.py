@@ -7,6 +7,8 @@ from typing import Any
 
 from brax.envs.base import Wrapper
 
+from hpo_rs.envs.reward_terms import weight_deltas
+
 
 class ReweightedReward(Wrapper):  # type: ignore[misc]
     """Replaces the reward by `sum_k weights[k] * state.metrics[terms[k]]`.
@@ -29,7 +31,7 @@ class ReweightedReward(Wrapper):  # type: ignore[misc]
         self._deltas = (
             None
             if base is None
-            else tuple((terms[k], float(w) - base[k]) for k, w in weights.items() if w != base[k])
+            else tuple((terms[k], d) for k, d in weight_deltas(weights, base).items())
         )
 
     def step(self, state: Any, action: Any) -> Any:

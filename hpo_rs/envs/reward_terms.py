@@ -15,9 +15,11 @@ checks complete a config with it before anything is built.
 from __future__ import annotations
 
 import difflib
+import functools
 import importlib
+import json
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -158,16 +160,66 @@ def check_sum(
         )
 
 
-def shaped_reward(
-    reward: float,
-    terms: Mapping[str, float],
-    weights: Mapping[str, float],
-    base: Mapping[str, float],
-) -> float:
-    """`reward + sum_k (w_k - base_k) * term_k`: the reward itself where every w_k is its base."""
-    shaped = reward
-    for term, weight in weights.items():
-        delta = weight - base[term]
-        if delta != 0.0:
-            shaped = shaped + delta * terms[term]
-    return shaped
+def select_terms(
+    names: tuple[str, ...] | None, present: Iterable[str], where: str, source: str
+) -> tuple[str, ...]:
+    """The terms: `names` if each is `present`, else every present key starting `reward_`.
+
+    `where` names the env, `source` what holds the terms (`info`, `state.metrics`).
+
+    Raises:
+        ConfigError: for listed terms that are missing or a pattern that matches nothing,
+            naming the keys present.
+    """
+    keys = list(present)
+    if names is None:
+        found = tuple(k for k in keys if k.startswith(DEFAULT_TERM_PATTERN))
+        if not found:
+            raise ConfigError(
+                f"{where} reports no reward terms: no `{source}` key starts with "
+                f"{DEFAULT_TERM_PATTERN!r} (its keys: {sorted(keys) or 'none'}). List the terms "
+                "(`env.reward.terms: [...]`) or, for a Gymnasium env, give a terms function "
+                "(`env.reward.terms_fn: package.module:function`)"
+            )
+        return found
+    missing = [n for n in names if n not in keys]
+    if missing:
+        raise ConfigError(
+            f"`env.reward.terms` names {missing}, which {where} does not report in "
+            f"`{source}`; its keys: {sorted(keys) or 'none'}"
+        )
+    return names
+
+
+def reported_base(names: Iterable[str], defaults: Mapping[str, Any]) -> dict[str, float]:
+    """Base weights of terms the env reports itself: 1, or the term's `env.reward.defaults`."""
+    return {str(t): float(defaults.get(t, 1.0)) for t in names}
+
+
+def discover(
+    probe: Callable[[Mapping[str, Any]], DiscoveredTerms], key: Mapping[str, Any]
+) -> DiscoveredTerms:
+    """`probe(key)`, once per process for each key (the sweeper composes the space often)."""
+    return _discover_cached(probe, json.dumps(key, sort_keys=True, default=str))
+
+
+@functools.lru_cache(maxsize=64)
+def _discover_cached(
+    probe: Callable[[Mapping[str, Any]], DiscoveredTerms], key: str
+) -> DiscoveredTerms:
+    return probe(json.loads(key))
+
+
+def weight_deltas(weights: Mapping[str, float], base: Mapping[str, float]) -> dict[str, float]:
+    """`w_k - base_k` of every term whose weight is not its base (empty: the own reward)."""
+    return {t: float(w) - base[t] for t, w in weights.items() if w != base[t]}
+
+
+def discovered_facts(reward: Any) -> dict[str, Any]:
+    """What a record says of a discovered reward (a `RewardSpec` with `base_weights`)."""
+    return {
+        "terms": list(reward.base_weights),
+        "base_weights": dict(reward.base_weights),
+        "default_weights": dict(reward.defaults),
+        "effective_weights": dict(reward.effective_weights),
+    }

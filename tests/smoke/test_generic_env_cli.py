@@ -12,6 +12,16 @@ import pytest
 from helpers_brax import BRAX_TINY
 
 USER_TERMS_DIR = Path(__file__).resolve().parents[1] / "unit"  # tests/unit/user_terms.py
+TINY_PPO_SWEEP = (
+    "algo=ppo",
+    "budget=smoke",
+    "env.max_episode_steps=100",
+    "budget.eval_episodes=2",
+    "budget.final_eval_episodes=2",
+    "algo.n_steps=128",  # rollouts of 128; the searched batch sizes {32, 64, 128} divide it
+    "algo.eval_every_steps=1423",  # x0.09: every 128 steps, the smallest rung
+    "hydra.sweeper.fidelity.max=1152",  # rungs 128, 384, 1152
+)
 
 
 def _hpo_rs(tmp_path: Path, *args: str, timeout: int = 900) -> subprocess.CompletedProcess[str]:
@@ -64,14 +74,7 @@ def test_a_sweep_searches_hyperparameters_and_discovered_weights(tmp_path):
         tmp_path,
         "env=gymnasium",
         "env.id=HalfCheetah-v5",
-        "algo=ppo",
-        "budget=smoke",
-        "env.max_episode_steps=100",
-        "budget.eval_episodes=2",
-        "budget.final_eval_episodes=2",
-        "algo.n_steps=128",  # rollouts of 128; the searched batch sizes {32, 64, 128} divide it
-        "algo.eval_every_steps=1423",  # x0.09: every 128 steps, the smallest rung
-        "hydra.sweeper.fidelity.max=1152",  # rungs 128, 384, 1152
+        *TINY_PPO_SWEEP,
         "hydra.sweeper.limits.n_trials=3",
         f"hydra.sweep.dir={sweep_dir}",
         "-m",
@@ -102,14 +105,7 @@ def test_a_terms_function_from_a_users_module_drives_a_sweep(tmp_path):
         "env=gymnasium",
         "env.id=MountainCar-v0",
         "env.reward.terms_fn=user_terms:speed",
-        "algo=ppo",
-        "budget=smoke",
-        "env.max_episode_steps=100",
-        "budget.eval_episodes=2",
-        "budget.final_eval_episodes=2",
-        "algo.n_steps=128",
-        "algo.eval_every_steps=1423",
-        "hydra.sweeper.fidelity.max=1152",  # rungs 128, 384, 1152
+        *TINY_PPO_SWEEP,
         "hydra.sweeper.limits.n_trials=2",
         f"hydra.sweep.dir={sweep_dir}",
         "-m",
