@@ -5,6 +5,9 @@
   whole config (`--cfg all`) is the same output, resolved.
 - An override the shell split (spaces in an unquoted sweep such as `x=interval(0.1, 10)`)
   fails in Hydra's parser with a grammar error; we say which quoting was meant.
+- A search range on a `search_space.` key, unquoted (`search_space.hpo.ent_coef=interval(0,
+  0.5)`), is to Hydra a sweep over that key itself: a dead extra dimension while the range
+  meant stays as it was. Refused with the quoting that makes it the key's value.
 - Overrides on both sides of an option (`env=wipe -m hydra.sweeper.dry_run=true`) are
   refused by Hydra 1.3's argparse as "unrecognized arguments" (hydra issue #3053, fixed
   upstream after 1.3.8 by PR #3133); such a line gets its options first, then the overrides in
@@ -55,6 +58,15 @@ def _parses(parser: OverridesParser, text: str) -> str | None:
     return None
 
 
+def _range_as_sweep(parser: OverridesParser, text: str) -> str | None:
+    """The quoted form of `text` when it sweeps a `search_space.` key instead of setting it."""
+    (override,) = parser.parse_overrides([text])
+    if not (override.is_sweep_override() and override.key_or_group.startswith("search_space.")):
+        return None
+    key, _, value = text.partition("=")
+    return f'{key}="{value}"'
+
+
 def check_quoting(argv: list[str]) -> None:
     """Raise QuotingError for an override Hydra cannot parse, showing the quoting it needs."""
     parser = OverridesParser.create()
@@ -62,6 +74,13 @@ def check_quoting(argv: list[str]) -> None:
     for n, i in enumerate(positions):
         error = _parses(parser, argv[i])
         if error is None:
+            quoted = _range_as_sweep(parser, argv[i])
+            if quoted is not None:
+                raise QuotingError(
+                    f"{argv[i]!r} is a sweep over the key itself to Hydra, not a new range for "
+                    f"it (the range in the config would stay): quote the value, as in "
+                    f"'{quoted}'"
+                )
             continue
         following = positions[n + 1 :]
         for end in range(1, len(following) + 1):  # rejoin what the shell split at spaces

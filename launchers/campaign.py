@@ -180,7 +180,7 @@ class Campaign:
         """Hold `folder` for this driver while it works there; False: another driver does."""
         with contextlib.ExitStack() as stack:
             try:
-                stack.enter_context(sweep_lock(folder, LOCK))
+                stack.enter_context(sweep_lock(folder, LOCK, lock_folder=False))  # the sweep's own
             except SweepLockedError as err:
                 log.info("left to another driver: %s", err)
                 with self.lock:

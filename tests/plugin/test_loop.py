@@ -123,7 +123,7 @@ def assert_failures_told_the_worst_seen(trials, sign=1.0):
             worst = t["value"] if worst is None else (max if sign > 0 else min)(worst, t["value"])
         else:
             assert t["value"] == worst
-            assert t["fitness"] == (math.inf if worst is None else sign * worst)
+            assert t["fitness"] == (None if worst is None else sign * worst)  # strict JSON
 
 
 def test_a_transient_failure_is_retried_and_succeeds(tmp_path):
@@ -542,3 +542,71 @@ def test_finite_seed_values_whose_mean_overflows_are_a_failed_trial(tmp_path):
     for name in ("trials.jsonl", "sweeper_events.jsonl", "incumbent.jsonl"):
         text = (tmp_path / name).read_text()
         assert "Infinity" not in text and "NaN" not in text, name
+
+
+def _strict(line: str):
+    """json.loads that refuses NaN and Infinity, as every standard JSON reader does."""
+
+    def refuse(constant):
+        raise ValueError(f"non-standard JSON constant {constant}")
+
+    return json.loads(line, parse_constant=refuse)
+
+
+def _first_trial_fails(p, job):
+    return Outcome(False, error="boom") if job in (0, 1) else ok(p, job)
+
+
+def test_a_failure_with_no_value_to_stand_in_is_strict_json_and_replays_the_same(tmp_path):
+    # the first trial fails before any value is seen: told the worst fitness (inf), which
+    # every file writes as null; a replay restores inf, so the resumed sweep is the same one
+    loop, _ = _loop(tmp_path / "s", _first_trial_fails, brackets=1, max_retries=0)
+    loop.run()
+    for name in ("sweeper_events.jsonl", "trials.jsonl", "incumbent.jsonl"):
+        for line in (tmp_path / "s" / name).read_text().splitlines():
+            _strict(line)
+    first = _trials(tmp_path / "s")[0]
+    assert (first["status"], first["value"], first["fitness"]) == ("failed", None, None)
+    replayed, _ = _loop(tmp_path / "s", _first_trial_fails, brackets=1, max_retries=0)
+    replayed.replay()
+    assert replayed.opt.fitness[first["trial_id"]] == math.inf
+    assert [t.fitness for t in replayed.state.trials] == [t.fitness for t in loop.state.trials]
+
+
+@pytest.mark.parametrize("old_value", ["NaN", "Infinity"])
+def test_an_old_journal_with_a_non_finite_tell_resumes_as_a_failed_trial(tmp_path, old_value):
+    # before 2026-12, failed_value=nan was journaled as NaN and an overflowing mean as an
+    # infinite ok value; every resume then died at that line
+    loop, _ = _loop(tmp_path, brackets=1)
+    loop.run()
+    events = tmp_path / "sweeper_events.jsonl"
+    lines = events.read_text().splitlines()
+    tells = [i for i, line in enumerate(lines) if json.loads(line)["type"] == "tell"]
+    old = json.loads(lines[tells[-1]])
+    status = "failed" if old_value == "NaN" else "ok"
+    lines[tells[-1]] = json.dumps({**old, "status": status, "value": None, "fitness": 0.0}).replace(
+        '"fitness": 0.0', f'"fitness": {old_value}'
+    )
+    if old_value == "Infinity":
+        lines[tells[-1]] = lines[tells[-1]].replace('"value": null', '"value": Infinity')
+    events.write_text("\n".join(lines[: tells[-1] + 1]) + "\n")  # the old driver died there
+    resumed, _ = _loop(tmp_path, brackets=1)
+    resumed.replay()
+    resumed.run()
+    last = next(t for t in _trials(tmp_path) if t["trial_id"] == old["trial_id"])
+    worst = max(t["value"] for t in _trials(tmp_path)[:-1] if t["status"] == "ok")
+    assert last["status"] == "failed" and last["value"] == last["fitness"]
+    assert math.isfinite(last["fitness"]) and last["value"] >= worst - 1e-12
+
+
+def test_an_event_of_a_trial_never_asked_is_named_with_its_line(tmp_path):
+    loop, _ = _loop(tmp_path, brackets=1)
+    loop.run()
+    events = tmp_path / "sweeper_events.jsonl"
+    lines = events.read_text().splitlines(keepends=True)
+    submit = json.loads(next(x for x in lines if json.loads(x)["type"] == "submit"))
+    lines.insert(3, json.dumps({**submit, "trial_id": 99}) + "\n")  # a second driver's line
+    events.write_text("".join(lines))
+    fresh, _ = _loop(tmp_path, brackets=1)
+    with pytest.raises(JournalError, match=rf"{events} line 4: a submit event for trial/run 99"):
+        fresh.replay()

@@ -307,6 +307,11 @@ def test_one_driver_per_sweep_and_a_dead_drivers_lock_is_taken_over(tmp_path):
     assert second.returncode != 0
     assert f"is in use by another driver (pid {first.pid} on" in second.stderr
     assert first.poll() is None  # the refused driver did not disturb the live one
+    lock.unlink()  # "a stale-looking lock file": the folder itself stays locked
+    fourth = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
+    assert fourth.returncode != 0
+    assert "is in use by another driver (one whose lock file was deleted)" in fourth.stderr
+    assert first.poll() is None
     first.send_signal(signal.SIGKILL)
     first.wait()
     third = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
@@ -369,6 +374,7 @@ def test_a_signal_stops_the_driver_and_its_local_jobs_then_resume_finishes(tmp_p
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert f"stopped by {sig.name}" in stderr and "2 job(s) in flight cancelled" in stderr
+    assert proc.returncode == 130 and "Traceback" not in stderr  # one message, no dump
     assert f"hydra.sweeper.resume=true hydra.sweep.dir={sweep_dir}" in stdout
     _wait_until(lambda: not any(map(_alive, pids)), timeout=30, poll=0.1)
     assert not any(map(_alive, pids))  # no job process outlives its driver
@@ -378,6 +384,40 @@ def test_a_signal_stops_the_driver_and_its_local_jobs_then_resume_finishes(tmp_p
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     trials = _trials(sweep_dir)
     assert len(trials) == 13 and all(t["status"] == "ok" for t in trials)
+
+
+@pytest.mark.slow
+def test_a_stop_ends_a_long_wait_at_once_and_a_second_one_ends_the_step_in_one_line(tmp_path):
+    # a poll interval of 60 s: the driver waits between polls; the stop must not wait it out
+    sweep_dir = tmp_path / "s"
+    common = (
+        "hydra/launcher=submitit_local",
+        "hydra.sweeper.limits.brackets=1",
+        "hydra.sweeper.poll_interval_s=60",
+    )
+    proc = _sweep(sweep_dir, *common, "hang_jobs=[0,1]", wait=False, pipe=True)
+    markers = [sweep_dir / f"hang_{n}.id" for n in (0, 1)]
+    _wait_until(lambda: all(m.exists() and m.read_text() for m in markers), poll=0.1)
+    time.sleep(1.0)  # inside the wait by now
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=30)  # far less than the 60 s it waited
+    assert proc.returncode == 130
+    assert stderr.strip().splitlines()[-1].startswith("stopped by SIGTERM with 0 trials")
+    assert "Traceback" not in stderr
+    # basic launcher: the job runs in the driver; a second signal ends it mid-job, one line
+    basic = ("hydra/launcher=basic", "hydra.sweeper.limits.brackets=1", "sleep_per_budget=0.05")
+    proc = _sweep(tmp_path / "b", *basic, wait=False, pipe=True)
+    events = tmp_path / "b" / "sweeper_events.jsonl"
+    _wait_until(lambda: events.exists() and "submit" in events.read_text())
+    proc.send_signal(signal.SIGTERM)
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "Traceback" not in stderr
+    assert stderr.strip().splitlines()[-1].startswith("stopped at once by a second SIGTERM")
+    resumed = _sweep(tmp_path / "b", *basic, "hydra.sweeper.resume=true")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert len(_trials(tmp_path / "b")) == 13
 
 
 @pytest.mark.slow
@@ -454,8 +494,8 @@ def test_resume_without_a_journal_is_an_error_naming_the_folder(tmp_path):
     ("change", "key"),
     [
         ("hydra.sweeper.seeds.values=[1,2,3]", "seeds"),
-        ("sleep_noise=0.1", "fixed_overrides"),
-        ("maximize=true", "fixed_overrides"),
+        ("sleep_noise=0.1", "sleep_noise"),  # a fixed override: compared by its meaning
+        ("maximize=true", "maximize"),
         ("hydra.sweeper.direction=maximize", "direction"),
         ("hydra.sweeper.params.x='interval(0.0, 1.0)'", "space"),
     ],
@@ -465,17 +505,63 @@ def test_a_resume_with_other_settings_is_refused_and_changes_nothing(tmp_path, c
     assert _sweep(tmp_path / "s", *common).returncode == 0
     before = {p.name: p.read_bytes() for p in (tmp_path / "s").iterdir() if p.is_file()}
     out = _sweep(tmp_path / "s", *common, change, "hydra.sweeper.resume=true")
-    assert out.returncode != 0 and f"resume refused: `{key}` was" in out.stderr
+    assert out.returncode != 0 and "resume refused" in out.stderr and f"`{key}` was" in out.stderr
     after = {p.name: p.read_bytes() for p in (tmp_path / "s").iterdir() if p.is_file()}
     assert after == before  # multirun.yaml included: it is written after the checks
 
 
-def test_a_folder_with_trials_but_no_journal_is_refused(tmp_path):
+@pytest.mark.parametrize("journal", ["missing", "emptied"])
+def test_a_folder_with_trials_but_no_journal_is_refused(tmp_path, journal):
     (tmp_path / "s").mkdir()
     (tmp_path / "s" / "trials.jsonl").write_text('{"trial_id": 0}\n')
-    out = _sweep(tmp_path / "s", "hydra/launcher=basic")
-    assert out.returncode != 0 and "holds trials.jsonl but no sweeper_events.jsonl" in out.stderr
-    assert (tmp_path / "s" / "trials.jsonl").read_text() == '{"trial_id": 0}\n'
+    if journal == "emptied":
+        (tmp_path / "s" / "sweeper_events.jsonl").write_bytes(b"")
+    word = {"missing": "missing", "emptied": "empty"}[journal]
+    for resume in ("false", "true"):  # neither restarts it from trial 0 over its trials
+        out = _sweep(tmp_path / "s", "hydra/launcher=basic", f"hydra.sweeper.resume={resume}")
+        assert out.returncode != 0
+        assert f"holds trials or job folders but sweeper_events.jsonl is {word}" in (out.stderr)
+        assert (tmp_path / "s" / "trials.jsonl").read_text() == '{"trial_id": 0}\n'
+        assert not (tmp_path / "s" / "0").exists()
+
+
+def test_an_edited_task_config_is_refused_on_resume_naming_the_key_unless_accepted(tmp_path):
+    conf = tmp_path / "conf"
+    conf.mkdir()
+    original = (APP.parent / "conf" / "config.yaml").read_text()
+    (conf / "config.yaml").write_text(original)
+    common = ("-cp", str(conf), "hydra/launcher=basic", "hydra.sweeper.limits.brackets=1")
+    first = _sweep(tmp_path / "s", *common, "hydra.sweeper.limits.n_trials=3")
+    assert first.returncode == 0, first.stderr[-3000:]
+    (conf / "config.yaml").write_text(original.replace("maximize: false", "maximize: true"))
+    before = {p.name: p.read_bytes() for p in (tmp_path / "s").iterdir() if p.is_file()}
+    out = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
+    assert out.returncode != 0
+    assert "the task's config changed" in out.stderr and "`maximize` was False" in out.stderr
+    assert "hydra.sweeper.accept_changed_config=true" in out.stderr
+    assert {p.name: p.read_bytes() for p in (tmp_path / "s").iterdir() if p.is_file()} == before
+    accept = ("hydra.sweeper.resume=true", "hydra.sweeper.accept_changed_config=true")
+    accepted = _sweep(tmp_path / "s", *common, *accept)
+    assert accepted.returncode == 0, accepted.stderr[-3000:]
+    headers = [
+        json.loads(line)
+        for line in (tmp_path / "s" / "sweeper_events.jsonl").read_text().splitlines()
+        if json.loads(line)["type"] == "header"
+    ]
+    assert [h["sweep"]["task_config"]["maximize"] for h in headers] == [False, True]
+    # the accepted config is the sweep's from then on: resumed again, nothing to accept
+    again = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
+    assert again.returncode == 0, again.stderr[-3000:]
+
+
+def test_fixed_overrides_are_compared_by_meaning_on_resume(tmp_path):
+    common = ("hydra/launcher=basic", "hydra.sweeper.limits.brackets=1")
+    first = _sweep(tmp_path / "s", *common, "sleep_noise=0.0", "sleep_per_budget=0", "reject=null")
+    assert first.returncode == 0, first.stderr[-3000:]
+    # reordered, one that equals the default dropped, 0 for 0.0: the same task
+    resume = ("reject=null", "sleep_per_budget=0.0", "hydra.sweeper.resume=true")
+    out = _sweep(tmp_path / "s", *common, *resume)
+    assert out.returncode == 0, out.stderr[-3000:]
 
 
 def test_the_tasks_own_check_runs_once_before_any_job(tmp_path):

@@ -9,6 +9,7 @@ import math
 import os
 import random
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -16,11 +17,18 @@ import pytest
 from ConfigSpace import Categorical, Float, Integer
 from hydra_plugins.hpo_rs_sweeper._fidelity import FidelityError, make_schedule
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, HIGHER_RUNG_KINDS, kind_of
-from hydra_plugins.hpo_rs_sweeper._plan import draw_random_weights, format_value
+from hydra_plugins.hpo_rs_sweeper._plan import draw_random_weights, format_value, plan
 from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
 from hydra_plugins.hpo_rs_sweeper._trials import derive_seed
-from hydra_plugins.hpo_rs_sweeper.files import SweepLockedError, sweep_lock, write_atomic
+from hydra_plugins.hpo_rs_sweeper.config import typed_conf
+from hydra_plugins.hpo_rs_sweeper.files import (
+    LockLostError,
+    SweepLockedError,
+    sweep_lock,
+    write_atomic,
+)
+from omegaconf import OmegaConf
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from mf_problems import PROBLEMS  # the benchmark's problems (no project imports)
@@ -330,6 +338,15 @@ def test_a_duplicate_mutant_is_redrawn_and_says_so():
     assert "exhausted" not in origins  # 24 configurations: room for every ask
 
 
+def test_a_space_with_nothing_free_is_refused_before_any_job():
+    conf = typed_conf(
+        "dehb", OmegaConf.create({"fidelity": {"max": 27}, "limits": {"brackets": 1}})
+    )
+    with pytest.raises(SearchSpaceError, match=r"every parameter of the search space has one"):
+        plan("dehb", replace(conf, params={"a": "choice(1)", "b": "choice(x)"}), [])
+    plan("dehb", replace(conf, params={"a": "choice(1)", "b": "choice(x, y)"}), [])
+
+
 def test_discrete_space_with_duplicates_runs_many_brackets():
     space = to_configspace({"a": "choice(1, 2)", "b": "choice(x, y)"}, seed=0)
     schedule = make_schedule(27, None, 3, 1)
@@ -417,6 +434,25 @@ def test_a_held_sweep_lock_refuses_a_second_holder_naming_the_first(tmp_path):
         pass
 
 
+def test_a_deleted_lock_file_stops_a_driver_whose_folder_cannot_be_locked(tmp_path):
+    # where the folder cannot be flock'ed (NFS), the lock file alone keeps a second driver
+    # out: deleting it under a live driver must stop that driver's next write
+    with sweep_lock(tmp_path, lock_folder=False) as held:
+        held.verify()  # intact: nothing to say
+        (tmp_path / ".lock").unlink()
+        with pytest.raises(LockLostError, match=r"\.lock was deleted or replaced"):
+            held.verify()
+        (tmp_path / ".lock").write_text("a second driver\n")  # a new file, a new inode
+        with pytest.raises(LockLostError):
+            held.verify()
+    with sweep_lock(tmp_path) as held:  # the folder locked: a deleted file lets nobody in
+        (tmp_path / ".lock").unlink()
+        held.verify()
+        with pytest.raises(SweepLockedError, match="one whose lock file was deleted"):
+            with sweep_lock(tmp_path):
+                pass
+
+
 def test_atomic_writes_honour_the_umask(tmp_path):
     previous = os.umask(0o022)
     try:
@@ -488,3 +524,19 @@ def test_the_first_round_samples_every_rungs_first_population_uniformly():
     assert {t.origin for t in first_rung if t.bracket <= s_max} == {"random"}
     assert {t.rung for t in first_rung if t.bracket <= s_max} == set(range(s_max + 1))
     assert "mutation" in {t.origin for t in first_rung if t.bracket > s_max}
+
+
+def test_the_printed_resume_command_survives_a_folder_with_a_space_and_a_quote(monkeypatch):
+    import shlex
+
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra_plugins.hpo_rs_sweeper._run import resume_command
+
+    folder = Path("/tmp/my sweeps/it's here")
+    monkeypatch.setattr(sys, "argv", ["app.py", "-m", "x=1", "hydra.sweep.dir=/old"])
+    words = shlex.split(resume_command(folder))  # as the shell splits it
+    assert words[2:4] == ["-m", "x=1"] and "hydra.sweep.dir=/old" not in words
+    (override,) = OverridesParser.create().parse_overrides(
+        [w for w in words if w.startswith("hydra.sweep.dir=")]
+    )
+    assert override.value() == str(folder)  # as Hydra reads it

@@ -27,6 +27,16 @@ def test_an_unparsable_override_names_itself_and_the_quoting_rule():
         prepare_argv(["-m", "x=interval(0.1, 1"])
 
 
+def test_an_unquoted_range_on_a_search_space_key_is_refused_with_its_quoting():
+    # to Hydra, an unquoted range is a sweep over the key: a dead extra dimension, the range
+    # meant never read
+    with pytest.raises(QuotingError) as err:
+        prepare_argv(["-m", "search_space.hpo.ent_coef=interval(0.0, 0.5)"])
+    assert """'search_space.hpo.ent_coef="interval(0.0, 0.5)"'""" in str(err.value)
+    quoted = ["-m", 'search_space.hpo.ent_coef="interval(0.0, 0.5)"', "algo.ent_coef=0.1,0.2"]
+    assert prepare_argv(quoted) == quoted  # quoted: the key's value; other sweeps are sweeps
+
+
 def test_valid_command_lines_pass_unchanged_and_option_values_are_not_overrides():
     argv = ["-m", "x=interval(0.1, 1.0)", "y=1,2", "--config-name", "config", "-p", "algo"]
     assert prepare_argv(argv) == argv

@@ -149,11 +149,7 @@ def _outside_the_drivers_job() -> Iterator[None]:
 
 
 def _stop_orphan(job_id: str, grace_s: float = 30.0) -> None:
-    """Stop a local job whose driver died.
-
-    SIGINT to its submitit controller, which then stops its tasks (as `LocalJob.cancel`
-    does); SIGKILL after `grace_s`.
-    """
+    """Stop a local job whose driver died (its pid is its submitit controller's)."""
     pid = int(job_id)
     try:
         cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
@@ -162,12 +158,43 @@ def _stop_orphan(job_id: str, grace_s: float = 30.0) -> None:
     if b"submitit" not in cmdline:
         return  # the pid was reused by something else
     log.warning("stopping local job %s, left running by a killed driver", job_id)
-    os.kill(pid, signal.SIGINT)
-    deadline = time.time() + grace_s
-    while time.time() < deadline and Path(f"/proc/{pid}").exists() and not _zombie(pid):
-        time.sleep(0.1)
-    if Path(f"/proc/{pid}").exists() and not _zombie(pid):
-        os.kill(pid, signal.SIGKILL)
+    _stop_local_job(pid, grace_s)
+
+
+def _stop_local_job(pid: int, grace_s: float) -> None:
+    """Stop a submitit-local job quietly, escalating after `grace_s` each time.
+
+    SIGINT to its tasks, so its controller sees them end and exits by itself; only if it
+    does not, SIGINT to the controller (what `LocalJob.cancel` does: it then prints a
+    KeyboardInterrupt traceback into the driver's terminal), then SIGKILL.
+    """
+    for signum in (None, signal.SIGINT, signal.SIGKILL):
+        targets = _children(pid) if signum is None else [pid]
+        for target in targets:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(target, signum or signal.SIGINT)
+        deadline = time.time() + grace_s
+        while time.time() < deadline and _running(pid):
+            time.sleep(0.05)
+        if not _running(pid):
+            return
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is `pid` (a controller's tasks)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(") ", 1)[1].split()
+        except (FileNotFoundError, ProcessLookupError, IndexError):
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _running(pid: int) -> bool:
+    return Path(f"/proc/{pid}").exists() and not _zombie(pid)
 
 
 def _zombie(pid: int) -> bool:
@@ -250,8 +277,11 @@ class SubmititBackend:
     def cancel(self, job_id: str) -> None:
         """Cancel a job in flight."""
         job = self.jobs.pop(job_id, None)
-        if job is not None:
-            job.cancel(check=False)
+        if job is None:
+            return
+        if self.kind == "local":
+            _stop_local_job(int(job_id), grace_s=10.0)
+        job.cancel(check=False)  # no-op when stopped; SLURM: scancel
 
     def attach(self, job_id: str) -> bool:
         """Re-attach a job of an earlier driver (resume); False when it must be resubmitted."""

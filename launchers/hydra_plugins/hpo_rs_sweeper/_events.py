@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar
@@ -158,6 +160,17 @@ class Tell(_Event):
     errors: tuple[str, ...]
     time: float
 
+    def to_json(self) -> dict[str, Any]:
+        """An infinite fitness (a failure with no value to stand in) as null: strict JSON."""
+        line = super().to_json()
+        return {**line, "fitness": None if math.isinf(self.fitness) else self.fitness}
+
+    @classmethod
+    def _decode(cls, data: dict[str, Any]) -> dict[str, Any]:
+        decoded = super()._decode(data)
+        fitness = decoded["fitness"]
+        return {**decoded, "fitness": math.inf if fitness is None else float(fitness)}
+
 
 @dataclass(frozen=True)
 class Cancel(_Event):
@@ -196,10 +209,15 @@ class JournalError(ValueError):
 
 
 class Journal:
-    """The append-only event log of a sweep."""
+    """The append-only event log of a sweep.
 
-    def __init__(self, path: Path) -> None:
+    `guard` runs before every append (the driver's lock check: a driver whose lock was taken
+    from it must not write another line).
+    """
+
+    def __init__(self, path: Path, guard: Callable[[], None] | None = None) -> None:
         self.path = path
+        self.guard = guard
         path.parent.mkdir(parents=True, exist_ok=True)
 
     def append(self, event: Event) -> None:
@@ -207,7 +225,15 @@ class Journal:
 
         Durable kinds are also fsync'd, so they survive the machine's crash.
         """
-        line = json.dumps(event.to_json(), allow_nan=True) + "\n"
+        if self.guard is not None:
+            self.guard()
+        try:
+            line = json.dumps(event.to_json(), allow_nan=False) + "\n"
+        except ValueError as err:  # inf or NaN: checked before it gets here, so a bug
+            raise ValueError(
+                f"a {event.kind} event holds a number JSON cannot represent ({err}): {event}; "
+                f"not written to {self.path}"
+            ) from None
         with naming_a_full_disk(self.path, f"a {event.kind} event"), self.path.open("a") as handle:
             handle.write(line)
             handle.flush()

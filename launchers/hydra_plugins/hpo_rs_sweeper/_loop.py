@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -26,17 +27,23 @@ from hydra_plugins.hpo_rs_sweeper._events import (
     Header,
     Intent,
     Journal,
+    JournalError,
     Reserve,
     Result,
     Stop,
     Submit,
     Tell,
 )
-from hydra_plugins.hpo_rs_sweeper._files import naming_a_full_disk
+from hydra_plugins.hpo_rs_sweeper._files import HeldLock, naming_a_full_disk
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._plan import seed_override, trial_overrides, trial_seeds
 from hydra_plugins.hpo_rs_sweeper._records import Outputs, progress_line
-from hydra_plugins.hpo_rs_sweeper._state import Optimizer, SweepState, TrialState
+from hydra_plugins.hpo_rs_sweeper._state import (
+    Optimizer,
+    ResumeMismatch,
+    SweepState,
+    TrialState,
+)
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
 
 log = logging.getLogger(__name__)
@@ -44,6 +51,18 @@ log = logging.getLogger(__name__)
 
 class DriverStopped(RuntimeError):
     """SIGINT or SIGTERM stopped the driver; the journal holds everything to resume."""
+
+
+class StopNow(KeyboardInterrupt):
+    """A second stop signal: out at once, from wherever the driver is.
+
+    No Exception, so that no `except Exception` on the way (Hydra's in-process job runner)
+    takes it for a failed job.
+    """
+
+
+class SweepAborted(RuntimeError):
+    """The failure policy ended the sweep (too many failed trials); the message names them."""
 
 
 class SweepLoop:
@@ -61,6 +80,7 @@ class SweepLoop:
         max_trials: int | None = None,
         total_env_steps: int | None = None,
         capacity: int | None = None,
+        lock: HeldLock | None = None,
     ) -> None:
         self.opt, self.backend, self.conf = optimizer, backend, conf
         self.fixed_overrides = list(fixed_overrides)
@@ -68,21 +88,48 @@ class SweepLoop:
         self.total_env_steps = total_env_steps or conf.limits.env_steps
         self.capacity = capacity or conf.n_workers or os.cpu_count() or 1
         self.state = SweepState(optimizer, sweep_dir, conf, header)
-        self.journal = Journal(sweep_dir / EVENTS)
+        self.journal = Journal(sweep_dir / EVENTS, guard=lock.verify if lock else None)
         name = "dehb" if isinstance(optimizer, DEHB) else "random"
         self.outputs = Outputs(sweep_dir, name, conf.incumbent, conf.sign, write_final_config)
         self.exhausted = False
-        self.stop_requested: str | None = None  # set by a signal handler: stop cleanly
+        self.stop_requested: str | None = None  # set by `request_stop`: stop cleanly
+        self._wake = threading.Event()  # ends the wait between polls at once on a stop
+
+    def request_stop(self, reason: str) -> None:
+        """Stop after the current step (a signal handler's call): journaled, resumable."""
+        self.stop_requested = reason
+        self._wake.set()
 
     def _log(self, event: Event) -> bool:
         """Live: append the event, then apply it (True when the incumbent changed)."""
         self.journal.append(event)
         return self.state.apply(event)
 
-    def replay(self) -> None:
-        """Rebuild the state from the journal (resume), truncating a torn tail first."""
-        for event in self.journal.read(repair=True):
-            self.state.apply(event)
+    def replay(self, events: list[Event] | None = None) -> None:
+        """Rebuild the state from the journal (resume), truncating a torn tail first.
+
+        `events`: the journal as the caller already read (and repaired) it.
+        """
+        logged = self.journal.read(repair=True) if events is None else events
+        for number, event in enumerate(logged, start=1):
+            try:
+                self.state.apply(event)
+            except KeyError as err:  # an event of a trial or run no earlier line introduced
+                raise JournalError(
+                    f"{self.journal.path} line {number}: a {event.kind} event for trial/run "
+                    f"{err} that no earlier line asked for; two drivers wrote this journal at "
+                    "once, or it was edited: restore it from a copy, or start a new sweep dir"
+                ) from None
+        change = self.state.changed_task_config()
+        if change is not None and not self.conf.accept_changed_config:
+            raise ResumeMismatch(
+                f"resume refused: the task's config changed since the sweep in "
+                f"{self.state.sweep_dir} started: {change}; its trials would optimise two "
+                "tasks. Undo the change, start a new hydra.sweep.dir, or pass "
+                "hydra.sweeper.accept_changed_config=true to continue with it knowingly"
+            )
+        if change is not None:
+            log.warning("continuing with a changed task config (accepted): %s", change)
         self._rewrite()  # the line files now match the log exactly
         log.info(
             "resumed %s: %d trials finished, %d pending, next job #%d",
@@ -99,8 +146,9 @@ class SweepLoop:
             DriverStopped: after `stop_requested` was set (SIGINT, SIGTERM): journaled, local
                 jobs cancelled, so `resume=true` continues without a job running twice.
         """
-        if self.state.header is not None and not self.journal.path.exists():
-            self._log(Header(self.state.header, time.time()))
+        header = self.state.header
+        if header is not None and self.state.header_due:  # none yet, or a changed task config
+            self._log(Header(header, time.time()))
         if not self.state.trials:
             self._rewrite()  # a fresh sweep: empty line files to append to
         with naming_a_full_disk(self.state.sweep_dir, "its files or a job's"):
@@ -204,7 +252,7 @@ class SweepLoop:
     def _collect(self) -> None:
         finished = self.backend.poll()
         if not finished:
-            time.sleep(self.conf.poll_interval_s)
+            self._wake.wait(self.conf.poll_interval_s)  # a stop request ends it at once
         for job_id, outcome in finished:
             if job_id in self.state.job_to_run:
                 self._record(*self.state.job_to_run[job_id], outcome)
@@ -296,7 +344,7 @@ class SweepLoop:
             details = "; ".join(
                 f"trial {r.trial_id}: {r.errors[-1] if r.errors else '?'}" for r in failed[:5]
             )
-            raise RuntimeError(
+            raise SweepAborted(
                 f"sweep aborted: {len(failed)} of {n} trials failed, more than "
                 f"max_failure_rate={policy.max_failure_rate}: {details}"
             )

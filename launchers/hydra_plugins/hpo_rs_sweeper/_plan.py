@@ -228,7 +228,13 @@ def plan(
                 f"`{key}` is in the search space, so its fixed value {override!r} would be "
                 f"ignored: drop the override, or take `{key}` out of hydra.sweeper.params"
             )
-    to_configspace(params, seed=conf.seed)  # the space's own errors, before anything else
+    space = to_configspace(params, seed=conf.seed)  # the space's own errors, before all else
+    if all(hp.size == 1 for hp in space.values()) and not conf.random_weights:
+        raise SearchSpaceError(
+            f"every parameter of the search space has one value ({sorted(params)}): the sweep "
+            "would train one configuration over and over; give a parameter a range, or run "
+            "that configuration once without -m"
+        )
     if task_config is not None:
         check_paths(task_config, [*params, *conf.random_weights])
     overlap = sorted(set(params) & set(conf.random_weights))

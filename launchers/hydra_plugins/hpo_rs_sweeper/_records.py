@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from hydra_plugins.hpo_rs_sweeper._files import naming_a_full_disk, write_atomic
+from hydra_plugins.hpo_rs_sweeper._files import finite_or_none, naming_a_full_disk, write_atomic
 from hydra_plugins.hpo_rs_sweeper._trials import Trial
 from omegaconf import OmegaConf
 
@@ -66,7 +66,8 @@ class IncumbentRecord:
 
 
 def _line(record: TrialRecord | IncumbentRecord) -> str:
-    return json.dumps(asdict(record), allow_nan=True) + "\n"
+    # an infinite fitness (a failure with no value to stand in) is null: strict JSON
+    return json.dumps(finite_or_none(asdict(record)), allow_nan=False) + "\n"
 
 
 def _append(path: Path, line: str) -> None:

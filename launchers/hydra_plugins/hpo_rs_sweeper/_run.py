@@ -10,6 +10,7 @@ import contextlib
 import importlib
 import logging
 import os
+import re
 import shlex
 import signal
 import sys
@@ -25,8 +26,8 @@ from hydra_plugins.hpo_rs_sweeper._backends import (
     is_submitit_launcher,
 )
 from hydra_plugins.hpo_rs_sweeper._events import EVENTS, Journal
-from hydra_plugins.hpo_rs_sweeper._files import sweep_lock, write_atomic
-from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, SweepLoop
+from hydra_plugins.hpo_rs_sweeper._files import HeldLock, sweep_lock, write_atomic
+from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, StopNow, SweepLoop
 from hydra_plugins.hpo_rs_sweeper._plan import (
     SweepPlan,
     plan,
@@ -42,7 +43,10 @@ log = logging.getLogger(__name__)
 
 def resume_command(sweep_dir: Path) -> str:
     """The command line that continues this sweep (the same one, resumed, in its folder)."""
-    extra = ["hydra.sweeper.resume=true", f"hydra.sweep.dir={sweep_dir}"]
+    folder = str(sweep_dir)
+    if not re.fullmatch(r"[\w./+~@:-]+", folder):  # quoted for Hydra's grammar, then the shell's
+        folder = "'" + folder.replace("\\", "\\\\").replace("'", "\\'") + "'"
+    extra = ["hydra.sweeper.resume=true", f"hydra.sweep.dir={folder}"]
     args = [a for a in sys.argv[1:] if a.split("=", 1)[0] not in {e.split("=")[0] for e in extra}]
     return " ".join(shlex.quote(a) for a in [sys.executable, sys.argv[0], *args, *extra])
 
@@ -57,8 +61,11 @@ def _signals_stop(loop: SweepLoop) -> Iterator[None]:
     def request_stop(signum: int, frame: Any) -> None:
         name = signal.Signals(signum).name
         if loop.stop_requested:
-            raise KeyboardInterrupt(f"second {name}")
-        loop.stop_requested = name
+            raise StopNow(
+                f"stopped at once by a second {name}: the journal holds everything up to "
+                "here; jobs in flight may run again on resume (hydra.sweeper.resume=true)"
+            )
+        loop.request_stop(name)
         log.warning("%s: stopping after the current step (send it again to stop at once)", name)
 
     previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -167,8 +174,22 @@ def run_sweep(
             "dry run: nothing launched; the schedule is in %s/fidelity_schedule.yaml", sweep_dir
         )
         return sweep.record
-    with sweep_lock(sweep_dir):
-        return _run_locked(sweep, sweep_dir, make_launcher, write_final_config, write_plan)
+    # the composed task config belongs to the fingerprint: an edited config file changes no
+    # command line (`resolve=False`: interpolations as written, nothing evaluated)
+    composed = OmegaConf.to_container(compose(list(sweep.fixed)), resolve=False)
+    header = {**sweep.header, "task_config": composed}
+    with sweep_lock(sweep_dir) as lock:
+        return _run_locked(
+            sweep, sweep_dir, make_launcher, write_final_config, write_plan, header, lock
+        )
+
+
+def _holds_results(sweep_dir: Path) -> bool:
+    """Trials recorded, or job folders (numbered, as the sweep names them), in `sweep_dir`."""
+    trials = sweep_dir / "trials.jsonl"
+    if trials.is_file() and trials.stat().st_size:
+        return True
+    return sweep_dir.is_dir() and any(p.is_dir() and p.name.isdigit() for p in sweep_dir.iterdir())
 
 
 def _backend(sweep: SweepPlan, launcher: Any) -> tuple[Backend, int]:
@@ -191,26 +212,30 @@ def _run_locked(
     make_launcher: Callable[[], Any],
     write_final_config: Callable[[list[str]], None],
     write_plan: Callable[[], None],
+    header: dict[str, Any],
+    lock: HeldLock,
 ) -> dict[str, Any]:
     """The sweep itself, run by the one driver that holds the sweep dir's lock."""
     conf = sweep.conf
     events = sweep_dir / EVENTS
-    if events.exists() and not conf.resume:
+    if events.exists() and events.stat().st_size and not conf.resume:
         raise FileExistsError(
             f"{sweep_dir} already holds a sweep; pass hydra.sweeper.resume=true to continue "
             "it, or choose another hydra.sweep.dir"
         )
-    if conf.resume and not events.exists():
-        raise FileNotFoundError(
-            f"hydra.sweeper.resume=true, but {sweep_dir} holds no sweep (no {EVENTS}): name the "
-            "sweep to continue with hydra.sweep.dir=<its folder> (the default folder has a "
-            "timestamp, so a new command gets a new one)"
-        )
-    if not events.exists() and (sweep_dir / "trials.jsonl").exists():
+    logged = Journal(events).read(repair=True) if conf.resume else []
+    if not logged and _holds_results(sweep_dir):
         raise FileExistsError(
-            f"{sweep_dir} holds trials.jsonl but no {EVENTS}: the journal of that sweep is "
-            "lost, so it can be neither resumed nor safely overwritten; choose another "
-            "hydra.sweep.dir"
+            f"{sweep_dir} holds trials or job folders but {EVENTS} is "
+            f"{'empty' if events.exists() else 'missing'}: the journal of that sweep is lost, "
+            "so it can be neither resumed nor safely overwritten; choose another "
+            "hydra.sweep.dir (or restore the journal from a copy)"
+        )
+    if conf.resume and not logged:
+        raise FileNotFoundError(
+            f"hydra.sweeper.resume=true, but {sweep_dir} holds no sweep (no {EVENTS}, or an "
+            "empty one): name the sweep to continue with hydra.sweep.dir=<its folder> (the "
+            "default folder has a timestamp, so a new command gets a new one)"
         )
     backend, capacity = _backend(sweep, make_launcher())
     loop = SweepLoop(
@@ -220,18 +245,19 @@ def _run_locked(
         sweep_dir,
         write_final_config,
         fixed_overrides=sweep.fixed,
-        header=sweep.header,
+        header=header,
         max_trials=sweep.n_trials,
         total_env_steps=sweep.total_env_steps,
         capacity=capacity,
+        lock=lock,
     )
-    if conf.resume and Journal(events).read():
-        loop.replay()  # refuses another sweep's journal before anything is written
+    if logged:
+        loop.replay(logged)  # refuses another sweep's journal before anything is written
     write_plan()
     try:
         with _signals_stop(loop):
             loop.run()
-    except DriverStopped:
+    except (DriverStopped, StopNow):
         log.error("to continue this sweep: %s", resume_command(sweep_dir))
         raise
     best = loop.state.best()

@@ -8,7 +8,9 @@ Nothing else changes the state, so a resumed sweep is the sweep that was interru
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+import logging
+import math
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, assert_never
 
@@ -31,6 +33,8 @@ from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._records import IncumbentRecord, TrialRecord
 from hydra_plugins.hpo_rs_sweeper._trials import Trial
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
+
+log = logging.getLogger(__name__)
 
 Optimizer = DEHB | RandomSearch
 RULES = ("full_budget", "any_fidelity")
@@ -92,8 +96,10 @@ class SweepState:
         self.opt = optimizer
         self.sweep_dir = sweep_dir
         self.direction, self.sign, self.incumbent_rule = conf.direction, conf.sign, conf.incumbent
+        self.failed_value = conf.failure.failed_value
         # everything that decides the trials, as JSON would give it back
         self.header = json.loads(json.dumps(header)) if header is not None else None
+        self.logged_header: dict[str, Any] | None = None  # the journal's last header
         self.pending: dict[int, TrialState] = {}
         self.job_to_run: dict[str, tuple[int, int]] = {}
         self.trials: list[TrialRecord] = []
@@ -140,17 +146,53 @@ class SweepState:
         return self.elapsed_before + now - start
 
     def _check_header(self, logged: dict[str, Any]) -> None:
-        """Refuse to continue a different sweep, naming the first setting that differs."""
+        """Refuse to continue a different sweep, naming the first setting that differs.
+
+        Where both headers hold the composed task config, it decides what the fixed overrides
+        mean (their order, one equal to a default), and `changed_task_config` compares it
+        after the replay, against the journal's last header.
+        """
+        self.logged_header = logged
         if self.header is None:
             return
-        for key in sorted(set(logged) | set(self.header)):
-            if logged.get(key) != self.header.get(key):
+        by_config = "task_config" in logged and "task_config" in self.header
+        for key in sorted((set(logged) | set(self.header)) - {"task_config"}):
+            was, now = logged.get(key), self.header.get(key)
+            if key == "fixed_overrides" and (by_config or sorted(was or ()) == sorted(now or ())):
+                continue
+            if was != now:
                 raise ResumeMismatch(
-                    f"resume refused: `{key}` was {logged.get(key)!r} in the journal of "
-                    f"{self.sweep_dir}, now {self.header.get(key)!r}. A resume continues the "
+                    f"resume refused: `{key}` was {was!r} in the journal of "
+                    f"{self.sweep_dir}, now {now!r}. A resume continues the "
                     "same sweep (only limits may change); start a new hydra.sweep.dir for "
                     "different settings"
                 )
+
+    def changed_task_config(self) -> str | None:
+        """How the task's composed config differs from the journal's last one (None: same).
+
+        A config file edited between a crash and its resume (`maximize: true` in the task's
+        own file, a preset) changes no command line, yet would make one sweep optimise two
+        tasks.
+        """
+        was = (self.logged_header or {}).get("task_config")
+        now = (self.header or {}).get("task_config")
+        if was is None or now is None:
+            return None
+        differences = _differences(was, now)
+        if not differences:
+            return None
+        key, old, new = differences[0]
+        more = f" (and {len(differences) - 1} more)" if len(differences) > 1 else ""
+        return f"`{key}` was {old!r} when the sweep started, now {new!r}{more}"
+
+    @property
+    def header_due(self) -> bool:
+        """The current header is to be journaled: none yet, or its task config is new."""
+        if self.header is None:
+            return False
+        logged = self.logged_header
+        return logged is None or logged.get("task_config") != self.header.get("task_config")
 
     def _ask(self, event: Ask) -> None:
         # live, the loop asked just before; on replay the optimizer asks now, and must agree
@@ -200,6 +242,7 @@ class SweepState:
         return {rule: self.best(rule) for rule in RULES}
 
     def _tell(self, event: Tell) -> bool:
+        event = self._finite(event)
         state = self.pending.pop(event.trial_id)
         for run in state.runs:
             self.job_to_run.pop(run.job_id or "", None)
@@ -253,12 +296,43 @@ class SweepState:
         )
         return True
 
+    def _finite(self, event: Tell) -> Tell:
+        """A tell of an older journal with a NaN or infinite value, as this version tells it.
+
+        A NaN failed_value, or a mean that overflowed, was once journaled as it was; every
+        resume then died at that line. Replayed as a failed trial told the failure value.
+        """
+        if not (math.isnan(event.fitness) or not math.isfinite(event.value or 0.0)):
+            return event
+        given = self.failed_value
+        raw = self.worst_raw if given == "worst" else float(given)
+        fitness = self.sign * raw if raw is not None else math.inf
+        log.warning(
+            "the journal tells trial %d the non-finite value %s (journaled by an older version); "
+            "replayed as a failed trial with the value %s (hydra.sweeper.failure.failed_value)",
+            event.trial_id,
+            event.value if event.status == "ok" else event.fitness,
+            raw,
+        )
+        return replace(event, status="failed", value=raw, fitness=fitness)
+
     def _relative(self, job_dir: str | None) -> str | None:
         """A job dir inside the sweep dir as a path relative to it: a moved sweep keeps it."""
         if job_dir is None:
             return None
         path, root = Path(job_dir).resolve(), self.sweep_dir.resolve()
         return str(path.relative_to(root)) if path.is_relative_to(root) else job_dir
+
+
+def _differences(was: Any, now: Any, prefix: str = "") -> list[tuple[str, Any, Any]]:
+    """(dotted key, old, new) of every leaf that differs between two config trees."""
+    if isinstance(was, dict) and isinstance(now, dict):
+        found = []
+        for key in sorted(set(was) | set(now), key=str):
+            path = f"{prefix}.{key}" if prefix else str(key)
+            found += _differences(was.get(key, "<absent>"), now.get(key, "<absent>"), path)
+        return found
+    return [] if was == now else [(prefix or "<the whole config>", was, now)]
 
 
 def _cost(budget: int, run: SeedRun) -> int:

@@ -156,6 +156,9 @@ class SweeperConf:
     max_batch_size: int | None = None  # batch mode: jobs per launcher call
     poll_interval_s: float = 0.2
     resume: bool = False
+    # a resume whose task config (composed, without hydra) differs from the sweep's: refused
+    # naming the key, unless accepted knowingly (the new config is journaled from then on)
+    accept_changed_config: bool = False
     dry_run: bool = False  # write and print the fidelity schedule, launch nothing
     # the incumbent: the best trial at the full budget, or at any fidelity (the study's rule)
     incumbent: str = "full_budget"

@@ -7,10 +7,22 @@ new exception classes here that no earlier `except` clause knows.
 
 from hydra_plugins.hpo_rs_sweeper._files import (
     DiskFullError,
+    HeldLock,
+    LockLostError,
     SweepLockedError,
+    finite_or_none,
     naming_a_full_disk,
     sweep_lock,
     write_atomic,
 )
 
-__all__ = ["DiskFullError", "SweepLockedError", "naming_a_full_disk", "sweep_lock", "write_atomic"]
+__all__ = [
+    "DiskFullError",
+    "HeldLock",
+    "LockLostError",
+    "SweepLockedError",
+    "finite_or_none",
+    "naming_a_full_disk",
+    "sweep_lock",
+    "write_atomic",
+]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,7 @@ class _HpoRsSweeper(Sweeper):
 
     def sweep(self, arguments: list[str]) -> Any:
         """Run (or, with `dry_run`, only plan) the sweep."""
+        from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, StopNow, SweepAborted
         from hydra_plugins.hpo_rs_sweeper._plan import split_arguments
         from hydra_plugins.hpo_rs_sweeper._run import run_sweep
 
@@ -65,16 +67,22 @@ class _HpoRsSweeper(Sweeper):
             assert isinstance(space, dict)
             return {**space, **sweeps}
 
-        return run_sweep(
-            self.algorithm,
-            self.conf,
-            arguments,
-            Path(str(config.hydra.sweep.dir)),
-            make_launcher,
-            compose,
-            task_config=config,
-            params_without=params_without,
-        )
+        try:
+            return run_sweep(
+                self.algorithm,
+                self.conf,
+                arguments,
+                Path(str(config.hydra.sweep.dir)),
+                make_launcher,
+                compose,
+                task_config=config,
+                params_without=params_without,
+            )
+        except (DriverStopped, StopNow, SweepAborted) as end:
+            # an end the sweep chose, said in one line; a traceback would bury it (SystemExit
+            # is no Exception: Hydra passes it through). 130: stopped, as by Ctrl-C
+            sys.stderr.write(f"{end}\n")
+            raise SystemExit(1 if isinstance(end, SweepAborted) else 130) from None
 
 
 class DEHBSweeper(_HpoRsSweeper):
