@@ -11,9 +11,7 @@ import contextlib
 import fcntl
 import json
 import logging
-import os
 import sys
-import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -27,6 +25,7 @@ from analysis.figures import (
     landscape_figures,
     sweep_figures,
 )
+from analysis.files import write_atomic
 from analysis.intervals import iqm_table, render_iqm
 from analysis.io import (
     CAMPAIGN_ENTRY,
@@ -59,11 +58,7 @@ log = logging.getLogger("analysis")
 
 def _write(path: Path, text: str) -> None:
     """Write atomically: a reader sees the old file or the whole new one."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as handle:
-        handle.write(text)
-    Path(tmp).replace(path)
+    write_atomic(path, text)
 
 
 @contextlib.contextmanager

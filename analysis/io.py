@@ -123,7 +123,7 @@ def read_published_evaluations(path: Path) -> pd.DataFrame:
             "code_version": PUBLISHED_VERSION,
         }
     )
-    return validate(tidy, source)
+    return validate(tidy, source, as_published=True)
 
 
 CAMPAIGN_ENTRY = "campaign_entry.json"

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import os
-import tempfile
 import urllib.request
 from pathlib import Path
+
+from analysis.files import write_atomic
 
 log = logging.getLogger(__name__)
 
@@ -64,11 +64,7 @@ def fetch(base_url: str, out: Path, timeout_s: float = 60.0) -> list[Path]:
         got = hashlib.sha256(data).hexdigest()
         if got != digest:
             raise DownloadError(f"{url}: SHA-256 {got}, expected {digest}: not the published file")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        Path(tmp).replace(target)
+        write_atomic(target, data)
         written.append(target)
         log.info("%s: verified", target)
     return written

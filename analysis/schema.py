@@ -103,7 +103,7 @@ def _check_allowed(df: pd.DataFrame, column: str, allowed: Iterable[str], source
         )
 
 
-def _coerce_numeric(out: pd.DataFrame, source: Source) -> None:
+def _coerce_numeric(out: pd.DataFrame, source: Source, as_published: bool) -> None:
     """Make numeric columns numeric in place; required ones may not be empty."""
     for column in (*NUMERIC_COLUMNS, "evaluation_seed", *OPTIONAL_NUMERIC):
         if column not in out.columns:
@@ -120,6 +120,13 @@ def _coerce_numeric(out: pd.DataFrame, source: Source) -> None:
         if infinite.any():
             row = int(infinite.to_numpy().nonzero()[0][0])
             raise _fail(source, row, column, f"not a finite number: {out[column].iloc[row]}")
+        if column.endswith("_std") and not as_published:
+            negative = numeric.notna() & (numeric.astype(float) < 0)
+            if negative.any():
+                row = int(negative.to_numpy().nonzero()[0][0])
+                raise _fail(
+                    source, row, column, f"a negative standard deviation: {out[column].iloc[row]}"
+                )
         if column in ("evaluation_seed", "optimisation_seed"):
             fractional = numeric.notna() & (numeric.astype(float) % 1 != 0)
             if fractional.any():
@@ -128,13 +135,18 @@ def _coerce_numeric(out: pd.DataFrame, source: Source) -> None:
         out[column] = numeric
 
 
-def validate(df: pd.DataFrame, source: Source) -> pd.DataFrame:
+def validate(df: pd.DataFrame, source: Source, as_published: bool = False) -> pd.DataFrame:
     """Check the tidy evaluation table and return it with canonical dtypes.
+
+    A table of ours may not repeat an evaluation training nor hold a negative std;
+    `as_published` keeps the study's published data as given, where both occur (listed
+    among the report's data quirks).
 
     Raises:
         InputTableError: on a missing column, an unknown label, a non-numeric value, a
             baseline row with an optimisation seed (or an optimised row without one), a
-            direction that differs within an environment, or an empty table.
+            direction that differs within an environment, an empty table; in a table of
+            ours also a repeated evaluation training or a negative std.
     """
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
     if missing:
@@ -169,7 +181,7 @@ def validate(df: pd.DataFrame, source: Source) -> pd.DataFrame:
             f"unknown experiment {bad_cell[0]}/{bad_cell[1]}; allowed: "
             + ", ".join(f"{h}/{r}" for h, r in EXPERIMENT_ORDER),
         )
-    _coerce_numeric(out, source)
+    _coerce_numeric(out, source, as_published)
     out["optimisation_seed"] = out["optimisation_seed"].astype("Int64")
     out["evaluation_seed"] = out["evaluation_seed"].astype("Int64")
     is_base = (out["hpo"] == "base") & (out["rpo"] == "base")
@@ -200,4 +212,28 @@ def validate(df: pd.DataFrame, source: Source) -> pd.DataFrame:
         )  # line numbers of the whole table
         out["scaling"] = out["scaling"].where(given, pd.NA)
         columns.append("scaling")
+    if not as_published:
+        _check_unique(
+            out,
+            [*CELL_KEYS, "optimisation_seed", "evaluation_seed", *columns[len(ALL_COLUMNS) :]],
+            source,
+        )
     return out[columns].reset_index(drop=True)
+
+
+def _check_unique(df: pd.DataFrame, keys: list[str], source: Source) -> None:
+    """One row per evaluation training: a repeated key would be counted twice."""
+    repeated = df.duplicated(keys, keep=False)
+    if repeated.any():
+        rows = repeated.to_numpy().nonzero()[0]
+        first = df.iloc[rows[0]][keys]
+        same = [int(r) for r in rows if df.iloc[r][keys].equals(first)]
+        lines = ", ".join(str(r + source.row_offset) for r in same)
+        raise _fail(
+            source,
+            None,
+            "evaluation_seed",
+            f"lines {lines} are the same evaluation training ("
+            + ", ".join(f"{k}={first[k]}" for k in keys)
+            + "): one row per (cell, optimisation seed, evaluation seed); drop the duplicates",
+        )

@@ -12,7 +12,6 @@ import json
 import os
 import platform
 import subprocess
-import tempfile
 from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import Any, cast
 import numpy as np
 
 from hpo_rs.algos.base import EvalPoint, TrainResult
+from hpo_rs.files import atomic_path, strict_json_value, write_atomic
 from hpo_rs.objectives import Objective
 from hpo_rs.spec import RunSpec
 
@@ -301,16 +301,10 @@ def save_policy(result: TrainResult, output_dir: Path) -> dict[str, Any] | None:
     """
     if result.save_policy is None:
         return None
-    output_dir.mkdir(parents=True, exist_ok=True)
     path = output_dir / POLICY_NAME
-    fd, tmp = tempfile.mkstemp(dir=output_dir, prefix=f".{path.name}.", suffix=".zip")
-    os.close(fd)
-    try:
-        policy_format = result.save_policy(Path(tmp))
-        Path(tmp).replace(path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    save = result.save_policy
+    with atomic_path(path, suffix=".zip") as tmp:
+        policy_format = save(tmp)
     data = path.read_bytes()
     return {
         "file": POLICY_NAME,
@@ -322,15 +316,13 @@ def save_policy(result: TrainResult, output_dir: Path) -> dict[str, Any] | None:
 
 
 def write_record(path: Path, record: Mapping[str, Any]) -> None:
-    """Write `record` as JSON atomically: a reader sees the old file or the whole new one."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(record, handle, indent=2, allow_nan=True)
-            handle.flush()
-            os.fsync(handle.fileno())
-        Path(tmp).replace(path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write `record` as strict JSON atomically: a reader sees the old file or the whole new one.
+
+    A NaN or infinite number (a diverged training's return) is written as null, and the
+    record's `non_finite` lists where: no JSON reader has to accept `NaN`.
+    """
+    found: list[str] = []
+    strict = strict_json_value(dict(record), found=found)
+    if found:
+        strict["non_finite"] = found
+    write_atomic(path, json.dumps(strict, indent=2, allow_nan=False))

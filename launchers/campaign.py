@@ -88,7 +88,9 @@ class Children:
     """The campaign's running subprocesses (sweep drivers, trainings), to stop them together.
 
     A SIGINT or SIGTERM to the campaign is passed on as SIGTERM: each sweep driver then
-    journals a stop and cancels its local jobs, so a rerun resumes every sweep.
+    journals a stop and cancels its local jobs, so a rerun resumes every sweep. Each child
+    also gets SIGTERM when the campaign dies without passing anything on (kill -9:
+    `launchers/parent_death.py`), so none runs on as an orphan beside a restart.
     """
 
     def __init__(self) -> None:
@@ -107,7 +109,12 @@ class Children:
                 if self.stopping:
                     return -signal.SIGTERM
                 proc = subprocess.Popen(
-                    command, cwd=ROOT, stdout=handle, stderr=subprocess.STDOUT, text=True, env=env
+                    [sys.executable, "-m", "launchers.parent_death", str(os.getpid()), *command],
+                    cwd=ROOT,
+                    stdout=handle,
+                    stderr=subprocess.STDOUT,
+                    text=True,
+                    env=env,
                 )
                 self.running.add(proc)
             try:

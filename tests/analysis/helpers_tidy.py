@@ -22,7 +22,9 @@ def tidy_rows(
     rows = []
     for (hpo, rpo), runs in cells.items():
         for r, values in enumerate(runs, start=1):
-            for e, value in enumerate(values, start=11):
+            # the baseline has no runs: its "runs" are more trainings, each its own seed
+            first = 11 + (r - 1) * len(values) if (hpo, rpo) == ("base", "base") else 11
+            for e, value in enumerate(values, start=first):
                 rows.append(
                     {
                         "environment": environment,

@@ -78,6 +78,51 @@ def test_malformed_tables_are_clear_errors(tmp_path, mutate, message):
         read_evaluations(_write(tmp_path, mutate(_table())))
 
 
+REQUIRED_NUMERIC = (
+    "o_goal_mean",
+    "o_goal_std",
+    "default_return_mean",
+    "default_return_std",
+    "evaluation_seed",
+)
+
+
+@pytest.mark.parametrize("column", REQUIRED_NUMERIC)
+@pytest.mark.parametrize(
+    ("bad", "problem"),
+    [("", "not a number"), ("nan", "not a number"), ("inf", "not a finite number"),
+     ("-inf", "not a finite number"), ("ten", "not a number: 'ten'")],
+    ids=["empty", "nan", "inf", "-inf", "text"],
+)  # fmt: skip
+def test_a_bad_value_in_a_required_numeric_column_is_refused_naming_it(
+    tmp_path, column, bad, problem
+):
+    table = _table().astype({column: object})
+    table.loc[3, column] = bad
+    path = tmp_path / "evaluations.csv"
+    table.to_csv(path, index=False, na_rep="")
+    with pytest.raises(InputTableError, match=rf"line 5, column `{column}`: {problem}"):
+        read_evaluations(path)
+
+
+def test_a_repeated_evaluation_training_is_refused_naming_its_lines(tmp_path):
+    table = _table()
+    repeated = pd.concat([table, table.iloc[[3]]], ignore_index=True)  # line 5 again, line 8
+    with pytest.raises(InputTableError, match=r"lines 5, 8 are the same evaluation training"):
+        read_evaluations(_write(tmp_path, repeated))
+    baseline = pd.concat([table, table.iloc[[0]]], ignore_index=True)  # no optimisation seed
+    with pytest.raises(InputTableError, match=r"lines 2, 8 are the same evaluation training"):
+        read_evaluations(_write(tmp_path, baseline))
+
+
+@pytest.mark.parametrize("column", ["o_goal_std", "default_return_std"])
+def test_a_negative_std_is_refused_in_our_tables(tmp_path, column):
+    table = _table()
+    table.loc[2, column] = -1.5
+    with pytest.raises(InputTableError, match=rf"line 4, column `{column}`: a negative standard"):
+        read_evaluations(_write(tmp_path, table))
+
+
 PUBLISHED_HEADER = (
     "algorithm,suite,environment,single_obj,hpo,rpo,optimisation_seed,evaluation_seed,"
     "final_mean_return,final_std_return,def_rew_mean_return,def_rew_std_return,config\n"

@@ -382,3 +382,45 @@ def test_the_simulation_times_jobs_as_the_sweep_composes_them(tmp_path):
     assert (printed.budgets[-1], printed.steps_per_s) == (5_242_880, 8000)
     assert (run.budgets[-1], run.steps_per_s) == (50_000_000, 77000)
     assert printed.cpus == run.cpus == 8
+
+
+def test_a_campaign_killed_with_sigkill_takes_its_children_with_it(tmp_path):
+    # kill -9 lets the campaign pass nothing on; its children (here a stand-in command, as
+    # the campaign starts sweep drivers and trainings: from a worker thread) must still end
+    code = (
+        "import sys, threading; from pathlib import Path; "
+        "from launchers.campaign import Children; "
+        "t = threading.Thread(target=Children().run, "
+        "args=(['sleep', '300'], Path(sys.argv[1]))); t.start(); t.join()"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "log")], cwd=ROOT)
+
+    def sleeper():
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(") ", 1)[1].split()
+                cmdline = (stat.parent / "cmdline").read_bytes()
+            except (FileNotFoundError, ProcessLookupError):
+                continue
+            if int(fields[1]) == parent.pid and cmdline.startswith(b"sleep\x00300"):
+                return int(stat.parent.name)
+        return None
+
+    deadline = time.time() + 60
+    while time.time() < deadline and sleeper() is None:
+        time.sleep(0.05)
+    child = sleeper()
+    assert child is not None, "the child never started"
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and Path(f"/proc/{child}").exists():
+        time.sleep(0.05)
+    assert not Path(f"/proc/{child}").exists() or _zombie(child), "an orphan ran on"
+
+
+def _zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(") ", 1)[1].startswith("Z")
+    except FileNotFoundError:
+        return True
