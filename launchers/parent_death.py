@@ -1,5 +1,6 @@
-"""Run a command that dies with the process that started it: `python -m launchers.parent_death
-PARENT_PID COMMAND...`.
+"""Run a command that dies with the process that started it.
+
+`python -m launchers.parent_death PARENT_PID COMMAND...`
 
 The campaign driver starts sweep drivers and trainings; killed with kill -9, it could not pass
 its stop on, and they ran on as orphans beside the trainings a restart starts again in the
