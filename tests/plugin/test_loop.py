@@ -11,16 +11,19 @@ import json
 import math
 import re
 import time
+from dataclasses import replace
 
 import pytest
 from helpers_backend import FunctionBackend, make_conf
 from hydra_plugins.hpo_rs_sweeper._backends import Outcome, outcome_from_return
 from hydra_plugins.hpo_rs_sweeper._events import JournalError
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
+from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, SweepAborted, SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._plan import plan
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper._state import ResumeMismatch
+from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from omegaconf import OmegaConf
 
 
@@ -610,3 +613,149 @@ def test_an_event_of_a_trial_never_asked_is_named_with_its_line(tmp_path):
     fresh, _ = _loop(tmp_path, brackets=1)
     with pytest.raises(JournalError, match=rf"{events} line 4: a submit event for trial/run 99"):
         fresh.replay()
+
+
+# ---- the limits at, just below and just above their boundaries ------------------------------
+
+
+def _failing_trials(indices, transient=()):
+    """Trials (in ask order: their first job's order) that fail every attempt, or only the
+    first attempt (`transient`)."""
+    seen: list[tuple] = []
+    attempts: dict[tuple, int] = {}
+
+    def fn(p, job):
+        key = (p["x"], p["y"], p["budget"])
+        if key not in seen:
+            seen.append(key)
+        index = seen.index(key)
+        attempts[key, p["seed"]] = attempts.get((key, p["seed"]), 0) + 1
+        if index in indices or (index in transient and attempts[key, p["seed"]] == 1):
+            return Outcome(False, error=f"boom {index}")
+        return ok(p, job)
+
+    return fn
+
+
+@pytest.mark.parametrize(
+    ("rate", "failing", "transient", "aborted_at"),
+    [
+        (0.25, {0}, (), None),  # 1 of 4 is the allowed rate itself: goes on
+        (0.25, {0, 1}, (), "2 of 4"),  # just above, as soon as min_trials are told
+        (0.25, {0}, (1, 2), None),  # retried and then ok: no failures
+        (0.0, set(), (), None),  # none allowed, none failed: never aborts
+        (0.0, {5}, (), "1 of 6"),  # the first failure past min_trials aborts
+        (0.5, {0, 1, 2}, (), "3 of 4"),  # not before min_trials (4) were told
+    ],
+)
+def test_the_failure_rate_at_and_around_its_boundary(
+    tmp_path, rate, failing, transient, aborted_at
+):
+    loop, _ = _loop(
+        tmp_path,
+        _failing_trials(failing, transient),
+        brackets=1,
+        order_seed=None,  # results in ask order: the k-th trial told is the k-th asked
+        max_failure_rate=rate,
+        min_trials_for_abort=4,
+        max_retries=1,
+    )
+    if aborted_at is None:
+        loop.run()
+        assert len(_trials(tmp_path)) == 13
+        assert sum(t["status"] == "failed" for t in _trials(tmp_path)) == len(failing)
+    else:
+        with pytest.raises(SweepAborted, match=rf"sweep aborted: {aborted_at} trials failed"):
+            loop.run()
+
+
+@pytest.mark.parametrize(("limit", "n_trials"), [(99, 4), (100, 5), (101, 5), (119, 5), (120, 6)])
+def test_the_env_step_limit_at_and_around_a_trials_cost(tmp_path, limit, n_trials):
+    # a trial at the lowest budget costs 10 steps x 2 seeds = 20
+    loop, _ = _loop(tmp_path, brackets=None, max_env_steps=limit, order_seed=None)
+    loop.run()
+    trials = _trials(tmp_path)
+    assert len(trials) == n_trials and sum(t["cost"] for t in trials) <= limit
+
+
+def test_a_retry_spends_its_budget_again_against_the_env_step_limit(tmp_path):
+    # trial 0's first attempts fail once each: 2 x 10 steps more, so 100 steps buy 4 trials
+    fn = _failing_trials(set(), transient=(0,))
+    loop, _ = _loop(tmp_path, fn, brackets=None, max_env_steps=100, order_seed=None)
+    loop.run()
+    assert len(_trials(tmp_path)) == 4
+    assert loop.state.reserved_steps <= 100
+
+
+@pytest.mark.parametrize(("limit", "n"), [(4, 4), (5, 5), (13, 13), (14, 14)])
+def test_the_trial_limit_is_exact(tmp_path, limit, n):
+    loop, _ = _loop(tmp_path, brackets=None, max_trials=limit)
+    loop.run()
+    assert len(_trials(tmp_path)) == n
+
+
+def test_a_resume_after_a_stop_restores_the_time_spent_before_it(tmp_path):
+    loop, _ = _loop(tmp_path, brackets=1)
+    calls = 0
+
+    def stop_after_five(p, job):
+        nonlocal calls
+        calls += 1
+        if calls == 5:
+            loop.request_stop("SIGTERM")
+        time.sleep(0.01)
+        return ok(p, job)
+
+    loop.backend.fn = stop_after_five
+    with pytest.raises(DriverStopped):
+        loop.run()
+    events = [json.loads(x) for x in (tmp_path / "sweeper_events.jsonl").read_text().splitlines()]
+    spent = events[-1]["elapsed_s"]
+    assert events[-1]["type"] == "stop" and spent > 0.04
+    resumed, _ = _loop(tmp_path, brackets=1)
+    resumed.replay()
+    assert resumed.state.elapsed_before == spent and resumed.state.session_start is None
+    before = time.time()
+    resumed.run()
+    wall = [
+        json.loads(x)["wall_s"] for x in (tmp_path / "incumbent.jsonl").read_text().splitlines()
+    ]
+    assert max(wall) <= spent + (time.time() - before) + 1e-6
+    last_stop = json.loads((tmp_path / "sweeper_events.jsonl").read_text().splitlines()[-1])
+    assert last_stop["elapsed_s"] >= spent  # the time before the stop is never lost
+
+
+@pytest.mark.parametrize("brackets", [1, 2, 3, 4, 7])
+def test_the_planned_total_is_the_sum_over_its_brackets(brackets):
+    # the protocol's brackets, written out (eta 3, budgets 10/30/90): they cycle s = 2, 1, 0
+    sizes = {2: [(9, 10), (3, 30), (1, 90)], 1: [(3, 30), (1, 90)], 0: [(3, 90)]}
+    per_bracket = {s: sum(n * budget for n, budget in rungs) for s, rungs in sizes.items()}
+    assert per_bracket == {2: 270, 1: 180, 0: 270}
+    expected = sum(per_bracket[[2, 1, 0][i % 3]] for i in range(brackets)) * 2  # 2 seeds
+    conf = typed_conf(
+        "dehb",
+        OmegaConf.create(
+            {"fidelity": {"max": 90}, "limits": {"brackets": brackets}, "seeds": {"values": [1, 2]}}
+        ),
+    )
+    space = {"x": "interval(0.0, 1.0)"}
+    record = plan("dehb", replace(conf, params=space), []).record
+    assert record["total_env_steps"] == expected
+
+
+def _maximised(p, job):
+    return Outcome(True, values=(-_value(p),))
+
+
+def test_a_maximised_tasks_incumbent_has_one_sign_everywhere(tmp_path):
+    loop, _ = _loop(tmp_path, _maximised, direction="maximize")
+    loop.run()
+    trials = _trials(tmp_path)
+    best = max((t for t in trials if t["budget"] == 90), key=lambda t: t["value"])
+    assert best["value"] < 0 and best["fitness"] == -best["value"]
+    incumbents = [json.loads(x) for x in (tmp_path / "incumbent.jsonl").read_text().splitlines()]
+    results = OmegaConf.load(tmp_path / "optimization_results.yaml")
+    assert incumbents[-1]["value"] == results.best_value == best["value"]
+    assert incumbents[-1]["trial_id"] == results.trial_id == best["trial_id"]
+    values = [i["value"] for i in incumbents]
+    assert values == sorted(values)  # a maximised incumbent only rises

@@ -363,6 +363,8 @@ def test_the_simulation_runs_the_real_scheduler_between_its_bounds():
         assert figures["bound"] <= figures["makespan"] * (1 + 1e-9)
         assert figures["makespan"] <= figures["sequential"] * (1 + 1e-9)
     assert one["makespan"] == pytest.approx(one["sequential"])
+    # one slot: the optimum is the sequential sum, so a sound lower bound is exactly it
+    assert one["bound"] == pytest.approx(one["sequential"])
     assert many["makespan"] < one["makespan"] / 2  # three sweeps side by side
     assert re.search(
         r"^makespan \d+(\.\d+)? h \(lower bound \d+(\.\d+)? h\), sequential", report, re.M
@@ -424,3 +426,22 @@ def _zombie(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(") ", 1)[1].startswith("Z")
     except FileNotFoundError:
         return True
+
+
+def test_a_second_driver_is_kept_out_of_a_folder_another_holds(tmp_path):
+    from hydra_plugins.hpo_rs_sweeper.files import sweep_lock
+
+    from launchers.campaign import LOCK, Campaign
+
+    preset = load_preset("smoke")
+    selected = cells(preset)
+    campaign = Campaign(preset, tmp_path, selected)
+    started: list[list[str]] = []  # what the campaign would have run (nothing, here)
+    campaign.children.run = lambda command, log_path: started.append(command) or 1
+    cell = next(c for c in selected if c.experiment != "base/base")
+    folder = campaign.sweep_dir(cell, 1)
+    with sweep_lock(folder, LOCK, lock_folder=False):  # another driver works there
+        assert campaign.sweep(cell, 1) is None
+    assert started == [] and campaign.outcome.left_to_others == 1
+    campaign.sweep(cell, 1)  # released: this driver takes it
+    assert len(started) == 1 and f"hydra.sweep.dir={folder}" in started[0]

@@ -74,10 +74,20 @@ def test_alpha_scales_the_shaped_brax_reward_once(spec_of):
     ).env
     assert spec.reward.scale == 5.0
     shaped, _ = _rollout(make_env(spec, reward="shaped"), 20, 2)
-    weighted, _ = _rollout(make_brax_env(spec, spec.reward.effective_weights), 20, 2)
     canonical, _ = _rollout(make_env(spec, reward="canonical"), 20, 2)
-    upstream, _ = _rollout(envs.get_environment("ant", backend="positional"), 20, 2)
-    np.testing.assert_allclose(shaped, 5.0 * weighted, rtol=1e-5, atol=1e-5)
+    upstream, metrics = _rollout(envs.get_environment("ant", backend="positional"), 20, 2)
+    # from upstream's unscaled terms, not through our factory: alpha twice (25x) would fail
+    w = spec.reward.effective_weights
+    expected = [
+        5.0
+        * (
+            w["forward"] * m["x_velocity"]
+            + w["healthy"] * m["reward_survive"]
+            + w["ctrl"] * m["reward_ctrl"] / 0.5  # upstream's cost weight 0.5: the raw term
+        )
+        for m in metrics
+    ]
+    np.testing.assert_allclose(shaped, expected, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(canonical, upstream, rtol=1e-6, atol=1e-6)  # no alpha, no weights
 
 
