@@ -180,3 +180,39 @@ def test_stratified_bootstrap_is_seeded_and_keeps_strata():
     np.testing.assert_array_equal(a, b)
     assert a.shape == (50, 5)
     assert set(np.unique(a[:, :3])) <= {1.0, 2.0, 3.0} and set(np.unique(a[:, 3:])) <= {10.0, 20.0}
+
+
+def test_the_parenthesised_std_and_the_cv_are_medians_of_run_medians():
+    # per-training means and stds that vary within and between runs, so a mean, a pooled
+    # median or a median of run means each gives another number than the paper's rule
+    means = [[1.0, 2.0, 9.0], [3.0, 4.0, 20.0], [10.0, 10.0, 40.0]]
+    stds = [[1.0, 2.0, 30.0], [5.0, 6.0, 7.0], [100.0, 8.0, 9.0]]
+    df = tidy_rows({("dehb", "dehb"): means})
+    df["o_goal_std"] = [s for run in stds for s in run]
+    cell = summarise_cells(_cells(df), "o_goal").iloc[0]
+    assert cell["median"] == 4.0  # run medians 2, 4, 10 (their mean: 5.33; pooled: 9)
+    assert cell["median_std"] == 6.0  # run medians 2, 6, 9 (their mean: 5.67; pooled: 7)
+    # CV per training, 100 * std / |mean|: run 1: 100, 100, 333.3 -> 100; run 2: 166.7, 150,
+    # 35 -> 150; run 3: 1000, 80, 22.5 -> 80; the median of 100, 150, 80
+    assert cell["median_cv_percent"] == pytest.approx(100.0)
+
+
+def _shared_run_offsets(effect: float) -> pd.DataFrame:
+    """Two cells whose run k trains 10 k higher in both (a shared run effect), `b` lower by
+    `effect`: what the paper's grouping (run labels shared across cells) absorbs."""
+    wiggle = [0.0, 0.3, -0.3, 0.1, -0.1]
+    cells = {
+        ("dehb", "dehb"): [[10.0 * k + effect + w for w in wiggle] for k in range(1, 6)],
+        ("dehb", "rs"): [[10.0 * k + w + 0.05 * k for w in wiggle] for k in range(1, 6)],
+    }
+    return _cells(tidy_rows(cells, direction="maximize"))
+
+
+def test_the_two_groupings_of_the_mixed_model_are_what_they_say():
+    df = _shared_run_offsets(effect=0.5)
+    _, paper = column_tests(df, "o_goal", "paper", decimals=2)  # medians 30.5 vs 30.15
+    _, run = column_tests(df, "o_goal", "run", decimals=2)
+    # shared labels 1..5: the run offsets cancel and the 0.5 shows; labels of their own per
+    # cell: the offsets are run-to-run noise ten times the effect, so nothing shows
+    assert paper.iloc[0]["p_value"] < 0.01 < 0.2 < run.iloc[0]["p_value"]
+    assert (paper.iloc[0]["best_hpo"], paper.iloc[0]["best_rpo"]) == ("dehb", "dehb")
