@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -474,6 +475,11 @@ def test_async_jobs_in_flight_at_a_kill_are_reattached_or_rerun_to_the_same_tria
         _sweep(tmp_path / "s", *common, wait=False),
         lambda: events.exists() and events.read_text().count('"tell"') >= 3,
     )
+    before = [json.loads(x) for x in events.read_text().splitlines() if x.endswith("}")]
+    in_flight = {(e["trial_id"], e["run"]): e["job_id"] for e in before if e["type"] == "submit"}
+    for e in before:
+        if e["type"] in ("result", "reserve"):
+            in_flight.pop((e["trial_id"], e["run"]), None)
     resumed = _sweep(tmp_path / "s", *common, "hydra.sweeper.resume=true")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     trials = _trials(tmp_path / "s")
@@ -481,6 +487,20 @@ def test_async_jobs_in_flight_at_a_kill_are_reattached_or_rerun_to_the_same_tria
     same = lambda ts: sorted((t["config"]["x"], t["budget"], t["value"]) for t in ts)  # noqa: E731
     assert same(trials) == same(ref)
     assert all(len(t["job_ids"]) == len(t["seed_values"]) == 2 for t in trials)
+    # each job in flight at the kill: said re-attached or run again, and the journal agrees
+    after = [json.loads(x) for x in events.read_text().splitlines()][len(before) :]
+    assert in_flight, "the kill found no job in flight"
+    for (trial_id, run), job_id in in_flight.items():
+        pattern = rf"job {job_id} \(trial {trial_id}, seed \d+\), in flight when the last driver"
+        said = re.findall(pattern + r" ended: (re-attached|run again)", resumed.stdout)
+        assert len(said) == 1, resumed.stdout[-3000:]
+        mine = [e for e in after if (e.get("trial_id"), e.get("run")) == (trial_id, run)]
+        results = [e for e in mine if e["type"] == "result"]
+        resubmits = [e for e in mine if e["type"] == "submit"]
+        if said[0] == "re-attached":  # it finished while no driver watched: its result is used
+            assert not resubmits and results and results[0]["job_dir"]
+        else:  # still running under the dead driver: stopped, and run again as a new job
+            assert len(resubmits) == 1 and resubmits[0]["job_id"] != job_id
 
 
 def test_resume_without_a_journal_is_an_error_naming_the_folder(tmp_path):

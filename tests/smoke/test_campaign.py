@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from helpers_campaign import TINY
 from omegaconf import OmegaConf
@@ -217,9 +218,20 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
         cwd=ROOT,
         capture_output=True,
         text=True,
+        timeout=600,
     )
     assert tables.returncode == 0, tables.stderr[-3000:]
-    assert (tmp_path / "t" / "task_performance.csv").is_file()
+    # the table holds the campaign's cells with what the trainings measured
+    perf = pd.read_csv(tmp_path / "t" / "task_performance.csv")
+    assert sorted(zip(perf["hpo"], perf["rpo"], strict=True)) == [
+        ("base", "base"),
+        ("dehb", "base"),
+    ]
+    assert perf.set_index("hpo")["n_evaluations"].to_dict() == {"base": 2, "dehb": 4}
+    final = read_evaluations(out)
+    for hpo, rows in final.groupby("hpo"):
+        runs = rows.groupby(rows["optimisation_seed"].fillna(-1))["o_goal_mean"].median()
+        assert perf.set_index("hpo").loc[hpo, "median"] == pytest.approx(runs.median())
 
 
 def test_tasks_run_side_by_side_within_their_pools():

@@ -323,7 +323,12 @@ class SweepLoop:
             (r.job_num or 0, st, i) for st in pending for i, r in enumerate(st.runs) if r.in_flight
         ]
         for _, state, index in sorted(runs, key=lambda item: item[0]):
-            if not self.backend.attach(state.runs[index].job_id or ""):
+            run = state.runs[index]
+            job = f"job {run.job_id} (trial {state.trial.trial_id}, seed {run.seed})"
+            if self.backend.attach(run.job_id or ""):
+                log.info("%s, in flight when the last driver ended: re-attached", job)
+            else:
+                log.info("%s, in flight when the last driver ended: run again", job)
                 self._submit(state, index)
         for state in [s for s in self.state.pending.values() if s.done]:
             self._tell(state)
