@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 # The CPU wheel on this kind of machine (SB3 needs torch; SBX trains with JAX).
 TORCH_SPEC ?= torch==2.13.0
 # Optional dependency groups; on a GPU machine add cuda: make install EXTRAS=brax,robosuite,wandb,dev,cuda
-EXTRAS ?= brax,robosuite,wandb,dev
+EXTRAS ?= brax,robosuite,wandb,optuna,dev
 comma := ,
 STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
 PYTEST_ARGS ?=

@@ -183,6 +183,27 @@ def write_figures(
     return paths
 
 
+def _export_optuna(args: argparse.Namespace) -> int:
+    from analysis.optuna_export import ExportError, export, follow
+
+    try:
+        if args.follow:
+            added = follow(args.dir, args.storage, args.study_name, args.poll_s)
+        else:
+            _, added = export(args.dir, args.storage, args.study_name)
+    except ExportError as err:
+        sys.stderr.write(f"error: {err}\n")
+        return 2
+    log.info(
+        "%d trial(s) of %s exported to %s; view them: optuna-dashboard %s",
+        added,
+        args.dir,
+        args.storage,
+        args.storage,
+    )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run one command."""
     parser = argparse.ArgumentParser(prog="python -m analysis", description=__doc__)
@@ -195,6 +216,20 @@ def main(argv: list[str] | None = None) -> int:
     sweep_parser = sub.add_parser("sweep", help="the figures of one sweep (while it runs, too)")
     sweep_parser.add_argument("dir", type=Path, help="a sweep folder (trials.jsonl)")
     sweep_parser.add_argument("--out", type=Path, default=None, help="default: DIR/figures")
+    optuna_parser = sub.add_parser(
+        "optuna", help="a sweep as an Optuna study (for optuna-dashboard)"
+    )
+    optuna_parser.add_argument("dir", type=Path, help="a sweep folder")
+    optuna_parser.add_argument(
+        "--storage", required=True, help="an Optuna storage URL, e.g. sqlite:///sweep.db"
+    )
+    optuna_parser.add_argument("--study-name", default=None, help="default: the folder's name")
+    optuna_parser.add_argument(
+        "--follow", action="store_true", help="keep exporting until the sweep stops"
+    )
+    optuna_parser.add_argument(
+        "--poll-s", type=float, default=5.0, help="--follow: seconds between looks"
+    )
     for name in ("tables", "figures", "report", "collect"):
         p = sub.add_parser(name)
         p.add_argument(
@@ -254,6 +289,8 @@ def main(argv: list[str] | None = None) -> int:
             "%d published files verified in %s (commit %s)", len(paths), args.out, published.COMMIT
         )
         return 0
+    if args.command == "optuna":
+        return _export_optuna(args)
     if args.command in ("tables", "figures") and args.out.exists() and not args.out.is_dir():
         parser.error(f"--out {args.out} is a file; give a folder")
     start = time.perf_counter()

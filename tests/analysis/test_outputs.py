@@ -5,6 +5,7 @@ from __future__ import annotations
 import matplotlib
 
 matplotlib.use("Agg")
+import helpers_browser
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -299,26 +300,13 @@ def test_the_figures_of_one_running_sweep(tmp_path):
     assert damaged.returncode == 2 and "trials.jsonl, line 3: not a trial record" in damaged.stderr
 
 
-def _chromium() -> str:
-    """Debian's headless Chromium (`.ci/run` installs it; there the test may not skip)."""
-    import os
-    import shutil
-
-    found = shutil.which("chromium") or shutil.which("chromium-browser")
-    if found is None:
-        if os.environ.get("HPO_RS_REQUIRE_CHROMIUM"):
-            pytest.fail("HPO_RS_REQUIRE_CHROMIUM is set but no chromium is installed")
-        pytest.skip("no headless chromium here (Debian: apt-get install chromium)")
-    return found
-
-
 def test_the_html_report_renders_in_a_browser_with_every_image_decoded(tmp_path):
     """A real browser opens report.html: every embedded figure decodes, the page is not blank."""
     import subprocess
 
     import matplotlib.image
 
-    chromium = _chromium()
+    chromium = helpers_browser.chromium()
     evaluations = _campaign_table(tmp_path)
     assert main(["figures", "--input", str(evaluations), "--out", str(tmp_path / "f")]) == 0
     assert _tables(evaluations, tmp_path / "t", reps=20) == 0
@@ -334,7 +322,7 @@ def test_the_html_report_renders_in_a_browser_with_every_image_decoded(tmp_path)
         " document.body.dataset.decoded = all.filter(i => i.complete && i.naturalWidth > 0)"
         ".length + '/' + all.length; });</script>"
     )
-    flags = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars"]
+    flags = [chromium, *helpers_browser.FLAGS]
     dom = subprocess.run(
         [*flags, "--virtual-time-budget=10000", "--dump-dom", probe.as_uri()],
         capture_output=True,

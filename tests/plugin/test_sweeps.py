@@ -84,9 +84,15 @@ def test_basic_launcher_sweep_writes_every_output(tmp_path):
         "optimization_results.yaml",
         "final_config.yaml",
         "fidelity_schedule.yaml",
+        "search_space.json",
         "sweeper_events.jsonl",
     ):
         assert (tmp_path / "s" / name).is_file(), name
+    space = json.loads((tmp_path / "s" / "search_space.json").read_text())
+    assert [(h["name"], h["lower"], h["upper"]) for h in space["hyperparameters"]] == [
+        ("x", -5.0, 10.0),
+        ("y", 0.0, 15.0),
+    ]
     assert all(  # relative to the sweep dir, so a moved sweep keeps its links
         not Path(d).is_absolute() and (tmp_path / "s" / d / ".hydra" / "overrides.yaml").is_file()
         for t in trials

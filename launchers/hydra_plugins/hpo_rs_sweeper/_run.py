@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import json
 import logging
 import os
 import re
@@ -35,10 +36,13 @@ from hydra_plugins.hpo_rs_sweeper._plan import (
     trial_overrides,
     trial_seeds,
 )
+from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
+
+SPACE_FILE = "search_space.json"
 
 
 def resume_command(sweep_dir: Path) -> str:
@@ -148,6 +152,10 @@ def run_sweep(
         if task_config is not None:
             write_atomic(sweep_dir / "multirun.yaml", OmegaConf.to_yaml(task_config))
         write_atomic(sweep_dir / "fidelity_schedule.yaml", sweep.text)
+        # the space in ConfigSpace's own serialisation: what readers (an Optuna export) map
+        # to their distributions without parsing Hydra's sweep grammar again
+        space = to_configspace(sweep.params, seed=sweep.conf.seed).to_serialized_dict()
+        write_atomic(sweep_dir / SPACE_FILE, json.dumps(space, indent=1) + "\n")
 
     if conf.dry_run:
         if (sweep_dir / EVENTS).exists():  # a sweep lives here: its plan files stay its own
