@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from analysis.aggregate import cv_percent, run_label, with_baselines_per_objective
+from analysis.aggregate import run_label, with_baselines_per_objective
 from analysis.landscapes import landscape_cell, landscape_grid
 from analysis.plots import (
     BASELINE_COLOR,
@@ -30,6 +30,11 @@ from analysis.plots import (
 from analysis.schema import EXPERIMENT_ORDER, OBJECTIVES, display, environment_rank
 
 HUE_COLORS = ("#7b2352", "#e3694a")  # single, multi objective (the paper's palette)
+# one colour per experiment in every panel: matplotlib's cycle would give each panel's first
+# cell the first colour, and a shared legend would name the wrong experiment
+EXPERIMENT_COLORS = dict(
+    zip(EXPERIMENT_ORDER, ("#555555", "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"), strict=True)
+)
 DPI = 200
 
 
@@ -64,14 +69,12 @@ def boxplot_figures(df: pd.DataFrame, out: Path) -> list[Path]:
 
     `<algo>_boxplots_aggregated`: every evaluation training; `<algo>_boxplots_separated`: one
     point per optimisation run (its median). Rows: environments (the direction in the
-    title); columns: the task objective and its coefficient of variation over episodes
-    (100 * std / |mean| per training); single and multi objective as two hues; the
-    baseline's median as a red line (it never competes, so it is not a box).
+    title); columns: the task objective and its std over each training's episodes (what
+    the paper's "CV [%]" panels and the tables' parentheses show; the true coefficient of
+    variation is the tables' `median_cv_percent`); single and multi objective as two hues;
+    the baseline's median as a red line (it never competes, so it is not a box).
     """
-    rows = with_baselines_per_objective(df).assign(
-        run=lambda d: run_label(d),
-        cv=lambda d: cv_percent(d["o_goal_mean"], d["o_goal_std"]),
-    )
+    rows = with_baselines_per_objective(df).assign(run=lambda d: run_label(d))
     paths: list[Path] = []
     for algo in sorted(rows["algorithm"].unique()):
         mine = rows[rows["algorithm"] == algo]
@@ -85,7 +88,7 @@ def boxplot_figures(df: pd.DataFrame, out: Path) -> list[Path]:
                 base = column[(column["hpo"] == "base") & (column["rpo"] == "base")]
                 for ax, metric, label in (
                     (left, "o_goal_mean", "task objective"),
-                    (right, "cv", "CV [%]"),
+                    (right, "o_goal_std", "std of the task objective\n(the paper: CV [%])"),
                 ):
                     values: dict[str, dict[str, np.ndarray]] = {}
                     for hpo, rpo in EXPERIMENT_ORDER[1:]:
@@ -178,9 +181,16 @@ def incumbent_figures(
                         column.groupby(["hpo", "rpo"]), key=lambda kv: EXPERIMENT_ORDER.index(kv[0])
                     )
                 }
-                baseline = _baseline_value(evaluations, algo, env, objective)
+                found = _baseline_value(evaluations, algo, env, objective)
+                baseline = found[0] if found else None
+                if found:
+                    ax.text(0.01, 0.01, found[1], transform=ax.transAxes, fontsize="x-small")
                 if curves:
-                    incumbent_curves(curves, baseline=baseline, legend=False, ax=ax)
+                    colors = {
+                        _experiment_label(h, rr, " "): EXPERIMENT_COLORS[h, rr]
+                        for h, rr in EXPERIMENT_ORDER
+                    }
+                    incumbent_curves(curves, baseline=baseline, legend=False, colors=colors, ax=ax)
                 if r == 0:
                     direction = _direction(evaluations, mine, env)
                     title = f"{algo.upper()} {display(env)}"
@@ -206,8 +216,15 @@ def _direction(evaluations: pd.DataFrame | None, incumbents: pd.DataFrame, env: 
 
 def _baseline_value(
     evaluations: pd.DataFrame | None, algo: str, env: str, objective: str
-) -> float | None:
-    """The baseline's median objective value in a cell (None without evaluations)."""
+) -> tuple[float, str] | None:
+    """The baseline's median objective value in a cell and how it was computed (None
+    without evaluations).
+
+    A multi-objective baseline is the stated scalarisation of each baseline training,
+    w_mean * mean -/+ w_std * std (the std counted against the direction); the paper's line
+    was w_mean * mean * (1 -/+ std / 100), the std read as a percentage, which puts it
+    elsewhere (PPO Ant: 2854 there, 3384 here). Said in the panel.
+    """
     if evaluations is None:
         return None
     pair = evaluations[(evaluations["algorithm"] == algo) & (evaluations["environment"] == env)]
@@ -220,7 +237,11 @@ def _baseline_value(
         if found is None:
             return None
         weights = found
-    return float(_objective_value(base, objective, weights).median())
+    value = float(_objective_value(base, objective, weights).median())
+    if objective != "multi":
+        return value, "baseline: median o_goal of its trainings"
+    sign = "+" if str(base["direction"].iloc[0]) == "minimize" else "-"
+    return value, f"baseline: median of {weights[0]:g}·mean {sign} {weights[1]:g}·std"
 
 
 def landscape_figures(

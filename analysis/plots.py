@@ -33,8 +33,14 @@ def grouped_boxplot(
     """Boxplots per group (x) and hue side by side; the baseline as a red horizontal line.
 
     `values[group][hue]` are the points of one box; a missing hue leaves its place empty.
+    Points far outside the boxes (beyond 3 IQR of all the panel's points) would flatten every
+    box: the axis stops there, and a note in the panel says how many points lie beyond it.
     """
     ax = _axes(ax)
+    pooled = np.concatenate(
+        [np.asarray(v, dtype=float).ravel() for hues_ in values.values() for v in hues_.values()]
+        or [np.empty(0)]
+    )
     width = 0.8 / len(hues)
     for g, group in enumerate(values):
         for h, hue in enumerate(hues):
@@ -53,7 +59,36 @@ def grouped_boxplot(
         ax.axhline(baseline, color=BASELINE_COLOR, linewidth=1.0, label="baseline")
     ax.set_xticks(range(len(values)), list(values), fontsize="small")
     ax.set_xlim(-0.6, len(values) - 0.4)
+    _clip_far_points(ax, pooled, baseline)
     return ax
+
+
+def _clip_far_points(ax: Axes, points: npt.NDArray[np.float64], baseline: float | None) -> None:
+    """Stop the y axis 3 IQR beyond the quartiles, saying how many points lie past it."""
+    finite = points[np.isfinite(points)]
+    if finite.size < 4:
+        return
+    q1, q3 = np.percentile(finite, [25, 75])
+    reach = 3.0 * (q3 - q1)
+    low, high = q1 - reach, q3 + reach
+    if baseline is not None:
+        low, high = min(low, baseline), max(high, baseline)
+    beyond = finite[(finite < low) | (finite > high)]
+    if reach == 0 or beyond.size == 0:
+        return
+    pad = 0.05 * (high - low)
+    ax.set_ylim(max(low, finite.min()) - pad, min(high, finite.max()) + pad)
+    ax.text(
+        0.99,
+        0.98,
+        f"{beyond.size} point(s) beyond the axis ({', '.join(f'{v:.4g}' for v in beyond[:3])}"
+        + (", ..." if beyond.size > 3 else "")
+        + ")",
+        transform=ax.transAxes,
+        ha="right",
+        va="top",
+        fontsize="x-small",
+    )
 
 
 def incumbent_curves(
@@ -62,11 +97,13 @@ def incumbent_curves(
     title: str = "",
     baseline: float | None = None,
     legend: bool = True,
+    colors: Mapping[str, str] | None = None,
     ax: Axes | None = None,
 ) -> Axes:
     """Median incumbent value per optimisation step over runs, with a min/max band, per cell.
 
-    The baseline (its median value) is a dashed black line.
+    The baseline (its median value) is a dashed black line. `colors[label]` fixes a cell's
+    colour, so that panels holding different cells agree with one shared legend.
     """
     ax = _axes(ax)
     for label, runs in curves.items():
@@ -74,7 +111,8 @@ def incumbent_curves(
         length = min(a.size for a in arrays)
         stacked = np.stack([a[:length] for a in arrays])
         steps = np.arange(length)
-        (line,) = ax.plot(steps, np.median(stacked, axis=0), label=label)
+        color = (colors or {}).get(label)
+        (line,) = ax.plot(steps, np.median(stacked, axis=0), label=label, color=color)
         ax.fill_between(
             steps, stacked.min(axis=0), stacked.max(axis=0), color=line.get_color(), alpha=0.2
         )

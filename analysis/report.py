@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from analysis.schema import CELL_KEYS
@@ -75,7 +76,34 @@ def table_quirks(df: pd.DataFrame) -> list[str]:
     negative = int((df["default_return_std"] < 0).sum())
     if negative:
         quirks.append(f"{negative} row(s) have a negative default-shaped return std")
+    quirks += _impossible_spreads(df)
     return quirks
+
+
+def _impossible_spreads(df: pd.DataFrame) -> list[str]:
+    """Rows whose o_goal std no episodes of theirs can have.
+
+    n values >= 0 with mean m have a std of at most m * sqrt(n - 1) (all of it in one
+    episode): where an environment's o_goal is never negative, a larger std is a recording
+    error (the published SAC Wipe row with mean 1.16 and std 426, whose panel's axis it
+    stretched to 37,000).
+    """
+    found = []
+    episodes = pd.to_numeric(df.get("n_episodes"), errors="coerce")
+    for env, rows in df.groupby("environment"):
+        if (rows["o_goal_mean"] < 0).any():
+            continue
+        n = episodes.loc[rows.index]
+        bound = rows["o_goal_mean"] * np.sqrt((n - 1).clip(lower=0))
+        for _, r in rows[rows["o_goal_std"] > bound].iterrows():
+            run = "baseline" if pd.isna(r["optimisation_seed"]) else f"run {r['optimisation_seed']}"
+            found.append(
+                f"{env} {r['algorithm']} {r['objective']} {r['hpo']}/{r['rpo']} {run} evaluation "
+                f"seed {r['evaluation_seed']}: o_goal mean {r['o_goal_mean']:.4g} with std "
+                f"{r['o_goal_std']:.4g}, more than any {int(n[r.name])} non-negative episodes can "
+                "have (kept as given)"
+            )
+    return found
 
 
 def landscape_quirks(copies: Mapping[str, str]) -> list[str]:

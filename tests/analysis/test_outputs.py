@@ -16,7 +16,7 @@ from scipy import stats
 from analysis.cli import main
 from analysis.io import read_incumbent_table
 from analysis.plots import grouped_boxplot, incumbent_curves, landscape_panel
-from analysis.schema import InputTableError
+from analysis.schema import InputTableError, Source, validate
 
 PERF_COLUMNS = (
     "environment,algorithm,objective,hpo,rpo,n_runs,n_evaluations,median,median_std,"
@@ -259,6 +259,66 @@ def test_plot_functions_draw_the_expected_artists():
         np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), line[1])
         assert mesh.get_array().max() == pytest.approx(100 * 0.1 + 2 + 5)  # the mean over seeds
         assert len(ax.get_lines()) == 3 and len(ax.collections) == 2  # defaults, dots
+    plt.close("all")
+
+
+def test_a_far_point_does_not_flatten_the_boxes_and_is_counted():
+    _, ax = plt.subplots()
+    near = {"a": {"single": [1.0, 2.0, 3.0, 2.5]}, "b": {"single": [2.0, 2.2, 37000.0, 1.8]}}
+    grouped_boxplot(near, hues=("single",), colors=("r",), baseline=2.0, ax=ax)
+    low, high = ax.get_ylim()
+    assert high < 100 and low < 1.0  # the boxes keep their scale
+    (note,) = [t for t in ax.texts if "beyond the axis" in t.get_text()]
+    assert note.get_text().startswith("1 point(s) beyond the axis (3.7e+04")
+    _, ax = plt.subplots()
+    grouped_boxplot({"a": {"single": [1.0, 2.0, 3.0, 2.5]}}, hues=("single",), colors=("r",), ax=ax)
+    assert not ax.texts  # nothing far: the axis is matplotlib's
+    plt.close("all")
+
+
+def test_every_panel_draws_an_experiment_in_its_own_colour(tmp_path, monkeypatch):
+    # two panels, one without dehb/rs: with a colour cycle, dehb/dehb would take dehb/rs's
+    # colour there, and the shared legend would call it random search
+    from analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "_save", lambda fig, out, name: drawn.append(fig) or [])
+    rows = []
+    for env, cells in (("ant", ("dehb/rs", "dehb/dehb")), ("humanoid", ("dehb/dehb",))):
+        for cell in cells:
+            hpo, rpo = cell.split("/")
+            for seed in (1, 2):
+                for step, value in enumerate((3.0, 2.0, 1.0)):
+                    rows.append(
+                        {"environment": env, "algorithm": "ppo", "objective": "single",
+                         "hpo": hpo, "rpo": rpo, "optimisation_seed": seed, "step": step,
+                         "incumbent_value": value}
+                    )  # fmt: skip
+    figures.incumbent_figures(pd.DataFrame(rows), tmp_path)
+    (fig,) = drawn
+    colour = {}
+    for ax in fig.axes:
+        for line in ax.get_lines():
+            colour.setdefault(line.get_label(), set()).add(line.get_color())
+    assert colour["hpo=dehb rpo=dehb (ours)"] == {figures.EXPERIMENT_COLORS["dehb", "dehb"]}
+    assert colour["hpo=dehb rpo=rs"] == {figures.EXPERIMENT_COLORS["dehb", "rs"]}
+    (legend,) = fig.legends
+    named = {t.get_text(): h.get_color() for t, h in zip(legend.texts, legend.legend_handles)}
+    assert named["hpo=dehb rpo=dehb (ours)"] == figures.EXPERIMENT_COLORS["dehb", "dehb"]
+    plt.close("all")
+
+
+def test_the_boxplots_right_column_is_the_std_the_tables_print(tmp_path, monkeypatch):
+    from analysis import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "_save", lambda fig, out, name: drawn.append(fig) or [])
+    df = validate(tidy_rows({("base", "base"): [[270.0, 280.0]], ("dehb", "dehb"): [[230.0, 250.0]]}, std=7.0), Source("t"))  # fmt: skip
+    figures.boxplot_figures(df, tmp_path)
+    right = drawn[0].axes[1]
+    assert "std" in right.get_ylabel()
+    drawn_y = {float(y) for line in right.get_lines() for y in line.get_ydata()}
+    assert drawn_y == {7.0}  # boxes and baseline at the std, not at 100 * 7 / 240
     plt.close("all")
 
 

@@ -164,6 +164,8 @@ def test_the_reports_data_quirks_are_the_published_datas(published):
     assert table_quirks(published) == [
         "5 optimisation run(s) have an evaluation seed more than once",
         "3 row(s) have a negative default-shaped return std",
+        "wipe sac single base/dehb run 3 evaluation seed 15: o_goal mean 1.155 with std 426, "
+        "more than any 128 non-negative episodes can have (kept as given)",
     ]
     grids = sorted((REFERENCE / "landscape_analysis").glob("*.csv"))
     # the angle-weight file holds learning-rate x distance (its header says so): the copy

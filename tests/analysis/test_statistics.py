@@ -216,3 +216,18 @@ def test_the_two_groupings_of_the_mixed_model_are_what_they_say():
     # cell: the offsets are run-to-run noise ten times the effect, so nothing shows
     assert paper.iloc[0]["p_value"] < 0.01 < 0.2 < run.iloc[0]["p_value"]
     assert (paper.iloc[0]["best_hpo"], paper.iloc[0]["best_rpo"]) == ("dehb", "dehb")
+
+
+def test_a_spread_no_non_negative_episodes_can_have_is_a_data_quirk():
+    from analysis.report import table_quirks
+
+    df = tidy_rows({("dehb", "dehb"): [[10.0, 12.0]]}, environment="wipe", direction="maximize")
+    df["n_episodes"] = 10
+    df.loc[1, "o_goal_std"] = 12.0 * 3.0 + 0.5  # just above the most 10 episodes of mean 12 reach
+    quirks = table_quirks(_cells(df))
+    assert len(quirks) == 1 and "evaluation seed 12: o_goal mean 12 with std 36.5" in quirks[0]
+    df.loc[1, "o_goal_std"] = 12.0 * 3.0  # all of it in one episode: possible
+    assert table_quirks(_cells(df)) == []
+    signed = df.assign(o_goal_mean=[-1.0, 12.0])  # an objective that can be negative: no bound
+    signed.loc[1, "o_goal_std"] = 1000.0
+    assert table_quirks(_cells(signed)) == []
