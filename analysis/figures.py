@@ -217,10 +217,9 @@ def _direction(evaluations: pd.DataFrame | None, incumbents: pd.DataFrame, env: 
 def _baseline_value(
     evaluations: pd.DataFrame | None, algo: str, env: str, objective: str
 ) -> tuple[float, str] | None:
-    """The baseline's median objective value in a cell and how it was computed (None
-    without evaluations).
+    """The baseline's median objective value in a cell, and how it was computed.
 
-    A multi-objective baseline is the stated scalarisation of each baseline training,
+    None without evaluations. A multi-objective baseline is the stated scalarisation of each baseline training,
     w_mean * mean -/+ w_std * std (the std counted against the direction); the paper's line
     was w_mean * mean * (1 -/+ std / 100), the std read as a percentage, which puts it
     elsewhere (PPO Ant: 2854 there, 3384 here). Said in the panel.

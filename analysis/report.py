@@ -89,7 +89,9 @@ def _impossible_spreads(df: pd.DataFrame) -> list[str]:
     stretched to 37,000).
     """
     found = []
-    episodes = pd.to_numeric(df.get("n_episodes"), errors="coerce")
+    if "n_episodes" not in df.columns:
+        return []
+    episodes = pd.to_numeric(df["n_episodes"], errors="coerce")
     for env, rows in df.groupby("environment"):
         if (rows["o_goal_mean"] < 0).any():
             continue

@@ -303,7 +303,10 @@ def test_every_panel_draws_an_experiment_in_its_own_colour(tmp_path, monkeypatch
     assert colour["hpo=dehb rpo=dehb (ours)"] == {figures.EXPERIMENT_COLORS["dehb", "dehb"]}
     assert colour["hpo=dehb rpo=rs"] == {figures.EXPERIMENT_COLORS["dehb", "rs"]}
     (legend,) = fig.legends
-    named = {t.get_text(): h.get_color() for t, h in zip(legend.texts, legend.legend_handles)}
+    named = {
+        t.get_text(): h.get_color()
+        for t, h in zip(legend.texts, legend.legend_handles, strict=True)
+    }
     assert named["hpo=dehb rpo=dehb (ours)"] == figures.EXPERIMENT_COLORS["dehb", "dehb"]
     plt.close("all")
 
