@@ -219,8 +219,9 @@ def _baseline_value(
 ) -> tuple[float, str] | None:
     """The baseline's median objective value in a cell, and how it was computed.
 
-    None without evaluations. A multi-objective baseline is the stated scalarisation of each baseline training,
-    w_mean * mean -/+ w_std * std (the std counted against the direction); the paper's line
+    None without evaluations. A multi-objective baseline is the stated scalarisation of each
+    baseline training, w_mean * mean -/+ w_std * std (the std against the direction); the
+    paper's line
     was w_mean * mean * (1 -/+ std / 100), the std read as a percentage, which puts it
     elsewhere (PPO Ant: 2854 there, 3384 here). Said in the panel.
     """
