@@ -396,8 +396,8 @@ def render_latex(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") 
                 for o in OBJECTIVES
             ]
             if any(c != "-" for c in cells):
-                rows.append(f"{hpo}/{rpo} & " + " & ".join(cells) + r" \\")
-        name = f"{display(str(env))} {display(str(algo))}"
+                rows.append(latex_text(f"{hpo}/{rpo}") + " & " + " & ".join(cells) + r" \\")
+        name = latex_text(f"{display(str(env))} {display(str(algo))}")
         lines += [
             rf"\multirow{{{len(rows)}}}{{*}}{{{name}}} & " + rows[0],
             *(" & " + row for row in rows[1:]),
@@ -406,11 +406,28 @@ def render_latex(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") 
     lines[-1] = r"\bottomrule"
     lines += [
         r"\end{tabular}",
-        rf"\caption{{{legend(metric)}}}",
+        rf"\caption{{{latex_text(legend(metric))}}}",
         rf"\label{{tab:{metric}}}",
         r"\end{table}",
     ]
     return "\n".join(lines) + "\n"
+
+
+_LATEX_SPECIAL = {c: "\\" + c for c in "&%$#_{}"} | {
+    "\\": r"\textbackslash{}",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+    ">": r"\textgreater{}",
+    "<": r"\textless{}",
+}
+
+
+def latex_text(text: str) -> str:
+    """Plain text set as LaTeX text: its special characters escaped (`o_goal`, `p >= 0.05`,
+    `arm_limit_collision_penalty` compile and print as written)."""
+    text = text.replace(">=", "\x00geq").replace("<=", "\x00leq")
+    escaped = "".join(_LATEX_SPECIAL.get(c, c) for c in text)
+    return escaped.replace("\x00geq", r"$\geq$").replace("\x00leq", r"$\leq$")
 
 
 def render_plain(table: pd.DataFrame, fmt: str) -> str:
@@ -425,8 +442,8 @@ def render_plain(table: pd.DataFrame, fmt: str) -> str:
             )
             + "\n"
         )
-    body = [" & ".join(c.replace("_", r"\_") for c in r) + r" \\" for r in rows]
-    header = " & ".join(c.replace("_", r"\_") for c in cols) + r" \\"
+    body = [" & ".join(latex_text(c) for c in r) + r" \\" for r in rows]
+    header = " & ".join(latex_text(c) for c in cols) + r" \\"
     return (
         "\n".join(
             [

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -73,6 +75,14 @@ def test_tables_command_writes_every_table(tmp_path):
     ):
         for suffix in ("csv", "md", "tex"):
             assert (tmp_path / "t" / f"{name}.{suffix}").stat().st_size > 0
+        # LaTeX text: no bare special character (an `_` outside math stops pdflatex with
+        # "Missing $ inserted"; `>=` prints as an inverted question mark and `=`)
+        tex = (tmp_path / "t" / f"{name}.tex").read_text()
+        text = re.sub(r"\$[^$]*\$|\\label\{[^}]*\}|^%.*$", "", tex, flags=re.M)  # math, labels
+        assert not re.search(r"(?<!\\)[_&%#]", text.replace(" & ", " ")), (name, tex[:400])
+        assert ">=" not in tex and "<=" not in tex, name
+    caption = (tmp_path / "t" / "task_performance.tex").read_text()
+    assert r"o\_goal" in caption and r"p $\geq$ 0.05" in caption
     tex = (tmp_path / "t" / "task_performance.tex").read_text()
     assert r"\toprule" in tex and r"\textbf{" in tex
     for piece in (r"\begin{table}", r"\multirow{3}{*}{LunarLander PPO}", r"\caption{Each cell"):
