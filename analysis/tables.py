@@ -423,8 +423,9 @@ _LATEX_SPECIAL = {c: "\\" + c for c in "&%$#_{}"} | {
 
 
 def latex_text(text: str) -> str:
-    """Plain text set as LaTeX text: its special characters escaped (`o_goal`, `p >= 0.05`,
-    `arm_limit_collision_penalty` compile and print as written).
+    """Plain text set as LaTeX text: its special characters escaped.
+
+    `o_goal`, `p >= 0.05` and `arm_limit_collision_penalty` compile and print as written.
     """
     text = text.replace(">=", "\x00geq").replace("<=", "\x00leq")
     escaped = "".join(_LATEX_SPECIAL.get(c, c) for c in text)
