@@ -109,7 +109,9 @@ def write_tables(
     everything = read_evaluations(evaluations)
     log.info("read %d evaluation trainings from %s", len(everything), evaluations)
     out.mkdir(parents=True, exist_ok=True)
-    origin = report.provenance(evaluations, everything, published_root(evaluations) is not None)
+    origin = report.provenance(
+        evaluations, everything, published_root(evaluations) is not None, grouping
+    )
     _write(out / report.PROVENANCE, json.dumps(origin, indent=2))
     _write(out / report.QUIRKS, json.dumps(report.table_quirks(everything), indent=2))
     df = main_results(everything)  # implicit-scaling runs only in Table 4

@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import markdown
 import numpy as np
 import pandas as pd
 
@@ -49,18 +50,32 @@ def revision() -> str:
     return done.stdout.strip() if done.returncode == 0 else "unknown"
 
 
-def provenance(evaluations: Path, df: pd.DataFrame, published: bool) -> dict[str, Any]:
-    """What a table was made from, for the report's first lines."""
+GROUPING_WORDS = {
+    "run": "one random intercept per optimisation run (each cell's runs its own); "
+    "`--grouping paper` shares the labels 1-5 across cells, as the paper did",
+    "paper": "the paper's: run labels 1-5 shared across the compared cells",
+}
+
+
+def provenance(
+    evaluations: Path, df: pd.DataFrame, published: bool, grouping: str = "run"
+) -> dict[str, Any]:
+    """What a table was made from, for the report's first lines (plain words and numbers)."""
     versions = sorted({str(v) for v in df.get("code_version", pd.Series(dtype=str)) if str(v)})
+    try:  # as the user named it: relative to where the command ran, when it is under it
+        shown = str(evaluations.resolve().relative_to(Path.cwd()))
+    except ValueError:
+        shown = str(evaluations)
     return {
-        "input": str(evaluations.resolve()),
+        "input": shown,
         "source": "the study's published data (ADA-research/combined_hpo_and_reward_shaping "
         "@0012b92)"
         if published
         else "an hpo-rs campaign",
         "rows": len(df),
-        "code_versions_of_the_trainings": versions,
+        "code_versions_of_the_trainings": ", ".join(versions) or "none recorded",
         "analysis_revision": revision(),
+        "mixed-effects grouping": GROUPING_WORDS.get(grouping, grouping),
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
     }
 
@@ -137,6 +152,44 @@ def _load(folder: Path, name: str) -> Any:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+FIGURES = (  # stem pattern (algo, landscape name filled in), caption; the report's order
+    ("{algo}_boxplots_aggregated", "{ALGO}: the task objective of every evaluation training "
+     "and its std over episodes, per experiment; single and multi objective side by side; the "
+     "baseline's median in red (the paper's Figures 2 and 3)"),
+    ("{algo}_boxplots_separated", "{ALGO}: the same, one point per optimisation run (its "
+     "median) (the paper's Figures 9 and 10)"),
+    ("{algo}_incumbent_performance", "{ALGO}: the incumbent's value over the optimisation "
+     "steps, median over the runs with their min/max band, per experiment; the baseline dashed"),
+    ("landscape_{name}", "Landscape {name}: the mean task objective over a grid of one "
+     "hyperparameter and one reward weight, with the optimal weight per hyperparameter value "
+     "(or the reverse) and the optimisations' incumbents"),
+    ("sweep", "One sweep: the incumbent over env steps, every trial's value by rung, the seeds' "
+     "spread"),
+)  # fmt: skip
+
+
+def _figure_match(stem: str) -> tuple[int, str]:
+    """(its place in FIGURES, its caption) for a figure's file stem."""
+    for place, (pattern, caption) in enumerate(FIGURES):
+        prefix, _, suffix = pattern.partition("{")
+        tail = suffix.partition("}")[2]
+        if stem.startswith(prefix) and stem.endswith(tail) and len(stem) > len(prefix + tail):
+            middle = stem[len(prefix) : len(stem) - len(tail)]
+            return place, caption.format(algo=middle, ALGO=middle.upper(), name=middle)
+        if pattern == stem:
+            return place, caption
+    return len(FIGURES), stem.replace("_", " ")
+
+
+def figure_caption(stem: str) -> str:
+    """What a figure shows, from its file name (a name we do not know: the name itself)."""
+    return _figure_match(stem)[1]
+
+
+def _figure_order(png: Path) -> tuple[int, str]:
+    return _figure_match(png.stem)[0], png.stem
+
+
 def write_report(tables: Path, figures: Path, out: Path) -> list[Path]:
     """`out` (Markdown) and its `.html` twin from the tables and figures folders."""
     origin = _load(tables, PROVENANCE) or {}
@@ -150,19 +203,18 @@ def write_report(tables: Path, figures: Path, out: Path) -> list[Path]:
         md += ["## Data quirks (kept as given)\n", *(f"- {q}" for q in quirks), ""]
         body += ["<h2>Data quirks (kept as given)</h2><ul>"]
         body += [f"<li>{html.escape(q)}</li>" for q in quirks] + ["</ul>"]
-    for number, (name, heading, caption) in enumerate(TABLES, start=1):
-        markdown, csv = tables / f"{name}.md", tables / f"{name}.csv"
-        if not csv.is_file():
-            continue
-        md += [f"## Table {number}: {heading}\n", markdown.read_text(), f"*{caption}*\n"]
-        frame = pd.read_csv(csv)
+    present = [t for t in TABLES if (tables / f"{t[0]}.csv").is_file()]
+    for number, (name, heading, caption) in enumerate(present, start=1):
+        text = (tables / f"{name}.md").read_text()
+        md += [f"## Table {number}: {heading}\n", text, f"*{caption}*\n"]
         body += [
             f"<h2>Table {number}: {html.escape(heading)}</h2>",
-            frame.to_html(index=False, na_rep="", float_format=lambda v: f"{v:.4g}"),
+            # the formatted table the Markdown holds (bold marks, display names), not a dump
+            markdown.markdown(text, extensions=["tables"]),
             f"<p class='caption'>{html.escape(caption)}</p>",
         ]
-    for number, png in enumerate(sorted(figures.glob("*.png")), start=1):
-        caption = f"Figure {number}: {png.stem.replace('_', ' ')}"
+    for number, png in enumerate(sorted(figures.glob("*.png"), key=_figure_order), start=1):
+        caption = f"Figure {number}: {figure_caption(png.stem)}"
         md += [f"![{png.stem}]({os.path.relpath(png, out.parent)})\n", f"*{caption}*\n"]
         data = base64.b64encode(png.read_bytes()).decode()
         body += [

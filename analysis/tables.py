@@ -433,9 +433,15 @@ def latex_text(text: str) -> str:
 
 
 def render_plain(table: pd.DataFrame, fmt: str) -> str:
-    """Any tidy table as Markdown (`md`) or booktabs LaTeX (`tex`)."""
+    """Any tidy table as Markdown (`md`) or booktabs LaTeX (`tex`), for a reader.
+
+    Labels in their display names (LunarLander, PPO, single objective), true/false as
+    yes/no, numbers to six significant digits; the CSV beside it keeps the raw values.
+    """
     cols = list(table.columns)
-    rows = [[_plain(v) for v in r] for r in table.itertuples(index=False)]
+    rows = [
+        [_plain(v, c) for v, c in zip(r, cols, strict=True)] for r in table.itertuples(index=False)
+    ]
     if fmt == "md":
         return (
             "\n".join(
@@ -462,7 +468,14 @@ def render_plain(table: pd.DataFrame, fmt: str) -> str:
     )
 
 
-def _plain(value: Any) -> str:
+_LABEL_COLUMNS = {"environment", "algorithm", "objective"}
+
+
+def _plain(value: Any, column: str = "") -> str:
+    if isinstance(value, bool | np.bool_):
+        return "yes" if value else "no"
+    if column in _LABEL_COLUMNS and isinstance(value, str):
+        return display(value)
     if isinstance(value, float):
         if not np.isfinite(value):
             return ""

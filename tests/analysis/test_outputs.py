@@ -160,9 +160,10 @@ def test_figures_and_report_commands(tmp_path):
     rows = len(pd.read_csv(evaluations))
     assert "- source: an hpo-rs campaign" in text and f"- rows: {rows}" in text  # provenance
     assert f"- input: {evaluations.resolve()}" in text and "- analysis revision: " in text
-    assert (
-        "## Table 3: Mixed-effects tests" in text and "*Figure 1: ppo boxplots aggregated*" in text
-    )
+    assert "## Table 3: Mixed-effects tests" in text
+    assert "## Table 4: Best configurations" in text  # numbered as present (no scaling table)
+    assert "*Figure 1: PPO: the task objective of every evaluation training" in text
+    assert "- mixed-effects grouping: one random intercept per optimisation run" in text
     # the HTML twin travels alone: every figure embedded, and each one decodes as an image
     import base64
     import io
@@ -172,11 +173,14 @@ def test_figures_and_report_commands(tmp_path):
 
     page = report.with_suffix(".html").read_text()
     images = re.findall(r"src='data:image/png;base64,([^']+)'", page)
-    assert len(images) == 2 and "<figcaption>Figure 2: ppo boxplots separated</figcaption>" in page
+    assert len(images) == 2 and "<figcaption>Figure 2: PPO: the same, one point per" in page
     for data in images:
         pixels = matplotlib.image.imread(io.BytesIO(base64.b64decode(data)), format="png")
         assert pixels.shape[0] > 100 and pixels.std() > 0.01  # decoded, and not blank
     assert "<table" in page and "Data quirks" not in page  # this table has none
+    # the formatted tables (bold marks, display names), not the CSVs' dumps
+    assert "<strong>" in page and "LunarLander PPO" in page
+    assert ">True<" not in page and ">False<" not in page and ">lunar<" not in page
 
 
 def test_a_campaign_folder_draws_its_incumbents_and_landscapes(tmp_path):
