@@ -177,7 +177,7 @@ def write_figures(
             grids,
             out,
             copies=copies,
-            incumbents=landscape_configurations(df, "dehb", "dehb", *landscape_cell),
+            incumbents=landscape_configurations(df, "dehb", "dehb", *landscape_cell, "single"),
             baseline=landscape_configurations(df, "base", "base", *landscape_cell).head(1),
         )
         quirks += report.landscape_quirks(copies)

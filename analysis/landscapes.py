@@ -150,13 +150,19 @@ def _grid_points(
 
 
 def landscape_configurations(
-    evaluations: pd.DataFrame, hpo: str, rpo: str, environment: str, algorithm: str
+    evaluations: pd.DataFrame,
+    hpo: str,
+    rpo: str,
+    environment: str,
+    algorithm: str,
+    objective: str | None = None,
 ) -> pd.DataFrame:
     """One row per run of a cell of the landscape's (environment, algorithm), in display names.
 
-    dehb/dehb: the joint optimisations' incumbents (the figures' dots); base/base: the
-    baseline (the dashed lines), whatever values it was given. Environments compare by their
-    display name, so the published data's label matches ours.
+    dehb/dehb: the joint optimisations' incumbents (the figures' dots: the paper draws the
+    single-objective ones, `objective="single"`); base/base: the baseline (the dashed
+    lines), whatever values it was given. Environments compare by their display name, so
+    the published data's label matches ours.
     """
     same_env = evaluations["environment"].map(display) == display(environment)
     rows = evaluations[
@@ -164,6 +170,7 @@ def landscape_configurations(
         & (evaluations["algorithm"] == algorithm)
         & (evaluations["hpo"] == hpo)
         & (evaluations["rpo"] == rpo)
+        & ((evaluations["objective"] == objective) if objective else True)
     ]
     if rows.empty or "config_json" not in rows:
         return pd.DataFrame()

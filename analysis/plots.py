@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -157,9 +157,10 @@ def landscape_panel(
         shading="nearest",
         cmap="magma_r" if minimize else "magma",
         norm=norm,
+        rasterized=True,  # one image in a PDF: vector quads show white seams, weigh 1.4 MB
     )
-    best_weight = means.idxmin(axis=0) if minimize else means.idxmax(axis=0)
-    best_hp = means.idxmin(axis=1) if minimize else means.idxmax(axis=1)
+    best_weight = _optimum(means, axis=0, minimize=minimize)
+    best_hp = _optimum(means, axis=1, minimize=minimize)
     if optimal == "weight":
         ax.plot(
             hp,
@@ -189,6 +190,17 @@ def landscape_panel(
         x, y = zip(*incumbents, strict=True)
         ax.scatter(x, y, color="black", s=8, zorder=3, label="optimisation incumbent")
     return mesh
+
+
+def _optimum(means: pd.DataFrame, axis: Literal[0, 1], minimize: bool) -> pd.Series:
+    """The best grid value along `axis` per line; NaN where the line has none.
+
+    None: every value the same, as when every training there failed at the failure value,
+    or none ran.
+    """
+    best = means.idxmin(axis=axis) if minimize else means.idxmax(axis=axis)
+    flat = means.nunique(axis=axis, dropna=True) <= 1
+    return best.astype(float).where(~flat)
 
 
 def unique_handles(axes: Any) -> list[Any]:

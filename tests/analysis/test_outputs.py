@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 
 import matplotlib
@@ -274,6 +275,36 @@ def test_plot_functions_draw_the_expected_artists():
         assert mesh.get_array().max() == pytest.approx(100 * 0.1 + 2 + 5)  # the mean over seeds
         assert len(ax.get_lines()) == 3 and len(ax.collections) == 2  # defaults, dots
     plt.close("all")
+
+
+def test_a_landscape_line_where_every_training_failed_has_no_optimum():
+    from matplotlib.colors import LogNorm
+
+    rows = [
+        {"hyperparameter": "gamma", "weight": "w", "hp_value": h, "weight_value": w,
+         "seed": 0, "o_goal": 1000.0 if h == 0.1 else 10 * h + w}
+        for h in (0.01, 0.05, 0.1)
+        for w in (0.0, 1.0, 2.0)
+    ]  # fmt: skip
+    _, ax = plt.subplots()
+    mesh = landscape_panel(pd.DataFrame(rows), optimal="weight", norm=LogNorm(1, 1000), ax=ax)
+    line = ax.get_lines()[0].get_ydata()
+    assert list(line[:2]) == [0.0, 0.0] and np.isnan(line[2])  # 0.1: all 1000, no optimum
+    assert mesh.get_rasterized()  # one image in the PDF, no seams between quads
+    plt.close("all")
+
+
+def test_the_landscape_dots_are_the_single_objective_incumbents():
+    from analysis.landscapes import landscape_configurations
+
+    df = tidy_rows({("dehb", "dehb"): [[1.0], [2.0]]}, objective="single")
+    multi = tidy_rows({("dehb", "dehb"): [[3.0], [4.0]]}, objective="multi")
+    both = pd.concat([df, multi], ignore_index=True)
+    both["config_json"] = [json.dumps({"algo": {"gamma": g}}) for g in (0.9, 0.95, 0.8, 0.85)]
+    both["algorithm"] = "ppo"
+    dots = landscape_configurations(both, "dehb", "dehb", "lunar", "ppo", "single")
+    assert sorted(dots["gamma"]) == [0.9, 0.95]
+    assert len(landscape_configurations(both, "dehb", "dehb", "lunar", "ppo")) == 4
 
 
 def test_a_far_point_does_not_flatten_the_boxes_and_is_counted():
