@@ -121,7 +121,7 @@ bench: install  ## Benchmarks: ratios measured side by side in one run
 bench-dehb: install  ## DEHB quality: ours vs dehb 0.1.2 vs random search, 8 problems, 100 seeds (~6 min; exits 1 on a failed criterion)
 	$(PY) tests/benchmarks/dehb_compare.py $(BENCH_DEHB_ARGS)
 
-check-upstream: install  ## Network check: have brax, robosuite or mujoco released past what holds our pins?
+check-upstream: install  ## Network check: has an upstream limit behind a forced pin lifted? (exit 1 if so)
 	$(PY) .ci/check_upstream.py
 
 mutation-check: install  ## Break the DE step, sign flip, failure value, seed mean, rung rounding, bold rule... one at a time; a test must fail for each
