@@ -1,6 +1,6 @@
 """The tidy evaluation table: one row per evaluation training, with a declared, validated schema.
 
-Columns follow design.md's results schema, plus `direction` (which way o_goal improves, so
+Columns: the project's results schema, plus `direction` (which way o_goal improves, so
 analysis never guesses it from an environment name) and `code_version`.
 """
 

@@ -1,6 +1,7 @@
 """The run record: one JSON file per training job, written atomically.
 
-Field names are the tidy results schema's (design.md), so `analysis` can read records directly.
+Field names are the tidy results schema's (`analysis/schema.py`), so `analysis` reads records
+directly.
 """
 
 from __future__ import annotations
