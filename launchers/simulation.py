@@ -23,13 +23,15 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from hydra_plugins.hpo_rs_sweeper._backends import Outcome
-from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
-from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
-from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
-from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
-from hydra_plugins.hpo_rs_sweeper.config import typed_conf
+from hydra_plugins.hpo_rs_sweeper.api import (
+    DEHB,
+    Outcome,
+    RandomSearch,
+    Schedule,
+    SweepLoop,
+    to_configspace,
+    typed_conf,
+)
 from omegaconf import OmegaConf
 
 from launchers.campaign_plan import (

@@ -41,13 +41,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hydra_plugins.hpo_rs_sweeper._backends import Outcome
-from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
-from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
-from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
-from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
-from hydra_plugins.hpo_rs_sweeper._trials import config_key
+from hydra_plugins.hpo_rs_sweeper.api import (
+    DEHB,
+    Outcome,
+    RandomSearch,
+    Schedule,
+    SweepLoop,
+    config_key,
+    make_schedule,
+    to_configspace,
+)
 from scipy.stats import fisher_exact, mannwhitneyu
 
 HERE = Path(__file__).resolve().parent

@@ -24,11 +24,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "plugin"))
 
 from helpers_backend import FunctionBackend, make_conf
-from hydra_plugins.hpo_rs_sweeper._backends import Outcome
-from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
-from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
+from hydra_plugins.hpo_rs_sweeper.api import DEHB, Outcome, SweepLoop, make_schedule, to_configspace
 
 APP = Path(__file__).resolve().parents[1] / "plugin" / "app" / "app.py"
 

@@ -71,6 +71,26 @@ def test_sweeper_has_no_project_imports():
         ), path
 
 
+def test_nothing_outside_the_sweeper_imports_its_private_modules():
+    # the plugin ships as its own distribution: others use `api` (or `files`), never `_*`
+    root = Path(__file__).resolve().parents[2]
+    plugin = root / "launchers" / "hydra_plugins"
+    outside = [
+        path
+        for folder in ("launchers", "hpo_rs", "analysis", "tests")
+        for path in (root / folder).rglob("*.py")
+        if not path.is_relative_to(plugin) and not path.is_relative_to(root / "tests" / "plugin")
+    ]
+    assert len(outside) > 50  # the walk found the project
+    private = [
+        f"{path.relative_to(root)}:{n}"
+        for path in outside
+        for n, line in enumerate(path.read_text().splitlines(), start=1)
+        if "hydra_plugins.hpo_rs_sweeper._" in line
+    ]
+    assert private == [], "use hydra_plugins.hpo_rs_sweeper.api: " + ", ".join(private)
+
+
 @pytest.mark.slow
 def test_basic_launcher_sweep_writes_every_output(tmp_path):
     out = _sweep(tmp_path / "s", "hydra/launcher=basic")

@@ -12,7 +12,7 @@ import itertools
 import re
 
 import pytest
-from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
+from hydra_plugins.hpo_rs_sweeper.api import make_schedule
 
 from hpo_rs.algos.brax_trainer import brax_schedule, evaluation_count, to_brax_kwargs
 from hpo_rs.algos.sbx_trainer import sbx_total_timesteps

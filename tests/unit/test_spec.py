@@ -184,7 +184,7 @@ def test_the_tasks_infeasible_and_invalid_errors_reach_the_sweeper_as_such():
     """hpo_rs's exceptions through the sweeper's reading of a Hydra job's return: an
     infeasible or invalid configuration is never retried; a crash is."""
     from hydra.core.utils import JobReturn, JobStatus
-    from hydra_plugins.hpo_rs_sweeper._backends import outcome_from_return
+    from hydra_plugins.hpo_rs_sweeper.api import outcome_from_return
 
     from hpo_rs.typed import ConfigError, InfeasibleConfig
 
