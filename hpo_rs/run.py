@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -145,15 +146,37 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[
     tracker = make_tracker(config.get("logger") or {}, output_dir, config)
     try:
         result = trainer.train(spec, objective, tracker)
+        facts = env_adapter(spec.env).reward_facts(spec.env)
+        policy = save_policy(result, output_dir) if config.get("save_policy", True) else None
+        record = build_record(
+            config, spec, objective, result, overrides, time.perf_counter() - start, facts, policy
+        )
+        write_record(output_dir / RECORD_NAME, record)  # before tracking: never lost to it
+        tracker.summary(int(record["env_steps"]), _final_scalars(record), _trial(spec))
     finally:
         tracker.close()
-    facts = env_adapter(spec.env).reward_facts(spec.env)
-    policy = save_policy(result, output_dir) if config.get("save_policy", True) else None
-    record = build_record(
-        config, spec, objective, result, overrides, time.perf_counter() - start, facts, policy
-    )
-    write_record(output_dir / RECORD_NAME, record)
     return record
+
+
+def _final_scalars(record: dict[str, Any]) -> dict[str, float]:
+    """What a sweep reads of a finished training: the told value first."""
+    return {
+        "told_value": record["objective_value"],  # what the sweeper is told
+        "o_goal_mean": record["o_goal_mean"],
+        "o_goal_std": record["o_goal_std"],
+        "default_return_mean": record["default_return_mean"],  # the default-shaped return
+    }
+
+
+def _trial(spec: RunSpec) -> dict[str, Any]:
+    """The trial's hyperparameters and reward weights, flat (TensorBoard's HParams view)."""
+    hyperparameters = dataclasses.asdict(spec.algo.hyperparameters)
+    return {
+        **{f"algo.{k}": v for k, v in hyperparameters.items()},
+        **{f"reward.{k}": w for k, w in spec.env.reward.effective_weights.items()},
+        "reward.scale": spec.env.reward.scale,
+        "seed": spec.seed,
+    }
 
 
 def _finished_record(path: Path, config: dict[str, Any]) -> dict[str, Any] | None:

@@ -2,10 +2,16 @@
 
 One small protocol, `Tracker.scalars(step, values)`, that every trainer feeds: the periodic
 evaluations (o_goal, default-shaped return, the objective), and what the libraries report
-while training (SB3's `train/*` losses and `rollout/*` episode returns through its own logger;
-Brax's `training/*` metrics through `progress_fn`). Steps are env steps. TensorBoard writing
-uses tensorboardX (a Brax dependency); W&B its own client (the `wandb` extra), offline unless
-`logger.mode` says otherwise, so a cluster node needs no network (`wandb sync` uploads later).
+while training (SB3's `train/*` losses and `rollout/*` episode returns through its own logger,
+bridged in the SBX trainer; Brax's `training/*` metrics through `progress_fn`). Steps are env
+steps. At the end, `Tracker.summary` records what a sweep reads: the value told to the
+sweeper (`final/told_value`, as the run's last scalar), the final o_goal and default-shaped
+return, and the trial's hyperparameters and reward weights (TensorBoard's HParams view, W&B's
+summary and config). Training returns are of the shaped reward and say so
+(`rollout/ep_rew_mean_shaped`); `eval/default_return_mean` is the default-shaped one.
+TensorBoard writing uses tensorboardX (a Brax dependency); W&B its own client (the `wandb`
+extra), offline unless `logger.mode` says otherwise, so a cluster node needs no network
+(`wandb sync` uploads later). No torch here: Brax jobs and the sweep driver import this.
 """
 
 from __future__ import annotations
@@ -16,8 +22,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal, Protocol, cast
 
-from stable_baselines3.common.logger import KVWriter, Logger
-
 from hpo_rs.algos.base import ScalarSink
 from hpo_rs.typed import ConfigError
 
@@ -26,6 +30,10 @@ TRACKERS = ("none", "tensorboard", "wandb")
 
 class Tracker(ScalarSink, Protocol):
     """Where a training's scalars go (finite numbers only), and when they are flushed."""
+
+    def summary(self, step: int, final: Mapping[str, float], hparams: Mapping[str, Any]) -> None:
+        """The run's outcome (`final`, as `final/<name>` scalars at `step`) and its trial."""
+        ...
 
     def close(self) -> None:
         """Flush and release."""
@@ -36,6 +44,9 @@ class NoTracker:
     """Tracking off: nothing is recorded."""
 
     def scalars(self, step: int, values: Mapping[str, Any]) -> None:
+        """Nothing."""
+
+    def summary(self, step: int, final: Mapping[str, float], hparams: Mapping[str, Any]) -> None:
         """Nothing."""
 
     def close(self) -> None:
@@ -57,6 +68,14 @@ class TensorBoardTracker:
             number = _number(value)
             if number is not None:
                 self._writer.add_scalar(key, number, global_step=int(step))
+
+    def summary(self, step: int, final: Mapping[str, float], hparams: Mapping[str, Any]) -> None:
+        """`final/*` scalars, and an HParams session of the trial with the same metrics."""
+        metrics = {f"final/{k}": n for k, v in final.items() if (n := _number(v)) is not None}
+        self.scalars(step, metrics)
+        self._writer.add_hparams(
+            {k: _hparam(v) for k, v in hparams.items()}, metrics, name="hparams"
+        )
 
     def close(self) -> None:
         """Flush the event file."""
@@ -96,12 +115,28 @@ class WandbTracker:
         if numbers:
             self._run.log({**numbers, "env_steps": int(step)})
 
+    def summary(self, step: int, final: Mapping[str, float], hparams: Mapping[str, Any]) -> None:
+        """`final/*` in the history and the run's summary; the trial under config `trial`."""
+        metrics = {f"final/{k}": n for k, v in final.items() if (n := _number(v)) is not None}
+        self.scalars(step, metrics)
+        for key, value in metrics.items():
+            self._run.summary[key] = value
+        self._run.config["trial"] = dict(hparams)
+
     def close(self) -> None:
         """Finish the run (writes its files; uploads unless offline)."""
         self._run.finish()
 
 
 WANDB_MODES = ("offline", "online", "disabled")
+
+
+def _hparam(value: Any) -> bool | int | float | str:
+    """A value TensorBoard's HParams accepts (numbers, strings, booleans; others as text)."""
+    if isinstance(value, bool | int | float | str):
+        return value
+    number = _number(value)
+    return number if number is not None else str(value)
 
 
 def _number(value: Any) -> float | None:
@@ -147,25 +182,3 @@ def make_tracker(
         group = settings.get("group") or output_dir.parent.name
         return WandbTracker(output_dir, {**settings, "group": group}, output_dir.name, run_config)
     return NoTracker()
-
-
-class _TrackerOutput(KVWriter):
-    """SB3's logger output that forwards every dump to a tracker."""
-
-    def __init__(self, tracker: ScalarSink) -> None:
-        self._tracker = tracker
-
-    def write(
-        self,
-        key_values: dict[str, Any],
-        key_excluded: dict[str, tuple[str, ...]],
-        step: int = 0,
-    ) -> None:
-        """Forward the dumped values (SB3's step is its env-step counter)."""
-        del key_excluded
-        self._tracker.scalars(step, key_values)
-
-
-def sb3_logger(tracker: ScalarSink) -> Logger:
-    """An SB3 logger that records through `tracker` (losses, episode returns, timings)."""
-    return Logger(folder=None, output_formats=[_TrackerOutput(tracker)])

@@ -14,6 +14,7 @@ import numpy as np
 import sbx
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
 from hpo_rs.algos.base import Checkpoints, ScalarSink, TrainResult, whole_units
@@ -21,7 +22,6 @@ from hpo_rs.envs import make_env
 from hpo_rs.evaluation import EpisodeBatch, evaluate_episodes
 from hpo_rs.objectives import Objective
 from hpo_rs.spec import AlgoSpec, RunSpec
-from hpo_rs.tracking import sb3_logger
 
 SBX_ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"ppo": sbx.PPO, "sac": sbx.SAC}
 
@@ -172,3 +172,37 @@ class SbxTrainer:
             train_env.close()
             for env in eval_envs:
                 env.close()
+
+
+# SB3's names for returns of the reward it trained on: the shaped one, which changes with the
+# weights a sweep searches; tracked under names that say so
+SHAPED_NAMES = {
+    "rollout/ep_rew_mean": "rollout/ep_rew_mean_shaped",
+    "eval/mean_reward": "eval/mean_reward_shaped",
+}
+
+
+class _TrackerOutput(KVWriter):
+    """SB3's logger output that forwards every dump to a tracker.
+
+    SB3 imports torch, so the bridge lives with the SBX trainer: Brax jobs and the sweep
+    driver never load it.
+    """
+
+    def __init__(self, tracker: ScalarSink) -> None:
+        self._tracker = tracker
+
+    def write(
+        self,
+        key_values: dict[str, Any],
+        key_excluded: dict[str, tuple[str, ...]],
+        step: int = 0,
+    ) -> None:
+        """Forward the dumped values (SB3's step is its env-step counter)."""
+        del key_excluded
+        self._tracker.scalars(step, {SHAPED_NAMES.get(k, k): v for k, v in key_values.items()})
+
+
+def sb3_logger(tracker: ScalarSink) -> Logger:
+    """An SB3 logger that records through `tracker` (losses, episode returns, timings)."""
+    return Logger(folder=None, output_formats=[_TrackerOutput(tracker)])

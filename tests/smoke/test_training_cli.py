@@ -93,8 +93,16 @@ def test_ppo_training_writes_a_valid_run_record(tmp_path):
     assert record["env_steps"] == 2048
     # logger=tensorboard: the evaluations, SB3's losses and the training episodes' returns
     scalars = _assert_evaluations_tracked(record, tmp_path / "run" / "tensorboard")
-    assert {"train/value_loss", "train/policy_gradient_loss", "rollout/ep_rew_mean"} <= set(scalars)
+    assert {"train/value_loss", "train/policy_gradient_loss"} <= set(scalars)
+    # the training episodes' return is the shaped reward's, and says so
+    assert "rollout/ep_rew_mean_shaped" in scalars and "rollout/ep_rew_mean" not in scalars
     assert max(step for step, _ in scalars["train/value_loss"]) == 2048
+    # what a sweep reads: the told value as the last scalar, and the trial in HParams
+    assert scalars["final/told_value"] == [(2048, pytest.approx(record["objective_value"]))]
+    hparams, metrics = _hparams_session(tmp_path / "run" / "tensorboard" / "hparams")
+    assert hparams["algo.learning_rate"] == pytest.approx(record["config"]["algo"]["learning_rate"])
+    assert hparams["seed"] == 3 and {"reward.distance", "reward.scale"} <= set(hparams)
+    assert "final/told_value" in metrics
     assert "o_goal" in out.stdout + out.stderr  # the human summary
 
 
@@ -107,6 +115,23 @@ def _tensorboard_scalars(folder):
     return {
         tag: [(e.step, e.value) for e in events.Scalars(tag)] for tag in events.Tags()["scalars"]
     }
+
+
+def _hparams_session(folder):
+    """The HParams session tensorboardX wrote under `folder`: its values and metric tags."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    from tensorboard.plugins.hparams import plugin_data_pb2
+
+    events = EventAccumulator(str(folder))
+    events.Reload()
+    content = events.PluginTagToContent("hparams")
+    start = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/session_start_info"])
+    experiment = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/experiment"])
+    values = {
+        k: v.number_value if v.HasField("number_value") else v.string_value
+        for k, v in start.session_start_info.hparams.items()
+    }
+    return values, {m.name.tag for m in experiment.experiment.metric_infos}
 
 
 def _wandb_run(folder):
@@ -179,6 +204,8 @@ def test_sac_training_writes_a_valid_run_record(tmp_path):
         (p["env_steps"], pytest.approx(p["o_goal_mean"])) for p in record["evaluations"]
     ]
     assert any("train/critic_loss" in h for h in history)
+    told = [h["final/told_value"] for h in history if "final/told_value" in h]
+    assert told == [pytest.approx(record["objective_value"])]  # what the sweeper was told
     assert config["objective"]["name"] == "multi" and config["budget_steps"] == 400
     # multi objective for a minimised o_goal: E + sigma over the fresh evaluation episodes
     final = record["final_evaluation"]
