@@ -149,9 +149,19 @@ def _cell(entry: dict[str, Any], path: Path) -> dict[str, Any]:
         raise InputTableError(f"{path / CAMPAIGN_ENTRY}: missing key {err}") from err
 
 
-def _tidy_row(entry: dict[str, Any], record: dict[str, Any], path: Path) -> dict[str, Any]:
-    """One tidy row: the entry's cell and seeds, the record's results (one place for both)."""
+def _tidy_row(
+    entry: dict[str, Any], record: dict[str, Any], path: Path, root: Path | None = None
+) -> dict[str, Any]:
+    """One tidy row: the entry's cell and seeds, the record's results (one place for both).
+
+    `policy`: the trained policy's file beside the record (relative to `root`, the campaign
+    folder), where the training kept one.
+    """
     config = record.get("config", {})
+    kept = record.get("policy") or {}
+    policy = path / kept["file"] if kept.get("file") else None
+    if policy is not None and root is not None and policy.is_relative_to(root):
+        policy = policy.relative_to(root)
     try:
         return {
             **_cell(entry, path),
@@ -167,6 +177,7 @@ def _tidy_row(entry: dict[str, Any], record: dict[str, Any], path: Path) -> dict
             "wall_s": record["wall_s"],
             "config_json": json.dumps(config, sort_keys=True),
             "code_version": record.get("git_revision") or "",
+            "policy": "" if policy is None else str(policy),
             # Brax SAC's reward scaling (Table 4): set by conf/reward_scaling, absent elsewhere
             "scaling": config.get("env", {}).get("reward", {}).get("scaling"),
         }
@@ -195,7 +206,7 @@ def read_campaign(folder: Path, allow_empty: bool = False) -> pd.DataFrame:
         if record.get("status", "ok") != "ok":
             refused += 1
             continue
-        rows.append(_tidy_row(entry, record, where))
+        rows.append(_tidy_row(entry, record, where, folder))
     log.info(
         "%s: %d finished trainings, %d without a record, %d refused",
         folder,

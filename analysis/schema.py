@@ -38,6 +38,7 @@ ALL_COLUMNS = (
     "wall_s",
     "config_json",
     "code_version",
+    "policy",  # the evaluation training's saved policy (hpo_rs.load_policy), where kept
 )
 CELL_KEYS = ["environment", "algorithm", "objective", "hpo", "rpo"]
 DISPLAY_NAMES = {
@@ -198,7 +199,7 @@ def validate(df: pd.DataFrame, source: Source, as_published: bool = False) -> pd
     if (directions > 1).any():
         env = directions[directions > 1].index[0]
         raise _fail(source, None, "direction", f"environment {env!r} has more than one direction")
-    for column in ("config_json", "code_version"):
+    for column in ("config_json", "code_version", "policy"):
         if column not in out.columns:
             out[column] = ""
     columns = list(ALL_COLUMNS)

@@ -143,6 +143,8 @@ def test_a_miniature_campaign_runs_resumes_and_feeds_the_tables(tmp_path):
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
     table = read_evaluations(out)  # from the manifest and the records; analysis validates
     assert len(table) == 6
+    # every evaluation training's policy, kept beside its record and listed in the table
+    assert all((out / policy).is_file() for policy in table["policy"]), table["policy"]
     written = read_evaluations(out / "evaluations.csv")  # what `analysis collect` wrote
     assert (
         written.sort_values(["hpo", "optimisation_seed", "evaluation_seed"])
