@@ -759,3 +759,30 @@ def test_a_maximised_tasks_incumbent_has_one_sign_everywhere(tmp_path):
     assert incumbents[-1]["trial_id"] == results.trial_id == best["trial_id"]
     values = [i["value"] for i in incumbents]
     assert values == sorted(values)  # a maximised incumbent only rises
+
+
+class _SlowToAnswer(FunctionBackend):
+    """Its first polls find nothing finished, as while a job hangs."""
+
+    def __init__(self, fn, silent_polls):
+        super().__init__(fn, order_seed=None)
+        self.silent_polls = silent_polls
+
+    def poll(self):
+        if self.silent_polls > 0 and self.running:
+            self.silent_polls -= 1
+            return []
+        return super().poll()
+
+
+def test_a_driver_waiting_for_results_says_which_job_it_waits_for(tmp_path, caplog, monkeypatch):
+    from hydra_plugins.hpo_rs_sweeper import _loop as loop_module
+
+    monkeypatch.setattr(loop_module, "STILL_WAITING_S", 0.0)  # say it at every empty poll
+    loop, _ = _loop(tmp_path, brackets=1, max_trials=1)
+    loop.backend = _SlowToAnswer(ok, silent_polls=3)
+    with caplog.at_level("INFO", logger="hydra_plugins.hpo_rs_sweeper._loop"):
+        loop.run()
+    waiting = [r.getMessage() for r in caplog.records if "[sweep] waiting:" in r.getMessage()]
+    assert len(waiting) == 3
+    assert re.search(r"the oldest, job j0 \(trial 0, seed 1\), running for 0:00:0\d", waiting[0])

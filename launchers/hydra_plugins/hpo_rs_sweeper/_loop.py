@@ -49,6 +49,15 @@ from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
 log = logging.getLogger(__name__)
 
 
+STILL_WAITING_S = 300.0  # how often a driver waiting for results says so
+
+
+def _clock(seconds: float) -> str:
+    """h:mm:ss of a duration."""
+    whole = int(seconds)
+    return f"{whole // 3600}:{whole % 3600 // 60:02d}:{whole % 60:02d}"
+
+
 class DriverStopped(RuntimeError):
     """SIGINT or SIGTERM stopped the driver; the journal holds everything to resume."""
 
@@ -94,6 +103,8 @@ class SweepLoop:
         self.exhausted = False
         self.stop_requested: str | None = None  # set by `request_stop`: stop cleanly
         self._wake = threading.Event()  # ends the wait between polls at once on a stop
+        self._quiet_since = time.time()  # the last progress line (a hung job prints none)
+        self._last_result = self._quiet_since
 
     def request_stop(self, reason: str) -> None:
         """Stop after the current step (a signal handler's call): journaled, resumable."""
@@ -252,10 +263,42 @@ class SweepLoop:
     def _collect(self) -> None:
         finished = self.backend.poll()
         if not finished:
+            self._say_still_waiting()
             self._wake.wait(self.conf.poll_interval_s)  # a stop request ends it at once
         for job_id, outcome in finished:
+            self._quiet_since = self._last_result = time.time()
             if job_id in self.state.job_to_run:
                 self._record(*self.state.job_to_run[job_id], outcome)
+
+    def _say_still_waiting(self) -> None:
+        """A line every STILL_WAITING_S without a result: the jobs in flight, the oldest's age.
+
+        The last progress line (its ETA) would otherwise stand while a job hangs until its
+        timeout.
+        """
+        now = time.time()
+        if now - self._quiet_since < STILL_WAITING_S:
+            return
+        self._quiet_since = now
+        running = [
+            (r.started, st.trial.trial_id, r)
+            for st in self.state.pending.values()
+            for r in st.runs
+            if r.in_flight and r.started is not None
+        ]
+        if not running:
+            return
+        started, trial_id, run = min(running, key=lambda item: item[0])
+        log.info(
+            "[sweep] waiting: %d job(s) in flight, no result for %s; the oldest, job %s "
+            "(trial %d, seed %s), running for %s",
+            len(running),
+            _clock(now - self._last_result),
+            run.job_id,
+            trial_id,
+            run.seed,
+            _clock(now - started),
+        )
 
     def _record(self, trial_id: int, index: int, outcome: Outcome) -> None:
         """A job's outcome: a retry (the policy allows one) or the run's final result."""
