@@ -29,6 +29,8 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
+from launchers.campaign_plan import RECORD
+
 ROOT = Path(__file__).resolve().parent.parent
 DEMOS = {
     "mountaincar": [
@@ -95,7 +97,7 @@ def _incumbent(sweep: Path) -> tuple[list[dict[str, Any]], str]:
     """The run records of the sweep's full-budget incumbent (one per seed), and the direction."""
     results: Any = OmegaConf.to_container(OmegaConf.load(sweep / "optimization_results.yaml"))
     records = [
-        {**json.loads((sweep / d / "run_record.json").read_text()), "_dir": str(sweep / d)}
+        {**json.loads((sweep / d / RECORD).read_text()), "_dir": str(sweep / d)}
         for d in results["job_dirs"]  # the incumbent's job folders
     ]
     return records, results["direction"]
@@ -127,7 +129,7 @@ def run_demo(demo: str, seed: int, out: Path, quiet: bool = False) -> DemoResult
     for training_seed in seeds:  # the baseline at the full budget, on the sweep's own seeds
         run_dir = sweep / "baseline" / f"seed_{training_seed}"
         _run([*task, f"seed={training_seed}", f"hydra.run.dir={run_dir}"], quiet)
-        baseline.append(json.loads((run_dir / "run_record.json").read_text()))
+        baseline.append(json.loads((run_dir / RECORD).read_text()))
         baseline_dirs.append(run_dir)
     records, direction = _incumbent(sweep)
     ours, base = estimate(records), estimate(baseline)

@@ -26,9 +26,9 @@ from hydra.experimental.callback import Callback
 from hydra_plugins.hpo_rs_sweeper.files import write_atomic  # the sweeper's own
 from omegaconf import DictConfig, OmegaConf
 
-log = logging.getLogger(__name__)
+from launchers.campaign_plan import RECORD  # the task's record file: one name in launchers
 
-RECORD = "run_record.json"
+log = logging.getLogger(__name__)
 
 
 def _select(config: dict[str, Any], dotted: str) -> Any:
