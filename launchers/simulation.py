@@ -24,11 +24,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hydra_plugins.hpo_rs_sweeper.api import (
-    DEHB,
     Outcome,
-    RandomSearch,
     Schedule,
     SweepLoop,
+    optimizer_entry,
     to_configspace,
     typed_conf,
 )
@@ -89,8 +88,9 @@ class ClockBackend:
 class Plan:
     """What a cell's sweeps do, from the sweep's own dry run."""
 
-    algorithm: str  # dehb | random
+    algorithm: str  # a registered optimiser: dehb, random, ...
     budgets: tuple[int, ...]
+    eta: int
     n_brackets: int | None
     n_trials: int | None
     seeds: tuple[int, ...]
@@ -122,6 +122,7 @@ def cell_plan(cell: Cell, preset: Preset, folder: Path) -> Plan:
     return Plan(
         str(record["algorithm"]),
         tuple(int(b) for b in record["budgets"]),
+        int(record["eta"]),
         record.get("n_brackets"),
         record.get("n_trials"),
         tuple(int(s) for s in sweeper.seeds["values"]),
@@ -153,13 +154,9 @@ def simulate_sweep(cell: Cell, plan: Plan, seed: int, workers: int) -> tuple[flo
         f"limits.n_trials={plan.n_trials if plan.n_trials is not None else 'null'}",
     ]
     conf = typed_conf(plan.algorithm, OmegaConf.from_dotlist(lines))
-    schedule = Schedule(plan.budgets, 3)
+    schedule = Schedule(plan.budgets, plan.eta)
     space = to_configspace({"x": "interval(0.0, 1.0)"}, seed=seed)  # timing ignores the space
-    optimizer = (
-        DEHB(space, schedule, seed, max_brackets=plan.n_brackets)
-        if plan.algorithm == "dehb"
-        else RandomSearch(space, schedule, seed, max_trials=plan.n_trials)
-    )
+    optimizer = optimizer_entry(plan.algorithm).make(space, schedule, conf, plan.n_trials)
     noise = random.Random(f"{cell}|{seed}")
     backend = ClockBackend(plan.steps_per_s, f"{plan.fidelity_key}=", noise)
     with tempfile.TemporaryDirectory(dir="/dev/shm" if Path("/dev/shm").is_dir() else None) as tmp:

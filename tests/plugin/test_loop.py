@@ -11,7 +11,7 @@ import json
 import math
 import re
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import pytest
 from helpers_backend import FunctionBackend, make_conf
@@ -21,9 +21,10 @@ from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
 from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, SweepAborted, SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._plan import plan
+from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper._state import ResumeMismatch
-from hydra_plugins.hpo_rs_sweeper.config import typed_conf
+from hydra_plugins.hpo_rs_sweeper.config import SweeperConf, typed_conf
 from omegaconf import OmegaConf
 
 
@@ -786,3 +787,64 @@ def test_a_driver_waiting_for_results_says_which_job_it_waits_for(tmp_path, capl
     waiting = [r.getMessage() for r in caplog.records if "[sweep] waiting:" in r.getMessage()]
     assert len(waiting) == 3
     assert re.search(r"the oldest, job j0 \(trial 0, seed 1\), running for 0:00:0\d", waiting[0])
+
+
+# ---- a third optimiser, from here: the registry is the only place it is named ----------------
+
+
+class _ThirdSearch(RandomSearch):
+    """Random search under another name: what matters is that no plugin file knows it."""
+
+    name = "third"
+
+
+@dataclass
+class _ThirdConf(SweeperConf):
+    """Its settings: the shared ones (a real third optimiser adds its own fields)."""
+
+    _target_: str = "test_loop.ThirdSweeper"
+
+
+def _third_entry():
+    from hydra_plugins.hpo_rs_sweeper.api import OptimizerEntry
+
+    return OptimizerEntry(
+        make=lambda space, schedule, conf, n: _ThirdSearch(
+            space, schedule, conf.seed, max_trials=n
+        ),
+        cost=lambda schedule, conf, n, seeds: {"total_env_steps": n * schedule.budgets[-1] * seeds},
+        schema=_ThirdConf,
+    )
+
+
+def test_a_third_optimiser_registered_elsewhere_sweeps_and_resumes(tmp_path, monkeypatch):
+    from hydra_plugins.hpo_rs_sweeper.api import OPTIMIZERS
+
+    monkeypatch.setitem(OPTIMIZERS, "third", _third_entry())
+    raw = {"fidelity": {"max": 90, "key": "budget"}, "limits": {"n_trials": 6}, "seeds": {"values": [1, 2]}}  # fmt: skip
+    space = {"x": "interval(-5.0, 5.0)", "y": "interval(-5.0, 5.0)"}
+    sweep = plan("third", replace(typed_conf("third", OmegaConf.create(raw)), params=space), [])
+    assert sweep.record["total_env_steps"] == 6 * 90 * 2 and sweep.header["algorithm"] == "third"
+
+    def loop_in(folder, **backend):
+        return SweepLoop(
+            sweep.new_optimizer(),
+            FunctionBackend(ok, order_by_content=True, **backend),
+            sweep.conf,
+            folder,
+            lambda o: None,
+            header=sweep.header,
+            max_trials=sweep.n_trials,
+        )
+
+    loop_in(tmp_path / "ref").run()
+    crashed = loop_in(tmp_path / "s", crash_after_polls=5)
+    with pytest.raises(KeyboardInterrupt):
+        crashed.run()
+    resumed = loop_in(tmp_path / "s")
+    resumed.replay()
+    resumed.run()
+    key = lambda t: (t["trial_id"], t["config"], t["budget"], t["seed_values"])  # noqa: E731
+    assert [key(t) for t in _trials(tmp_path / "s")] == [key(t) for t in _trials(tmp_path / "ref")]
+    assert len(_trials(tmp_path / "s")) == 6
+    assert OmegaConf.load(tmp_path / "s" / "optimization_results.yaml").name == "third"

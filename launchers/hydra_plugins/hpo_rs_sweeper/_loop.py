@@ -35,15 +35,10 @@ from hydra_plugins.hpo_rs_sweeper._events import (
     Tell,
 )
 from hydra_plugins.hpo_rs_sweeper._files import HeldLock, naming_a_full_disk
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._optimizers import Optimizer
 from hydra_plugins.hpo_rs_sweeper._plan import seed_override, trial_overrides, trial_seeds
 from hydra_plugins.hpo_rs_sweeper._records import Outputs, progress_line
-from hydra_plugins.hpo_rs_sweeper._state import (
-    Optimizer,
-    ResumeMismatch,
-    SweepState,
-    TrialState,
-)
+from hydra_plugins.hpo_rs_sweeper._state import ResumeMismatch, SweepState, TrialState
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
 
 log = logging.getLogger(__name__)
@@ -98,8 +93,9 @@ class SweepLoop:
         self.capacity = capacity or conf.n_workers or os.cpu_count() or 1
         self.state = SweepState(optimizer, sweep_dir, conf, header)
         self.journal = Journal(sweep_dir / EVENTS, guard=lock.verify if lock else None)
-        name = "dehb" if isinstance(optimizer, DEHB) else "random"
-        self.outputs = Outputs(sweep_dir, name, conf.incumbent, conf.sign, write_final_config)
+        self.outputs = Outputs(
+            sweep_dir, optimizer.name, conf.incumbent, conf.sign, write_final_config
+        )
         self.exhausted = False
         self.stop_requested: str | None = None  # set by `request_stop`: stop cleanly
         self._wake = threading.Event()  # ends the wait between polls at once on a stop

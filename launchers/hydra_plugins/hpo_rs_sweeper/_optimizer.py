@@ -70,6 +70,7 @@ from ConfigSpace import ConfigurationSpace
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
 from hydra_plugins.hpo_rs_sweeper._trials import (
     MAX_REDRAWS,
+    Best,
     Trial,
     config_key,
     draw_new,
@@ -103,6 +104,8 @@ class _Bracket:
 
 class DEHB:
     """DEHB with ask/tell; see the module docstring."""
+
+    name = "dehb"
 
     def __init__(
         self,
@@ -197,7 +200,7 @@ class DEHB:
             self.fitness
         ) == len(self.trials)
 
-    def incumbent(self, any_fidelity: bool = False) -> tuple[Trial, float] | None:
+    def incumbent(self, any_fidelity: bool = False) -> Best | None:
         """Best trial at the maximum fidelity, or at any fidelity (the study's rule)."""
         told = [
             (self.trials[t], f)
@@ -206,7 +209,7 @@ class DEHB:
         ]
         if not told:
             return None
-        return min(told, key=lambda tf: (tf[1], tf[0].trial_id))
+        return Best(*min(told, key=lambda tf: (tf[1], tf[0].trial_id)))
 
     # ---- internals -------------------------------------------------------------------------
 

@@ -15,11 +15,10 @@ import numpy as np
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra_plugins.hpo_rs_sweeper._events import Seed
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
-from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
+from hydra_plugins.hpo_rs_sweeper._optimizers import Optimizer, optimizer_entry
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
 from hydra_plugins.hpo_rs_sweeper._trials import Trial, derive_seed
-from hydra_plugins.hpo_rs_sweeper.config import DEConf, SweeperConf
+from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
 from omegaconf import DictConfig, OmegaConf
 
 
@@ -104,11 +103,9 @@ def seed_override(conf: SweeperConf, seed: Seed) -> str:
     return f"{conf.seeds.key}={text}"
 
 
-def schedule_record(
-    schedule: Schedule, algorithm: str, n_brackets: int | None, n_trials: int | None, n_seeds: int
-) -> dict[str, Any]:
-    """What `fidelity_schedule.yaml` records, with the total cost of the limits given."""
-    record: dict[str, Any] = {
+def schedule_record(schedule: Schedule, algorithm: str, n_seeds: int) -> dict[str, Any]:
+    """What `fidelity_schedule.yaml` records (the optimiser adds its total cost)."""
+    return {
         "algorithm": algorithm,
         "eta": schedule.eta,
         "rungs": [
@@ -121,20 +118,6 @@ def schedule_record(
         },
         "n_seeds": n_seeds,
     }
-    if algorithm == "dehb" and n_brackets is not None:
-        steps = sum(schedule.bracket_steps(schedule.bracket_s(i)) for i in range(n_brackets))
-        record.update(
-            n_brackets=n_brackets,
-            total_full_budget_equivalents=schedule.total_full_budget_equivalents(n_brackets),
-            total_env_steps=steps * n_seeds,
-        )
-    elif algorithm == "random" and n_trials is not None:
-        record.update(
-            n_trials=n_trials,
-            total_full_budget_equivalents=float(n_trials),
-            total_env_steps=n_trials * schedule.budgets[-1] * n_seeds,
-        )
-    return record
 
 
 @dataclass(frozen=True)
@@ -146,18 +129,8 @@ class SweepPlan:
     fixed: tuple[str, ...]  # command-line overrides every job gets
     params: dict[str, Any]  # the search space, command-line sweeps included
     schedule: Schedule
-    n_trials: int | None  # random search's trial limit (DEHB: the configured one)
+    n_trials: int | None  # the optimiser's trial limit (random search: from the brackets)
     record: dict[str, Any]  # fidelity_schedule.yaml
-
-    @property
-    def de(self) -> DEConf | None:
-        """DEHB's DE settings; None for random search.
-
-        Read by attribute, never by class: Hydra's plugin scan re-executes `config.py` in
-        place, so an `isinstance` against a class imported earlier can fail.
-        """
-        de: DEConf | None = getattr(self.conf, "de", None)
-        return de
 
     @property
     def total_env_steps(self) -> int | None:
@@ -187,22 +160,13 @@ class SweepPlan:
             "fidelity_key": conf.fidelity.key,
             "budgets": list(self.schedule.budgets),
             "sweep_seed": conf.seed,
-            "de": vars(self.de) if self.de is not None else None,
+            **optimizer_entry(self.algorithm).header(conf),
         }
 
-    def new_optimizer(self) -> DEHB | RandomSearch:
+    def new_optimizer(self) -> Optimizer:
         """A fresh optimizer of this plan (same seed: the same trials in the same order)."""
         space = to_configspace(self.params, seed=self.conf.seed)
-        if self.de is not None:
-            return DEHB(
-                space,
-                self.schedule,
-                self.conf.seed,
-                mutation_factor=self.de.mutation_factor,
-                crossover_prob=self.de.crossover_prob,
-                max_brackets=self.conf.limits.brackets,
-            )
-        return RandomSearch(space, self.schedule, self.conf.seed, max_trials=self.n_trials)
+        return optimizer_entry(self.algorithm).make(space, self.schedule, self.conf, self.n_trials)
 
 
 def plan(
@@ -252,9 +216,9 @@ def plan(
             f"at the lowest budget ({schedule.budgets[0]} x {n_seeds} seeds = {one_trial}): "
             "the sweep would run nothing"
         )
-    n_trials = conf.limits.n_trials
-    if algorithm == "random" and n_trials is None and conf.limits.brackets is not None:
-        # as many full-budget trials as the bracket limit would cost DEHB
-        n_trials = round(schedule.total_full_budget_equivalents(conf.limits.brackets))
-    record = schedule_record(schedule, algorithm, conf.limits.brackets, n_trials, n_seeds)
+    entry = optimizer_entry(algorithm)
+    n_trials = entry.trial_limit(schedule, conf)
+    record = schedule_record(schedule, algorithm, n_seeds) | entry.cost(
+        schedule, conf, n_trials, n_seeds
+    )
     return SweepPlan(algorithm, conf, tuple(fixed), params, schedule, n_trials, record)

@@ -7,11 +7,13 @@ from typing import Any
 import numpy as np
 from ConfigSpace import ConfigurationSpace
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
-from hydra_plugins.hpo_rs_sweeper._trials import Trial, config_key, draw_new, vector_to_config
+from hydra_plugins.hpo_rs_sweeper._trials import Best, Trial, config_key, draw_new, vector_to_config
 
 
 class RandomSearch:
     """Uniform random configurations at the full budget (none asked twice), DEHB's interface."""
+
+    name = "random"
 
     def __init__(
         self, space: ConfigurationSpace, schedule: Schedule, seed: int, *, max_trials: int | None
@@ -65,10 +67,10 @@ class RandomSearch:
         """All allowed trials were asked and told."""
         return self.max_trials is not None and len(self.fitness) >= self.max_trials
 
-    def incumbent(self, any_fidelity: bool = False) -> tuple[Trial, float] | None:
+    def incumbent(self, any_fidelity: bool = False) -> Best | None:
         """Best trial so far (all are at the maximum fidelity)."""
         del any_fidelity
         if not self.fitness:
             return None
         best = min(self.fitness.items(), key=lambda tf: (tf[1], tf[0]))
-        return self.trials[best[0]], best[1]
+        return Best(self.trials[best[0]], best[1])

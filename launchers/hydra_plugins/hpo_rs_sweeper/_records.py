@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from hydra_plugins.hpo_rs_sweeper._files import finite_or_none, naming_a_full_disk, write_atomic
-from hydra_plugins.hpo_rs_sweeper._trials import Trial
+from hydra_plugins.hpo_rs_sweeper._trials import Best
 from omegaconf import OmegaConf
 
 log = logging.getLogger(__name__)
@@ -103,7 +103,7 @@ class Outputs:
         self,
         record: TrialRecord,
         incumbent: IncumbentRecord | None,
-        bests: dict[str, tuple[Trial, float] | None],
+        bests: dict[str, Best | None],
         trials: list[TrialRecord],
     ) -> None:
         """After a tell: one more line; the result files too when the incumbent moved."""
@@ -116,16 +116,14 @@ class Outputs:
         self,
         trials: list[TrialRecord],
         incumbents: list[IncumbentRecord],
-        bests: dict[str, tuple[Trial, float] | None],
+        bests: dict[str, Best | None],
     ) -> None:
         """Every output from the state (fresh start, after a resume, at the end)."""
         write_atomic(self.sweep_dir / "trials.jsonl", "".join(map(_line, trials)))
         write_atomic(self.sweep_dir / "incumbent.jsonl", "".join(map(_line, incumbents)))
         self.write_results(bests, trials)
 
-    def write_results(
-        self, bests: dict[str, tuple[Trial, float] | None], trials: list[TrialRecord]
-    ) -> None:
+    def write_results(self, bests: dict[str, Best | None], trials: list[TrialRecord]) -> None:
         """`optimization_results.yaml` (both rules' bests) and the incumbent's final config."""
         best = bests[self.incumbent_rule]
         if best is None:
@@ -133,14 +131,14 @@ class Outputs:
         trial, fitness = best
         record = next(r for r in trials if r.trial_id == trial.trial_id)
 
-        def summary(rule_best: tuple[Trial, float] | None) -> dict[str, Any] | None:
+        def summary(rule_best: Best | None) -> dict[str, Any] | None:
             if rule_best is None:
                 return None
             return {
-                "trial_id": rule_best[0].trial_id,
-                "budget": rule_best[0].budget,
-                "value": self.sign * rule_best[1],
-                "params": dict(rule_best[0].config),
+                "trial_id": rule_best.trial.trial_id,
+                "budget": rule_best.trial.budget,
+                "value": self.sign * rule_best.fitness,
+                "params": dict(rule_best.trial.config),
             }
 
         results = {
@@ -166,7 +164,7 @@ class Outputs:
 
 def progress_line(
     trials: list[TrialRecord],
-    bests: dict[str, tuple[Trial, float] | None],
+    bests: dict[str, Best | None],
     sign: float,
     in_flight: int,
     total_steps: int | None,
@@ -185,7 +183,7 @@ def progress_line(
         f"{record.status} {value}"
     ]
     shown = [
-        f"{sign * best[1]:.4g} (t{best[0].trial_id}, {name})"
+        f"{sign * best.fitness:.4g} (t{best.trial.trial_id}, {name})"
         for name, best in (("full", bests["full_budget"]), ("any", bests["any_fidelity"]))
         if best is not None
     ]

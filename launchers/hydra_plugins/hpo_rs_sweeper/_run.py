@@ -275,14 +275,14 @@ def _run_locked(
         log.info(
             "sweep finished: %d trials; incumbent %.6g (%s) at %d steps: %s; files in %s",
             len(loop.state.trials),
-            conf.sign * best[1],
+            conf.sign * best.fitness,
             conf.direction,
-            best[0].budget,
-            " ".join(f"{k}={v}" for k, v in sorted(best[0].config.items())),
+            best.trial.budget,
+            " ".join(f"{k}={v}" for k, v in sorted(best.trial.config.items())),
             sweep_dir,
         )
     return {
-        "best_value": None if best is None else conf.sign * best[1],
-        "best_params": None if best is None else best[0].config,
+        "best_value": None if best is None else conf.sign * best.fitness,
+        "best_params": None if best is None else best.trial.config,
         "n_trials": len(loop.state.trials),
     }

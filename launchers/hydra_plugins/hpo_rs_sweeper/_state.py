@@ -28,15 +28,13 @@ from hydra_plugins.hpo_rs_sweeper._events import (
     Submit,
     Tell,
 )
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
-from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
+from hydra_plugins.hpo_rs_sweeper._optimizers import Optimizer
 from hydra_plugins.hpo_rs_sweeper._records import IncumbentRecord, TrialRecord
-from hydra_plugins.hpo_rs_sweeper._trials import Trial
+from hydra_plugins.hpo_rs_sweeper._trials import Best, Trial
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
 
 log = logging.getLogger(__name__)
 
-Optimizer = DEHB | RandomSearch
 RULES = ("full_budget", "any_fidelity")
 
 
@@ -233,11 +231,11 @@ class SweepState:
             per_step = (event.time - run.started) / budget
             self.seconds_per_step = max(self.seconds_per_step, per_step)
 
-    def best(self, rule: str | None = None) -> tuple[Trial, float] | None:
+    def best(self, rule: str | None = None) -> Best | None:
         """The incumbent under `rule` (default: the sweep's `hydra.sweeper.incumbent`)."""
         return self.opt.incumbent(any_fidelity=(rule or self.incumbent_rule) == "any_fidelity")
 
-    def bests(self) -> dict[str, tuple[Trial, float] | None]:
+    def bests(self) -> dict[str, Best | None]:
         """The incumbent under each rule."""
         return {rule: self.best(rule) for rule in RULES}
 
@@ -280,15 +278,17 @@ class SweepState:
             )
         )
         best = self.best()
-        if best is None or (self.incumbents and self.incumbents[-1].trial_id == best[0].trial_id):
+        if best is None or (
+            self.incumbents and self.incumbents[-1].trial_id == best.trial.trial_id
+        ):
             return False
         self.incumbents.append(
             IncumbentRecord(
-                trial_id=best[0].trial_id,
-                config=best[0].config,
-                value=self.sign * best[1],
-                fitness=best[1],
-                budget=best[0].budget,
+                trial_id=best.trial.trial_id,
+                config=best.trial.config,
+                value=self.sign * best.fitness,
+                fitness=best.fitness,
+                budget=best.trial.budget,
                 cumulative_cost=sum(r.cost for r in self.trials),
                 wall_s=self.elapsed(event.time),
                 n_trials=len(self.trials),

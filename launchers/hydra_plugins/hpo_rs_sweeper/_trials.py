@@ -11,7 +11,7 @@ import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -79,3 +79,10 @@ def draw_new(
         if is_new(vector):
             return vector, True
     return vector, False
+
+
+class Best(NamedTuple):
+    """An incumbent: the trial and its fitness (what the optimiser minimises)."""
+
+    trial: Trial
+    fitness: float

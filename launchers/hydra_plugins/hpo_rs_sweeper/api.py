@@ -24,19 +24,30 @@ from hydra_plugins.hpo_rs_sweeper._files import (
 )
 from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, SweepAborted, SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._optimizers import (
+    OPTIMIZERS,
+    Optimizer,
+    OptimizerEntry,
+    optimizer_entry,
+    register_optimizer,
+)
 from hydra_plugins.hpo_rs_sweeper._plan import SweepPlan, plan
 from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
-from hydra_plugins.hpo_rs_sweeper._trials import config_key
+from hydra_plugins.hpo_rs_sweeper._trials import Best, config_key
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf, typed_conf
 
 __all__ = [
     "DEHB",
+    "OPTIMIZERS",
     "Backend",
+    "Best",
     "DiskFullError",
     "DriverStopped",
     "HeldLock",
     "LockLostError",
+    "Optimizer",
+    "OptimizerEntry",
     "Outcome",
     "RandomSearch",
     "Schedule",
@@ -50,8 +61,10 @@ __all__ = [
     "finite_or_none",
     "make_schedule",
     "naming_a_full_disk",
+    "optimizer_entry",
     "outcome_from_return",
     "plan",
+    "register_optimizer",
     "sweep_lock",
     "to_configspace",
     "typed_conf",

@@ -217,12 +217,16 @@ class RandomSweeperConf(SweeperConf):
     _target_: str = "hydra_plugins.hpo_rs_sweeper.sweeper.RandomSweeper"
 
 
-SCHEMAS: dict[str, type[SweeperConf]] = {"dehb": DEHBSweeperConf, "random": RandomSweeperConf}
-
-
 def typed_conf(algorithm: str, conf: DictConfig | dict[str, Any]) -> SweeperConf:
-    """The sweeper config as its dataclass: merged onto the schema, resolved, validated."""
-    schema = SCHEMAS[algorithm]
+    """The sweeper config as its dataclass: merged onto the schema, resolved, validated.
+
+    The schema is the optimiser's (`_optimizers.OPTIMIZERS`, which holds these two and any
+    registered later); imported here, not at the top, as the registry imports this module.
+    """
+    from hydra_plugins.hpo_rs_sweeper._optimizers import optimizer_entry
+
+    named = optimizer_entry(algorithm).schema
+    schema: type[SweeperConf] = globals()[named] if isinstance(named, str) else named
     merged = OmegaConf.merge(OmegaConf.structured(schema), {"_target_": schema._target_}, conf)
     typed = OmegaConf.to_object(merged)
     assert isinstance(typed, schema)
