@@ -448,6 +448,33 @@ def test_a_stop_ends_a_long_wait_at_once_and_a_second_one_ends_the_step_in_one_l
 
 
 @pytest.mark.slow
+def test_a_local_job_whose_controller_dies_has_its_task_stopped_and_is_retried(tmp_path):
+    # the controller killed alone (OOM killer, a stray kill): its task would train on as an
+    # orphan beside the retry and past the sweep's end
+    sweep_dir = tmp_path / "s"
+    common = (
+        "hydra/launcher=submitit_local",
+        "hydra.sweeper.limits.brackets=1",
+        "hydra.sweeper.failure.max_retries=1",
+    )
+    proc = _sweep(sweep_dir, *common, "hang_jobs=[0]", wait=False)
+    marker = sweep_dir / "hang_0.id"
+    _wait_until(lambda: marker.exists() and bool(marker.read_text()), poll=0.1)
+    task = int(marker.read_text())
+    events = [json.loads(x) for x in (sweep_dir / "sweeper_events.jsonl").read_text().splitlines()]
+    (controller,) = [
+        int(e["job_id"]) for e in events if e["type"] == "submit" and e["job_num"] == 0
+    ]
+    os.kill(controller, signal.SIGKILL)
+    assert proc.wait(timeout=300) == 0
+    _wait_until(lambda: not _alive(task), timeout=30, poll=0.1)
+    assert not _alive(task)  # the orphan was stopped
+    trials = _trials(sweep_dir)
+    assert len(trials) == 13 and all(t["status"] == "ok" for t in trials)
+    assert sum(t["retries"] for t in trials) == 1  # job 0 ran again as a new job
+
+
+@pytest.mark.slow
 def test_jobs_left_running_by_a_killed_driver_are_stopped_on_resume(tmp_path):
     sweep_dir = tmp_path / "s"
     proc, pids, common = _start_with_two_hanging_jobs(sweep_dir)

@@ -180,6 +180,36 @@ def _stop_local_job(pid: int, grace_s: float) -> None:
             return
 
 
+def _stop_tasks_of(job_id: str, grace_s: float = 10.0) -> None:
+    """Stop the task processes of a local job whose controller is gone.
+
+    submitit gives each task `SUBMITIT_LOCAL_JOB_ID=<the controller's pid>`; with the
+    controller dead (killed on its own, or by the OOM killer) they are orphans that would
+    train on beside the job's retry and past the sweep's end.
+    """
+    marker = f"SUBMITIT_LOCAL_JOB_ID={job_id}".encode()
+    tasks = []
+    for environ in Path("/proc").glob("[0-9]*/environ"):
+        try:
+            if marker in environ.read_bytes().split(b"\0"):
+                tasks.append(int(environ.parent.name))
+        except OSError:  # gone, or not ours to read
+            continue
+    if tasks:
+        log.warning(
+            "stopping %d task(s) of local job %s, whose controller died", len(tasks), job_id
+        )
+    for signum in (signal.SIGTERM, signal.SIGKILL):
+        for pid in tasks:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signum)
+        deadline = time.time() + grace_s
+        while time.time() < deadline and any(_running(pid) for pid in tasks):
+            time.sleep(0.05)
+        if not any(_running(pid) for pid in tasks):
+            return
+
+
 def _children(pid: int) -> list[int]:
     """The processes whose parent is `pid` (a controller's tasks)."""
     found = []
@@ -264,6 +294,8 @@ class SubmititBackend:
             try:
                 job_return: JobReturn = job.result()
             except UncompletedJobError as err:  # killed, timed out, cancelled, crashed
+                if self.kind == "local":  # a controller killed alone leaves its tasks running
+                    _stop_tasks_of(job_id)
                 first_line = (
                     str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
                 )
