@@ -199,7 +199,7 @@ def _stop_tasks_of(job_id: str, grace_s: float = 10.0) -> None:
         log.warning(
             "stopping %d task(s) of local job %s, whose controller died", len(tasks), job_id
         )
-    for signum in (signal.SIGTERM, signal.SIGKILL):
+    for signum in (signal.SIGINT, signal.SIGKILL):  # submitit's tasks take SIGTERM as a preemption
         for pid in tasks:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signum)
