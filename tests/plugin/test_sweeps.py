@@ -379,12 +379,12 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def _start_with_two_hanging_jobs(sweep_dir: Path, pipe: bool = False):
+def _start_with_two_hanging_jobs(sweep_dir: Path, pipe: bool = False, poll_s: float = 0.05):
     """A submitit-local sweep whose first two jobs hang; returns it and their task pids."""
     common = (
         "hydra/launcher=submitit_local",
         "hydra.sweeper.limits.brackets=1",
-        "hydra.sweeper.poll_interval_s=0.05",
+        f"hydra.sweeper.poll_interval_s={poll_s}",
     )
     proc = _sweep(sweep_dir, *common, "hang_jobs=[0,1]", wait=False, pipe=pipe)
     markers = [sweep_dir / f"hang_{n}.id" for n in (0, 1)]
@@ -416,15 +416,7 @@ def test_a_signal_stops_the_driver_and_its_local_jobs_then_resume_finishes(tmp_p
 @pytest.mark.slow
 def test_a_stop_ends_a_long_wait_at_once_and_a_second_one_ends_the_step_in_one_line(tmp_path):
     # a poll interval of 60 s: the driver waits between polls; the stop must not wait it out
-    sweep_dir = tmp_path / "s"
-    common = (
-        "hydra/launcher=submitit_local",
-        "hydra.sweeper.limits.brackets=1",
-        "hydra.sweeper.poll_interval_s=60",
-    )
-    proc = _sweep(sweep_dir, *common, "hang_jobs=[0,1]", wait=False, pipe=True)
-    markers = [sweep_dir / f"hang_{n}.id" for n in (0, 1)]
-    _wait_until(lambda: all(m.exists() and m.read_text() for m in markers), poll=0.1)
+    proc, _, _ = _start_with_two_hanging_jobs(tmp_path / "s", pipe=True, poll_s=60)
     time.sleep(1.0)  # inside the wait by now
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=30)  # far less than the 60 s it waited
