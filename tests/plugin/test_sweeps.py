@@ -369,7 +369,9 @@ def test_a_killed_local_job_and_a_nan_return_are_failed_trials(tmp_path):
     failed = {t["trial_id"]: t for t in trials if t["status"] == "failed"}
     assert set(failed) == {0, 1}  # jobs 1 and 2: the second seed of trial 0, the first of 1
     assert any("non-finite" in e for e in failed[1]["errors"])
-    assert failed[0]["errors"]  # the killed job's error is recorded
+    # the killed job's error is recorded on one line, with the state submitit saw
+    (killed,) = failed[0]["errors"]
+    assert "has not produced any output (state: " in killed and "\n" not in killed, killed
 
 
 def _alive(pid: int) -> bool:

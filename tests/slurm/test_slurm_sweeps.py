@@ -131,6 +131,10 @@ def test_cancelled_and_timed_out_jobs_are_recorded_failed_without_hanging(slurm_
     by_job = {n: t for t in trials for n in t["job_nums"]}
     for job in (0, 1):
         assert by_job[job]["status"] == "failed" and by_job[job]["errors"], by_job[job]
-    assert "timed-out" in by_job[0]["errors"][0]
+    # submitit's handler caught SLURM's warning ("timed-out"), or SLURM's clock got there first
+    # (SLURM checks its signal times coarsely): the error names the time limit either way
+    timed_out_error = by_job[0]["errors"][0]
+    assert "timed-out" in timed_out_error or "state: TIMEOUT" in timed_out_error, timed_out_error
     assert "UncompletedJobError" in by_job[1]["errors"][0]
+    assert "CANCELLED" in by_job[1]["errors"][0], by_job[1]["errors"][0]
     assert all(t["status"] == "ok" for n, t in by_job.items() if n not in (0, 1))

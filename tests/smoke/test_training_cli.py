@@ -309,9 +309,9 @@ def test_an_infeasible_wipe_configuration_is_a_recorded_failure(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    ("env", "algo"), [("ant", "ppo"), ("humanoid", "ppo"), ("ant", "sac"), ("humanoid", "sac")]
-)
+# Each Brax environment and each Brax trainer once (most of a case's minutes are XLA
+# compilation); every env x algo pair's composed config is checked by tests/config.
+@pytest.mark.parametrize(("env", "algo"), [("ant", "ppo"), ("humanoid", "sac")])
 def test_brax_training_writes_a_valid_run_record(tmp_path, env, algo):
     out = _run(
         tmp_path,

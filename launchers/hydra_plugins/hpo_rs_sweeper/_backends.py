@@ -180,6 +180,19 @@ def _stop_local_job(pid: int, grace_s: float) -> None:
             return
 
 
+def _uncompleted_error(err: Exception) -> str:
+    """One line for a job that left no result: submitit's header (the job and its scheduler
+    state, say TIMEOUT or CANCELLED) and the last line of its error stream, the one that
+    usually says why (`*** JOB 7 CANCELLED ... DUE TO TIME LIMIT ***`)."""
+    text = str(err).strip()
+    if not text:
+        return type(err).__name__
+    header, _, stream = text.partition("Error stream produced:")
+    reason = [line.strip() for line in stream.splitlines() if line.strip().strip("-")]
+    words = " ".join(line.strip() for line in header.splitlines() if line.strip())
+    return f"{type(err).__name__}: {words}" + (f"; last error line: {reason[-1]}" if reason else "")
+
+
 def _stop_tasks_of(job_id: str, grace_s: float = 10.0) -> None:
     """Stop the task processes of a local job whose controller is gone.
 
@@ -296,12 +309,7 @@ class SubmititBackend:
             except UncompletedJobError as err:  # killed, timed out, cancelled, crashed
                 if self.kind == "local":  # a controller killed alone leaves its tasks running
                     _stop_tasks_of(job_id)
-                first_line = (
-                    str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-                )
-                finished.append(
-                    (job_id, Outcome(False, error=f"{type(err).__name__}: {first_line}"))
-                )
+                finished.append((job_id, Outcome(False, error=_uncompleted_error(err))))
                 continue
             finished.append((job_id, outcome_from_return(job_return, self.n_values)))
         return finished
