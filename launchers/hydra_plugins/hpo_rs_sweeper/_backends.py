@@ -181,9 +181,11 @@ def _stop_local_job(pid: int, grace_s: float) -> None:
 
 
 def _uncompleted_error(err: Exception) -> str:
-    """One line for a job that left no result: submitit's header (the job and its scheduler
-    state, say TIMEOUT or CANCELLED) and the last line of its error stream, the one that
-    usually says why (`*** JOB 7 CANCELLED ... DUE TO TIME LIMIT ***`)."""
+    """One line for a job that left no result.
+
+    submitit's header (the job and its scheduler state, say TIMEOUT or CANCELLED) and the last
+    line of its error stream, the one that usually says why.
+    """
     text = str(err).strip()
     if not text:
         return type(err).__name__
