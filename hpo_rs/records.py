@@ -297,7 +297,7 @@ POLICY_NAME = "policy.zip"
 def save_policy(result: TrainResult, output_dir: Path) -> dict[str, Any] | None:
     """Write the selected policy beside the record, atomically; its entry in the record.
 
-    None where the trainer cannot save one (Brax: not yet). The checksum lets a reader
+    None where the trainer saves none. The checksum lets a reader
     (`hpo_rs.load_policy`) refuse a file that is not the one this record describes.
     """
     if result.save_policy is None:

@@ -69,6 +69,27 @@ class Trainer(Protocol):
         ...
 
 
+class SavedPolicy(Protocol):
+    """A training's selected policy read back from its file (`hpo_rs.policies`)."""
+
+    format: str  # the record's `policy.format` this reader reads
+    render_suffix: str  # what `render` writes: ".gif" (frames) or ".html" (a viewer)
+
+    def act(self, obs: Any) -> Any:
+        """Deterministic actions of a batch of observations (P, ...)."""
+        ...
+
+    def evaluate(self, seeds: tuple[int, ...]) -> EpisodeBatch:
+        """Episodes on these reset seeds, as the training evaluated (the same o_goal)."""
+        ...
+
+    def render(
+        self, seeds: tuple[int, ...], episodes: int, out: Path, fps: int, downsample: int
+    ) -> EpisodeBatch:
+        """Write the first `episodes` episodes of the evaluation on `seeds` to `out`."""
+        ...
+
+
 def whole_units(budget: int, unit: int) -> int:
     """How many indivisible training units fit `budget` env steps (at least one).
 

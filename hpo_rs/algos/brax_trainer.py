@@ -19,10 +19,6 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-import jax
-import numpy as np
-from brax.envs.wrappers.training import EvalWrapper, wrap
-from brax.training import acting
 from brax.training.agents.ppo import networks as ppo_networks
 from brax.training.agents.ppo import train as ppo
 from brax.training.agents.sac import checkpoint as sac_checkpoint
@@ -30,8 +26,9 @@ from brax.training.agents.sac import networks as sac_networks
 from brax.training.agents.sac import train as sac
 
 from hpo_rs.algos.base import Checkpoints, ScalarSink, TrainResult, whole_units
+from hpo_rs.algos.brax_policy import network_config, save_checkpoint
+from hpo_rs.algos.brax_rollout import BraxRollouts
 from hpo_rs.envs import make_env
-from hpo_rs.evaluation import EpisodeBatch
 from hpo_rs.objectives import Objective
 from hpo_rs.spec import AlgoSpec, RunSpec
 
@@ -134,69 +131,16 @@ def brax_schedule(budget: int, algo: str, kwargs: dict[str, Any], wanted: int) -
     return prefill + units * unit, evals
 
 
-EpisodeFn = Callable[[Any, Any], tuple[Any, Any, Any]]
-
-
-def make_episode_evaluator(
-    env: Any, make_policy: Callable[..., Any], n_episodes: int, episode_length: int, metric: str
-) -> EpisodeFn:
-    """A jitted (params, key) -> per-episode (o_goal, default return, length) on `env`.
-
-    All episodes run in parallel (Brax's training wrappers and `EvalWrapper`, which sums every
-    logged metric over each episode until it ends); deterministic actions.
-    """
-    eval_env = EvalWrapper(wrap(env, episode_length=episode_length))
-
-    @jax.jit
-    def run(params: Any, key: Any) -> tuple[Any, Any, Any]:
-        state = eval_env.reset(jax.random.split(key, n_episodes))
-        policy = make_policy(params, deterministic=True)
-        state, _ = acting.generate_unroll(eval_env, state, policy, key, episode_length)
-        metrics = state.info["eval_metrics"]
-        return (
-            metrics.episode_metrics[metric],
-            metrics.episode_metrics["reward"],
-            metrics.episode_steps,
-        )
-
-    return run
-
-
-class _Evaluations:
+class _Evaluations(BraxRollouts):
     """Brax's side of the evaluation protocol: jitted rollouts of the canonical env.
 
-    `checkpoints` (set by the trainer) does the rest. One compilation per episode count; the
-    reset keys come from the first seed (Brax runs all episodes of a batch in parallel).
+    `checkpoints` (set by the trainer) does the rest.
     """
 
     def __init__(self, spec: RunSpec, canonical_env: Any, tracker: ScalarSink) -> None:
-        self._spec = spec
+        super().__init__(spec, canonical_env)
         self.tracker = tracker
-        self._env = canonical_env
-        self._runs: dict[int, EpisodeFn] = {}
-        self.make_policy: Callable[..., Any] | None = None
         self.checkpoints: Checkpoints | None = None
-
-    def rollout(self, params: Any, seeds: tuple[int, ...]) -> EpisodeBatch:
-        """`len(seeds)` episodes of the deterministic policy, reset keys from `seeds[0]`."""
-        assert self.make_policy is not None, "no policy recorded yet"
-        n = len(seeds)
-        if n not in self._runs:
-            self._runs[n] = make_episode_evaluator(
-                self._env,
-                self.make_policy,
-                n,
-                self._spec.env.episode_steps,
-                str(self._spec.env.options["o_goal_metric"]),
-            )
-        o_goal, returns, lengths = jax.device_get(
-            self._runs[n](params, jax.random.PRNGKey(seeds[0]))
-        )
-        return EpisodeBatch(
-            o_goal=np.asarray(o_goal, dtype=np.float64),
-            default_return=np.asarray(returns, dtype=np.float64),
-            length=np.asarray(lengths).astype(np.int64),
-        )
 
     def track_training(self, step: int, metrics: Mapping[str, Any]) -> None:
         """Brax's `training/*` metrics (losses, steps per second) to the tracker.
@@ -242,9 +186,13 @@ class BraxTrainer:
             "seed": spec.seed,
             **kwargs,
         }
+        normalize = bool(kwargs["normalize_observations"])
+        config = network_config(spec.algo.name, shaped, normalize, kwargs["network_factory"])
         train = _train_ppo if spec.algo.name == "ppo" else _train_sac
         evaluations.make_policy = train(common, evaluations)
-        return checkpoints.result(checkpoints.points[-1].env_steps)
+        result = checkpoints.result(checkpoints.points[-1].env_steps)
+        save = functools.partial(save_checkpoint, spec.algo.name, result.selected_params, config)
+        return dataclasses.replace(result, save_policy=save)
 
 
 def _train_ppo(common: dict[str, Any], evaluations: _Evaluations) -> Callable[..., Any]:

@@ -5,9 +5,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from hpo_rs.algos.base import Trainer
+from hpo_rs.algos.base import SavedPolicy, Trainer
 from hpo_rs.algos.checks import check_brax, check_sbx
-from hpo_rs.spec import Hyperparameters
+from hpo_rs.spec import Hyperparameters, RunSpec
 from hpo_rs.typed import ConfigError
 
 
@@ -23,17 +23,34 @@ def _brax() -> Trainer:
     return BraxTrainer()
 
 
+def _sbx_policy(data: bytes, spec: RunSpec) -> SavedPolicy:
+    from hpo_rs.algos.sbx_policy import SbxPolicy
+
+    return SbxPolicy(data, spec)
+
+
+def _brax_policy(data: bytes, spec: RunSpec) -> SavedPolicy:
+    from hpo_rs.algos.brax_policy import BraxPolicy
+
+    return BraxPolicy(data, spec)
+
+
 @dataclass(frozen=True)
 class TrainerEntry:
-    """A trainer family: how to build it, and what it refuses before building anything."""
+    """A trainer family: how to build it, what it refuses, how its policies are read back.
+
+    `check` runs before anything is built; `load_policy` takes a policy file's bytes and the
+    training's run spec.
+    """
 
     make: Callable[[], Trainer]
     check: Callable[[Hyperparameters], None]
+    load_policy: Callable[[bytes, RunSpec], SavedPolicy]
 
 
 TRAINERS: dict[str, TrainerEntry] = {
-    "sbx": TrainerEntry(_sbx, check_sbx),
-    "brax": TrainerEntry(_brax, check_brax),
+    "sbx": TrainerEntry(_sbx, check_sbx, _sbx_policy),
+    "brax": TrainerEntry(_brax, check_brax, _brax_policy),
 }
 
 

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 import os
+import re
 import subprocess
 import sys
+import zlib
 from pathlib import Path
 
+import numpy as np
 import pytest
 from helpers_brax import BRAX_TINY
 
@@ -356,3 +360,45 @@ def test_brax_training_writes_a_valid_run_record(tmp_path, env, algo):
         ratios = {k: reward["effective_weights"][k] / v for k, v in reward["weights"].items()}
         assert len({round(r, 12) for r in ratios.values()}) == 1  # one common factor
     assert record["versions"]["brax"] and record["versions"]["jax"]
+    _assert_brax_policy_kept(tmp_path / "run", record, replay=algo == "ppo")
+
+
+def _assert_brax_policy_kept(job: Path, record: dict, replay: bool) -> None:
+    """The selected parameters are upstream's checkpoint beside the record.
+
+    They come back as the policy that scored what the record says (to float tolerance: the
+    evaluation sums on the device in float32).
+    """
+    from hpo_rs import load_policy
+    from hpo_rs.policies import play, reevaluate
+
+    entry = record["policy"]
+    assert entry["format"] == "brax-checkpoint-zip"
+    assert (job / entry["file"]).stat().st_size == entry["bytes"] > 0
+    assert entry["env_steps"] == record["selected_checkpoint"]["env_steps"]
+    final = record["final_evaluation"]
+    # every final episode again in the training's own jitted evaluation
+    episodes = reevaluate(job)
+    assert episodes.o_goal == pytest.approx(final["o_goal"], rel=1e-5, abs=1e-5)
+    assert episodes.length.tolist() == final["length"]
+    if replay:  # two episodes into Brax's viewer, each state of each step
+        out, lines = play(job, job / "x.html", episodes=2)
+        shown = [int(re.search(r"after (\d+) steps", line)[1]) for line in lines]  # type: ignore[index]
+        assert len(lines) == 2 and all(1 <= n <= 100 for n in shown)
+        assert f"recorded: {final['o_goal'][0]:.4g}" in lines[0], lines
+        page = out.read_text()
+        encoded = re.search(r'var system = "([^"]+)"', page)
+        assert encoded, page[:500]
+        system = json.loads(zlib.decompress(base64.b64decode(encoded[1])))
+        assert len(system["states"]["x"]) == sum(shown) + 2  # each reset and every step
+        with pytest.raises(ValueError, match=r"render to a \.html file"):
+            play(job, job / "x.gif")
+    actions = load_policy(job)(np.zeros((2, _observation_size(record)), dtype=np.float32))
+    assert actions.shape[0] == 2 and np.all(np.abs(actions) <= 1.0)
+
+
+def _observation_size(record: dict) -> int:
+    from hpo_rs.envs import make_env
+    from hpo_rs.policies import run_spec
+
+    return int(make_env(run_spec(record).env, reward="canonical").observation_size)
