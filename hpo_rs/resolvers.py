@@ -39,12 +39,17 @@ def rollout_quantum(*, _root_: DictConfig) -> int:
 def _render(name: str, spec: Any, algo: DictConfig) -> Any:
     if isinstance(spec, Mapping) and "relative_choice" in spec:  # {b/2, b, 2b} of the baseline's b
         base = algo[name]
-        return "choice(" + ", ".join(str(int(base * f)) for f in spec["relative_choice"]) + ")"
+        return {"type": "categorical", "choices": [int(base * f) for f in spec["relative_choice"]]}
     return spec
 
 
 def search_params(*, _root_: DictConfig) -> dict[str, Any]:
-    """`hydra.sweeper.params`: algo hyperparameters and/or env reward weights, as `search` says."""
+    """`hydra.sweeper.params`: algo hyperparameters and/or env reward weights, as `search` says.
+
+    What is derived here (weight ranges, the batch sizes around the baseline's) goes to the
+    sweeper as structured entries, never as sweep strings for it to parse back; the search
+    space files keep Hydra's sweep grammar, which users write.
+    """
     search = _root_.search
     if search.reward not in SEARCH_MODES:
         raise ValueError(
@@ -56,7 +61,7 @@ def search_params(*, _root_: DictConfig) -> dict[str, Any]:
         assert isinstance(space, dict)
         params.update({f"algo.{k!s}": _render(str(k), v, _root_.algo) for k, v in space.items()})
     for key, (low, high) in _reward_split(_root_)[0].items():
-        params[key] = f"interval({low}, {high})"
+        params[key] = {"type": "float", "lower": float(low), "upper": float(high)}
     return params
 
 

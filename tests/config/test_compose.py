@@ -308,5 +308,8 @@ def test_the_composed_sweeper_node_is_the_protocols(
     assert sweeper["fidelity"]["eta"] == 3 and sweeper["limits"]["brackets"] == brackets
     assert sweeper["seeds"]["values"] == [5, 6, 7]
     space = dict(sweeper["params"])
-    assert space.pop("algo.batch_size") == f"choice({batch // 2}, {batch}, {2 * batch})"
+    assert space.pop("algo.batch_size") == {
+        "type": "categorical",
+        "choices": [batch // 2, batch, 2 * batch],
+    }
     assert space == (PPO_SPACE if algo == "ppo" else SAC_SPACE)

@@ -137,6 +137,10 @@ def test_as_run_gives_the_published_baseline(compose_config, published, env, alg
 
 def _space(sweeper: dict[str, Any], key: str) -> tuple[float, float] | set[int]:
     text = sweeper["params"][key]
+    if isinstance(text, dict):  # derived entries are structured
+        if text["type"] == "categorical":
+            return set(text["choices"])
+        return float(text["lower"]), float(text["upper"])
     if text.startswith("choice("):
         return {int(v) for v in re.findall(r"\d+", text)}
     low, high = re.findall(r"interval\(([^,]+), ([^)]+)\)", text)[0]

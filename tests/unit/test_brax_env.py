@@ -106,7 +106,7 @@ def test_explicit_scaling_normalises_to_the_default_l1_norm(spec_of, compose_swe
     assert dict(humanoid.effective_weights) == pytest.approx(dict(humanoid.weights))  # defaults
     # alpha is searched with the weights; the PPO reward is neither normalised nor scaled
     sweeper = compose_sweeper("env=ant", "algo=sac", "search=rpo")
-    assert sweeper["params"]["env.reward.scale"] == "interval(0.0, 10.0)"
+    assert sweeper["params"]["env.reward.scale"] == {"type": "float", "lower": 0.0, "upper": 10.0}
     assert compose_sweeper("env=ant", "algo=sac", "search=combined_rs")["random_weights"][
         "env.reward.scale"
     ] == [0.0, 10.0]
@@ -122,7 +122,7 @@ def test_implicit_scaling_widens_the_ranges(spec_of, compose_sweeper):
     assert humanoid.ranges["forward"] == (0, 63.5) and humanoid.ranges["ctrl"] == (0, 6.35)
     params = compose_sweeper("env=ant", "algo=sac", "scaling=implicit", "search=rpo")["params"]
     assert "env.reward.scale" not in params
-    assert params["env.reward.weights.forward"] == "interval(0.0, 25.0)"
+    assert params["env.reward.weights.forward"] == {"type": "float", "lower": 0.0, "upper": 25.0}
     with pytest.raises(ConfigError, match=r"`scaling=implicit` does not apply to env `ant`"):
         spec_of("env=ant", "algo=ppo", "scaling=implicit")
 
