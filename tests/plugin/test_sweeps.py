@@ -262,6 +262,30 @@ def test_command_line_sweep_overrides_join_the_space(tmp_path, override, key, al
     assert len({t["config"][key] for t in trials}) > 1  # searched, not fixed
 
 
+def test_a_conditional_space_sends_a_parameter_only_where_it_is_active(tmp_path):
+    """`z` is active only with mode b: the other jobs never get it (the app fails if they do),
+    and every trial's configuration holds exactly its active parameters."""
+    sweep_dir = tmp_path / "s"
+    out = _sweep(
+        sweep_dir,
+        "hydra/launcher=basic",
+        "hydra.sweeper.limits.brackets=2",
+        "mode=choice(a, b)",  # a command-line sweep joins the space
+        "+hydra.sweeper.params.z={type: float, lower: 0.5, upper: 1.0, when: {mode: [b]}}",
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    trials = _trials(sweep_dir)
+    assert trials and all(t["status"] == "ok" for t in trials)
+    by_mode = {m: [t for t in trials if t["config"]["mode"] == m] for m in ("a", "b")}
+    assert by_mode["a"] and by_mode["b"]
+    assert all("z" not in t["config"] for t in by_mode["a"])
+    assert all(0.5 <= t["config"]["z"] <= 1.0 for t in by_mode["b"])
+    for trial in trials:  # what each job was launched with
+        for job in trial["job_nums"]:
+            overrides = (sweep_dir / str(job) / ".hydra" / "overrides.yaml").read_text()
+            assert ("z=" in overrides) == (trial["config"]["mode"] == "b"), overrides
+
+
 def test_dry_run_plans_without_launching(tmp_path):
     out = _sweep(
         tmp_path / "s",

@@ -20,7 +20,7 @@ from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, HIGHER_RUNG_KINDS, kin
 from hydra_plugins.hpo_rs_sweeper._plan import draw_random_weights, format_value, plan
 from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
-from hydra_plugins.hpo_rs_sweeper._trials import derive_seed
+from hydra_plugins.hpo_rs_sweeper._trials import derive_seed, vector_to_config
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from hydra_plugins.hpo_rs_sweeper.files import (
     LockLostError,
@@ -79,6 +79,48 @@ def test_invalid_spaces_name_the_parameter(spec, message):
 def test_empty_space_is_an_error():
     with pytest.raises(SearchSpaceError, match="empty search space"):
         to_configspace({}, seed=0)
+
+
+CONDITIONAL = {
+    "mode": "choice(a, b, c)",
+    "x": "interval(0.0, 1.0)",
+    "z": {"type": "float", "lower": 0.0, "upper": 1.0, "when": {"mode": ["b", "c"]}},
+    "w": {"type": "int", "lower": 1, "upper": 4, "when": {"mode": "c", "k": [True]}},
+    "k": [True, False],
+}
+
+
+def test_a_conditional_parameter_is_absent_where_its_condition_fails():
+    space = to_configspace(CONDITIONAL, seed=0)
+    names = sorted(CONDITIONAL)  # the vector's dimensions: every parameter, in name order
+    assert names == ["k", "mode", "w", "x", "z"]
+
+    def config(k: float, mode: float, w: float = 0.5, x: float = 0.5, z: float = 0.5) -> dict:
+        return vector_to_config(space, np.array([k, mode, w, x, z]))
+
+    assert config(0.1, 0.1) == {"k": True, "mode": "a", "x": 0.5}  # z and w inactive
+    assert set(config(0.1, 0.5)) == {"k", "mode", "x", "z"}  # mode b: z only
+    assert set(config(0.9, 0.9)) == {"k", "mode", "x", "z"}  # mode c, but k is False
+    assert set(config(0.1, 0.9)) == {"k", "mode", "w", "x", "z"}  # both of w's conditions
+    # vectors that differ only where a parameter is inactive are one configuration
+    assert config(0.1, 0.1, w=0.0, z=0.0) == config(0.1, 0.1, w=1.0, z=1.0)
+
+
+@pytest.mark.parametrize(
+    ("when", "message"),
+    [
+        ({"nope": ["a"]}, r"`z`: its condition names `nope`, which is not another parameter"),
+        ({"z": ["a"]}, r"`z`: its condition names `z`"),
+        ({"x": [0.5]}, r"`z`: a condition needs a categorical parameter \(a choice\); `x` is"),
+        ({"mode": ["d"]}, r"the condition on `mode` names \['d'\]; `mode` takes \['a', 'b'"),
+        ({"mode": []}, r"the condition on `mode` names no values"),
+        ([], r"`z`: `when` maps parameters to the values that make it active"),
+    ],
+)
+def test_a_bad_condition_is_refused_naming_the_parameter(when, message):
+    space = {**CONDITIONAL, "z": {"type": "float", "lower": 0.0, "upper": 1.0, "when": when}}
+    with pytest.raises(SearchSpaceError, match=message):
+        to_configspace(space, seed=0)
 
 
 # ---- fidelity schedule -----------------------------------------------------------------------

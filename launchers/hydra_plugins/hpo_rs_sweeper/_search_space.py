@@ -2,8 +2,11 @@
 
 Values are either Hydra sweep-grammar strings (`interval(a, b)`, `tag(log, interval(a, b))`,
 `int(interval(a, b))`, `choice(a, b, ...)`, `range(a, b[, step])`) or ConfigSpace-style dicts
-(`{type: float|int|categorical, lower, upper, log, choices}`). Invalid spaces fail before any
-job starts, naming the parameter.
+(`{type: float|int|categorical, lower, upper, log, choices}`). A dict may also say when the
+parameter is active, `when: {<categorical parameter>: [values...]}` (several parameters: all
+must hold): ConfigSpace's conditions, so an inactive parameter is absent from the
+configuration and never reaches the task. Invalid spaces fail before any job starts, naming
+the parameter.
 """
 
 from __future__ import annotations
@@ -12,7 +15,15 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from ConfigSpace import Categorical, ConfigurationSpace, Float, Integer
+from ConfigSpace import (
+    AndConjunction,
+    Categorical,
+    CategoricalHyperparameter,
+    ConfigurationSpace,
+    Float,
+    InCondition,
+    Integer,
+)
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import ChoiceSweep, IntervalSweep, RangeSweep
 from hydra.errors import HydraException
@@ -72,7 +83,7 @@ def _from_grammar(name: str, text: str, parser: OverridesParser) -> Any:
 
 def _from_dict(name: str, spec: Mapping[str, Any]) -> Any:
     kind = spec.get("type")
-    known = {"type", "lower", "upper", "log", "choices"}
+    known = {"type", "lower", "upper", "log", "choices", "when"}
     unknown = sorted(set(spec) - known)
     if unknown:
         raise SearchSpaceError(f"`{name}`: unknown key(s) {unknown}; allowed: {sorted(known)}")
@@ -87,6 +98,38 @@ def _from_dict(name: str, spec: Mapping[str, Any]) -> Any:
     raise SearchSpaceError(f"`{name}`: unknown type {kind!r}; allowed: float, int, categorical")
 
 
+def _condition(space: ConfigurationSpace, child: str, when: Any) -> Any:
+    """ConfigSpace's condition for `when` (parameter -> the values that make `child` active)."""
+    example = "for example `when: {algo.ent_coef: [auto]}`"
+    if not isinstance(when, Mapping) or not when:
+        raise SearchSpaceError(
+            f"`{child}`: `when` maps parameters to the values that make it active; {example}"
+        )
+    clauses = []
+    for parent, values in when.items():
+        if parent == child or parent not in space:
+            others = ", ".join(n for n in sorted(space) if n != child)
+            raise SearchSpaceError(
+                f"`{child}`: its condition names `{parent}`, which is not another parameter "
+                f"of the search space; the others are: {others}"
+            )
+        hp = space[parent]
+        if not isinstance(hp, CategoricalHyperparameter):
+            raise SearchSpaceError(
+                f"`{child}`: a condition needs a categorical parameter (a choice); `{parent}` "
+                "is numeric"
+            )
+        wanted = list(values) if isinstance(values, list | tuple) else [values]
+        unknown = [v for v in wanted if v not in hp.choices]
+        if not wanted or unknown:
+            raise SearchSpaceError(
+                f"`{child}`: the condition on `{parent}` names {unknown or 'no values'}; "
+                f"`{parent}` takes {list(hp.choices)}"
+            )
+        clauses.append(InCondition(space[child], hp, wanted))
+    return clauses[0] if len(clauses) == 1 else AndConjunction(*clauses)
+
+
 def to_configspace(params: Mapping[str, Any], seed: int) -> ConfigurationSpace:
     """The ConfigSpace space of `params` (parameter path -> sweep string or dict).
 
@@ -95,8 +138,12 @@ def to_configspace(params: Mapping[str, Any], seed: int) -> ConfigurationSpace:
     """
     parser = OverridesParser.create()
     space = ConfigurationSpace(seed=seed)
+    conditions: dict[str, Any] = {}
     for name in sorted(params):
         spec = params[name]
+        if isinstance(spec, Mapping) and "when" in spec:
+            conditions[name] = spec["when"]
+            spec = {k: v for k, v in spec.items() if k != "when"}
         if isinstance(spec, str):
             space.add(_from_grammar(name, spec, parser))
         elif isinstance(spec, Mapping):
@@ -109,4 +156,11 @@ def to_configspace(params: Mapping[str, Any], seed: int) -> ConfigurationSpace:
         raise SearchSpaceError(
             "empty search space: give at least one parameter in hydra.sweeper.params"
         )
+    for child, when in conditions.items():
+        try:
+            space.add(_condition(space, child, when))
+        except (ValueError, TypeError) as err:  # ConfigSpace's own refusals: a cycle, say
+            if isinstance(err, SearchSpaceError):
+                raise
+            raise SearchSpaceError(f"`{child}`: its condition is refused: {err}") from err
     return space

@@ -16,6 +16,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 from ConfigSpace import CategoricalHyperparameter, ConfigurationSpace
+from ConfigSpace.util import deactivate_inactive_hyperparameters
 
 MAX_REDRAWS = 10  # mutant redraws, then fresh random vectors, before a duplicate is accepted
 
@@ -35,7 +36,12 @@ class Trial:
 
 
 def vector_to_config(space: ConfigurationSpace, vector: npt.NDArray[np.float64]) -> dict[str, Any]:
-    """Typed parameter values of a vector in [0, 1]^d (hyperparameters in sorted name order)."""
+    """Typed parameter values of a vector in [0, 1]^d (hyperparameters in sorted name order).
+
+    The vector always has every dimension (DE mixes them all); a parameter its conditions
+    leave inactive is dropped here (ConfigSpace decides), so two vectors that differ only
+    there are the same configuration.
+    """
     config: dict[str, Any] = {}
     for u, hp in zip(vector, sorted(space.values(), key=lambda h: h.name), strict=True):
         if isinstance(hp, CategoricalHyperparameter):
@@ -44,6 +50,9 @@ def vector_to_config(space: ConfigurationSpace, vector: npt.NDArray[np.float64])
         else:
             value = hp.to_value(np.float64(u))
         config[hp.name] = value.item() if isinstance(value, np.generic) else value
+    if space.conditions:
+        active = deactivate_inactive_hyperparameters(config, space)
+        return {name: value for name, value in config.items() if name in active}
     return config
 
 

@@ -31,6 +31,8 @@ def check(cfg: DictConfig) -> None:
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> float:
     job = HydraConfig.get().job.num
+    if cfg.mode != "b" and cfg.z != 0.0:
+        raise ValueError(f"z={cfg.z} reached a job with mode {cfg.mode}: it is inactive there")
     if job in cfg.fail_jobs:
         raise RuntimeError(f"injected failure in job {job}")
     if cfg.fail_above is not None and cfg.x > cfg.fail_above:

@@ -15,6 +15,8 @@ hang_marker_dir: ${hydra:sweep.dir}
 sleep_per_budget: 0.0
 sleep_noise: 0.0
 reject: null  # anything else fails the task's own check (app.check)
+mode: a  # a conditional space's parent: `z` means something only with mode b
+z: 0.0
 
 hydra:
   sweeper:
