@@ -12,16 +12,14 @@ import contextlib
 import logging
 import math
 import os
-import signal
-import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Protocol
 
 from hydra.core.singleton import Singleton
 from hydra.core.utils import JobReturn
 from hydra.plugins.launcher import Launcher
+from hydra_plugins.hpo_rs_sweeper._processes import stop_local_job, stop_orphan, stop_tasks_of
 from omegaconf import OmegaConf
 
 log = logging.getLogger(__name__)
@@ -148,38 +146,6 @@ def _outside_the_drivers_job() -> Iterator[None]:
         yield
 
 
-def _stop_orphan(job_id: str, grace_s: float = 30.0) -> None:
-    """Stop a local job whose driver died (its pid is its submitit controller's)."""
-    pid = int(job_id)
-    try:
-        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
-    except (FileNotFoundError, ProcessLookupError, PermissionError):
-        return  # gone (or not ours to see)
-    if b"submitit" not in cmdline:
-        return  # the pid was reused by something else
-    log.warning("stopping local job %s, left running by a killed driver", job_id)
-    _stop_local_job(pid, grace_s)
-
-
-def _stop_local_job(pid: int, grace_s: float) -> None:
-    """Stop a submitit-local job quietly, escalating after `grace_s` each time.
-
-    SIGINT to its tasks, so its controller sees them end and exits by itself; only if it
-    does not, SIGINT to the controller (what `LocalJob.cancel` does: it then prints a
-    KeyboardInterrupt traceback into the driver's terminal), then SIGKILL.
-    """
-    for signum in (None, signal.SIGINT, signal.SIGKILL):
-        targets = _children(pid) if signum is None else [pid]
-        for target in targets:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(target, signum or signal.SIGINT)
-        deadline = time.time() + grace_s
-        while time.time() < deadline and _running(pid):
-            time.sleep(0.05)
-        if not _running(pid):
-            return
-
-
 def _uncompleted_error(err: Exception) -> str:
     """One line for a job that left no result.
 
@@ -193,60 +159,6 @@ def _uncompleted_error(err: Exception) -> str:
     reason = [line.strip() for line in stream.splitlines() if line.strip().strip("-")]
     words = " ".join(line.strip() for line in header.splitlines() if line.strip())
     return f"{type(err).__name__}: {words}" + (f"; last error line: {reason[-1]}" if reason else "")
-
-
-def _stop_tasks_of(job_id: str, grace_s: float = 10.0) -> None:
-    """Stop the task processes of a local job whose controller is gone.
-
-    submitit gives each task `SUBMITIT_LOCAL_JOB_ID=<the controller's pid>`; with the
-    controller dead (killed on its own, or by the OOM killer) they are orphans that would
-    train on beside the job's retry and past the sweep's end.
-    """
-    marker = f"SUBMITIT_LOCAL_JOB_ID={job_id}".encode()
-    tasks = []
-    for environ in Path("/proc").glob("[0-9]*/environ"):
-        try:
-            if marker in environ.read_bytes().split(b"\0"):
-                tasks.append(int(environ.parent.name))
-        except OSError:  # gone, or not ours to read
-            continue
-    if tasks:
-        log.warning(
-            "stopping %d task(s) of local job %s, whose controller died", len(tasks), job_id
-        )
-    for signum in (signal.SIGINT, signal.SIGKILL):  # submitit's tasks take SIGTERM as a preemption
-        for pid in tasks:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signum)
-        deadline = time.time() + grace_s
-        while time.time() < deadline and any(_running(pid) for pid in tasks):
-            time.sleep(0.05)
-        if not any(_running(pid) for pid in tasks):
-            return
-
-
-def _children(pid: int) -> list[int]:
-    """The processes whose parent is `pid` (a controller's tasks)."""
-    found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(") ", 1)[1].split()
-        except (FileNotFoundError, ProcessLookupError, IndexError):
-            continue
-        if int(fields[1]) == pid:
-            found.append(int(stat.parent.name))
-    return found
-
-
-def _running(pid: int) -> bool:
-    return Path(f"/proc/{pid}").exists() and not _zombie(pid)
-
-
-def _zombie(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1].startswith("Z")
-    except (FileNotFoundError, IndexError):
-        return True
 
 
 class SubmititBackend:
@@ -310,7 +222,7 @@ class SubmititBackend:
                 job_return: JobReturn = job.result()
             except UncompletedJobError as err:  # killed, timed out, cancelled, crashed
                 if self.kind == "local":  # a controller killed alone leaves its tasks running
-                    _stop_tasks_of(job_id)
+                    stop_tasks_of(job_id)
                 finished.append((job_id, Outcome(False, error=_uncompleted_error(err))))
                 continue
             finished.append((job_id, outcome_from_return(job_return, self.n_values)))
@@ -322,7 +234,7 @@ class SubmititBackend:
         if job is None:
             return
         if self.kind == "local":
-            _stop_local_job(int(job_id), grace_s=10.0)
+            stop_local_job(int(job_id), grace_s=10.0)
         job.cancel(check=False)  # no-op when stopped; SLURM: scancel
 
     def attach(self, job_id: str) -> bool:
@@ -336,7 +248,7 @@ class SubmititBackend:
         if job.paths.result_pickle.exists():  # it finished while no driver was watching
             self.jobs[job_id] = job
             return True
-        _stop_orphan(job_id)  # still running since its driver was killed: never run it twice
+        stop_orphan(job_id)  # still running since its driver was killed: never run it twice
         return False
 
 

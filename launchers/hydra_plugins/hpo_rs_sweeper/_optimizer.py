@@ -13,44 +13,24 @@ runs there), one slot per member. As the reference implementation (`dehb` 0.0.5 
 - rand1 mutation, binomial crossover (one component forced from the mutant only when none
   crossed), then each component outside [0, 1] resampled uniformly (boundary fix "random").
 
-Where we differ, measured by `make bench-dehb` (8 problems, 100 seeds, 30 and 50 brackets;
-the table is in the README's Performance section):
-- **Three kinds of higher-rung trial, chosen by their success.** The reference promotes
-  (successive halving) only in the first Hyperband round; afterwards a higher rung's trial
-  is a mutant of the lower rung's best crossed with the higher rung's own member. Both pull a
-  higher rung towards where the lower fidelity is good: a good basin found low reaches the
-  full budget only through that crossover (a Hartmann-3 run ended at regret 2.9 with the
-  rung below in the global basin), and where the low fidelities mislead, the full-budget
-  population is dragged towards their optimum. Here a trial aimed at a full slot of a higher
-  rung is a promotion, a mutation with the rung below's parents (the reference's rule), or a
-  mutation with the rung's own parents (`mutation_same_rung`, as a first rung evolves), each
-  with the share its recent wins earned there (`_kind_shares`: probability matching of
-  recent successes, as SaDE chooses its strategies). Promotions stay where the fidelities
-  agree (Branin's worst regret at 50 brackets 0.35 against dehb's 1.72); own-rung evolution
-  takes over where they mislead: on the shifted-optimum problem, median regret 0.39 / 0.17
-  at 30 / 50 brackets against 0.42 / 0.26 with two kinds (P(three beat two) 0.59 and 0.63,
-  p 0.03 and 0.001) and dehb's 0.46 / 0.24; elsewhere the two versions do not differ
-  significantly (P 0.42-0.54, every p > 0.05).
-- **A tenth of the lowest rung's evolved trials are uniform samples** (`RANDOM_FRACTION`;
-  BOHB keeps a third): the cheapest insurance against every population converging on a wrong
-  basin. Measured when it came in (2026-12-15, with promotions after the first round): the
-  mixed problem's worst regret 0.02 against 0.30; today a run that keeps the wrong optimiser
-  category at the full budget still ends at 0.30 now and then (once in 100 at 50 brackets,
-  as dehb: 0.303 against 0.302).
+Where we differ (each measured by `make bench-dehb`; the figures, dated, are in the README's
+"How our DEHB differs from the reference"):
+- **Three kinds of higher-rung trial, chosen by their success.** A trial aimed at a full slot
+  of a higher rung is a promotion, a mutation with the rung below's parents (the reference's
+  rule), or a mutation with the rung's own parents (`mutation_same_rung`), each with the
+  share its recent wins earned there (`_kind_shares`, probability matching as SaDE chooses
+  its strategies): promotions stay where the fidelities agree, own-rung evolution takes over
+  where the low fidelities mislead.
+- **A tenth of the lowest rung's evolved trials are uniform samples** (`RANDOM_FRACTION`):
+  insurance against every population converging on a wrong basin.
 - **Empty slots**: a trial aimed at one is sampled uniformly (first rung) or promoted (higher
-  rungs), and in the first Hyperband round (brackets 0..s_max) every bracket's first rung
-  samples uniformly. The reference starts with random vectors of fitness inf and evolves
-  against them, which is random search too, with no training spent on a vector that only
-  fills a slot. Without the first-round rule the full-budget population of 3 was seeded by
-  promotions alone (1 uniform sample in 50 full-budget trials), all from where the low
-  fidelities point: on the shifted-optimum problem 12 of 100 runs ended above regret 0.9
-  (dehb 5), with it 6; on the rank-inverting one 31 runs above 0.45 instead of 42 (dehb 42).
+  rungs), and in the first Hyperband round every bracket's first rung samples uniformly; no
+  training is spent on a vector that only fills a slot.
 - **No wasted trainings**: a (configuration, budget) pair asked before (finished, failed or in
   flight) is never asked again. A duplicate mutant is redrawn up to `MAX_REDRAWS` times
   (origin `mutation_redrawn`), then replaced by fresh random vectors (`random_fallback`); a
   promotion candidate already run at the higher budget gives way to the next best. Only a
-  finite space with nothing new left gives a duplicate (`exhausted`). The reference repeats
-  0.03-7.5 % of its evaluations.
+  finite space with nothing new left gives a duplicate (`exhausted`).
 
 Every random choice is drawn from one seeded generator inside `ask`, and `tell` draws
 nothing, so replaying the same sequence of asks and tells rebuilds the exact state (resume).
