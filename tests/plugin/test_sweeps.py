@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -682,6 +683,43 @@ def test_a_resume_may_extend_the_limits(tmp_path):
     )
     assert more.returncode == 0, more.stderr[-3000:]
     assert len(_trials(tmp_path / "s")) == 13 + 4
+
+
+def test_a_warm_started_sweep_asks_the_earlier_best_first_and_resumes_exactly(tmp_path):
+    common = ("hydra/launcher=basic", "hydra.sweeper.limits.brackets=1")
+    assert _sweep(tmp_path / "a", *common, "hydra.sweeper.seed=3").returncode == 0
+    earlier = _trials(tmp_path / "a")
+    best = min((t for t in earlier if t["budget"] == 90), key=lambda t: t["fitness"])
+    warm = f"hydra.sweeper.warm_start=[{tmp_path / 'a'}]"
+    out = _sweep(tmp_path / "b", *common, warm)
+    assert out.returncode == 0, out.stderr[-3000:]
+    trials = _trials(tmp_path / "b")
+    first = min(trials, key=lambda t: t["trial_id"])
+    assert first["origin"] == "warm_start" and first["config"] == pytest.approx(best["config"])
+    assert sum(t["origin"] == "warm_start" for t in trials) == 9  # the first rung's 9 slots
+    # the configurations are in the journal header: a resume replays them exactly, even after
+    # the source is gone, and one given other sources is refused
+    shutil.rmtree(tmp_path / "a")
+    other = tmp_path / "other.yaml"
+    other.write_text("- {x: 1.0, y: 2.0}\n")
+    refused = _sweep(
+        tmp_path / "b", *common, f"hydra.sweeper.warm_start=[{other}]", "hydra.sweeper.resume=true"
+    )
+    assert refused.returncode != 0 and "resume refused: `warm_start" in refused.stderr
+    more = _sweep(
+        tmp_path / "b",
+        "hydra/launcher=basic",
+        "hydra.sweeper.limits.brackets=2",
+        warm,
+        "hydra.sweeper.resume=true",
+    )
+    assert more.returncode == 0, more.stderr[-3000:]
+    assert len(_trials(tmp_path / "b")) == 13 + 4
+    mismatch = tmp_path / "mismatch.yaml"
+    mismatch.write_text("- {x: 1.0, y: 2.0, z: 0.5}\n")
+    out = _sweep(tmp_path / "c", *common, f"hydra.sweeper.warm_start=[{mismatch}]")
+    assert out.returncode != 0 and "parameter `z` is not in this sweep's search space" in out.stderr
+    assert not (tmp_path / "c" / "sweeper_events.jsonl").exists()
 
 
 def test_refuses_to_overwrite_a_sweep_without_resume(tmp_path):

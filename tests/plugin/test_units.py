@@ -21,6 +21,7 @@ from hydra_plugins.hpo_rs_sweeper._plan import draw_random_weights, format_value
 from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
 from hydra_plugins.hpo_rs_sweeper._trials import derive_seed, vector_to_config
+from hydra_plugins.hpo_rs_sweeper._warm_start import load_configurations, to_vector
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from hydra_plugins.hpo_rs_sweeper.files import (
     LockLostError,
@@ -104,6 +105,59 @@ def test_a_conditional_parameter_is_absent_where_its_condition_fails():
     assert set(config(0.1, 0.9)) == {"k", "mode", "w", "x", "z"}  # both of w's conditions
     # vectors that differ only where a parameter is inactive are one configuration
     assert config(0.1, 0.1, w=0.0, z=0.0) == config(0.1, 0.1, w=1.0, z=1.0)
+
+
+WARM_SPACE = {"x": "interval(-5.0, 10.0)", "n": "int(interval(1, 8))", "c": "choice(a, b, c)"}
+WARM = [{"x": 3.25, "n": 5, "c": "b"}, {"x": -4.5, "n": 1, "c": "c"}]
+
+
+@pytest.mark.parametrize("optimizer", ["dehb", "random"])
+def test_a_warm_start_is_asked_first_exactly(optimizer):
+    space = to_configspace(WARM_SPACE, seed=0)
+    schedule = make_schedule(81, None, 3, 1)
+    if optimizer == "dehb":
+        opt = DEHB(space, schedule, 0, max_brackets=3)
+    else:
+        opt = RandomSearch(space, schedule, 0, max_trials=10)
+    opt.warm_start([to_vector(c, space) for c in [*WARM, WARM[0]]])  # a repeat is not re-asked
+    trials = [opt.ask() for _ in range(4)]
+    assert [t.origin for t in trials] == ["warm_start", "warm_start", "random", "random"]
+    for trial, given in zip(trials, WARM, strict=False):
+        assert trial.config["n"] == given["n"] and trial.config["c"] == given["c"]
+        assert trial.config["x"] == pytest.approx(given["x"], abs=1e-9)
+
+
+def test_warm_start_sources_are_checked_against_the_space(tmp_path):
+    space = to_configspace(WARM_SPACE, seed=0)
+    good = tmp_path / "good.yaml"
+    good.write_text("- {x: 3.25, n: 5, c: b}\n- {x: -4.5, n: 1, c: c}\n")
+    assert load_configurations([str(good)], space) == WARM
+    results = tmp_path / "optimization_results.yaml"
+    results.write_text("best_params: {x: 1.0, n: 2, c: a}\nbest_value: 3.0\n")
+    assert load_configurations([str(results)], space) == [{"x": 1.0, "n": 2, "c": "a"}]
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    rows = [  # the highest budget first, then the best; failures left out; each config once
+        {"trial_id": 0, "budget": 9, "fitness": 0.1, "status": "ok", "config": WARM[1]},
+        {"trial_id": 1, "budget": 81, "fitness": 2.0, "status": "ok", "config": WARM[1]},
+        {"trial_id": 2, "budget": 81, "fitness": 1.0, "status": "ok", "config": WARM[0]},
+        {"trial_id": 3, "budget": 81, "fitness": 0.0, "status": "failed", "config": {"x": 0.0}},
+    ]
+    (sweep / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert load_configurations([str(sweep)], space) == [WARM[0], WARM[1]]
+    for text, message in [
+        ("- {x: 1.0, n: 2, c: a, lr: 0.1}", r"parameter `lr` is not in this sweep's search space"),
+        ("- {x: 11.0, n: 2, c: a}", r"does not fit this sweep's search space"),
+        ("- {x: 1.0, n: 2, c: d}", r"does not fit this sweep's search space"),
+        ("- {x: 1.0, c: a}", r"does not fit this sweep's search space"),
+        ("x: 1.0", r"expected a list of configurations"),
+    ]:
+        bad = tmp_path / "bad.yaml"
+        bad.write_text(text + "\n")
+        with pytest.raises(SearchSpaceError, match=message):
+            load_configurations([str(bad)], space)
+    with pytest.raises(SearchSpaceError, match="no such sweep dir or YAML file"):
+        load_configurations([str(tmp_path / "nowhere")], space)
 
 
 @pytest.mark.parametrize(

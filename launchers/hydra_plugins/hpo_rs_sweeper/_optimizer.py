@@ -126,6 +126,15 @@ class DEHB:
         self.trials: dict[int, Trial] = {}
         self.fitness: dict[int, float] = {}
         self._asked: set[tuple[int, tuple[tuple[str, Any], ...]]] = set()  # (rung, config)
+        self._warm: list[npt.NDArray[np.float64]] = []  # asked first, into first rungs
+
+    def warm_start(self, vectors: list[npt.NDArray[np.float64]]) -> None:
+        """Configurations (as vectors, best first) that the first populations start from.
+
+        Each is asked, in order, where a bracket's first rung would otherwise sample
+        uniformly (the first Hyperband round, or an empty slot), once per rung it is new at.
+        """
+        self._warm = [np.asarray(v, dtype=np.float64) for v in vectors]
 
     # ---- public API ------------------------------------------------------------------------
 
@@ -274,7 +283,11 @@ class DEHB:
             vector, origin = self._promotion(bracket, k, rung), "promotion"
         if vector is None:
             if member is None or (k == 0 and bracket.index <= self.schedule.s_max):
-                vector, origin = self._fresh_random(rung, "random" if k == 0 else "random_fallback")
+                vector, origin = self._warm_vector(rung) if k == 0 else (None, "")
+                if vector is None:
+                    vector, origin = self._fresh_random(
+                        rung, "random" if k == 0 else "random_fallback"
+                    )
             elif rung == 0 and self.rng.random() < RANDOM_FRACTION:
                 vector, origin = self._fresh_random(rung, "random")
             else:
@@ -298,6 +311,14 @@ class DEHB:
         self.trials[trial.trial_id] = trial
         bracket.asked[k].append(trial.trial_id)
         return trial
+
+    def _warm_vector(self, rung: int) -> tuple[npt.NDArray[np.float64] | None, str]:
+        """The next warm-start vector new at this rung (origin `warm_start`), if any is left."""
+        while self._warm:
+            vector = self._warm.pop(0)
+            if self._is_new(rung, vector):
+                return vector, "warm_start"
+        return None, ""
 
     def _fresh_random(self, rung: int, origin: str) -> tuple[npt.NDArray[np.float64], str]:
         """A uniform vector whose configuration is new at this rung (`exhausted` if none is)."""

@@ -18,6 +18,7 @@ from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
 from hydra_plugins.hpo_rs_sweeper._optimizers import Optimizer, optimizer_entry
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
 from hydra_plugins.hpo_rs_sweeper._trials import Trial, derive_seed
+from hydra_plugins.hpo_rs_sweeper._warm_start import load_configurations, to_vector
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
 from omegaconf import DictConfig, OmegaConf
 
@@ -131,6 +132,7 @@ class SweepPlan:
     schedule: Schedule
     n_trials: int | None  # the optimiser's trial limit (random search: from the brackets)
     record: dict[str, Any]  # fidelity_schedule.yaml
+    warm_start: tuple[dict[str, Any], ...] = ()  # asked first, in order (`_warm_start.py`)
 
     @property
     def total_env_steps(self) -> int | None:
@@ -161,12 +163,32 @@ class SweepPlan:
             "budgets": list(self.schedule.budgets),
             "sweep_seed": conf.seed,
             **optimizer_entry(self.algorithm).header(conf),
+            # the configurations, not the paths: an edited source cannot change a resume
+            **(
+                {
+                    "warm_start_sources": list(conf.warm_start),
+                    "warm_start": [dict(c) for c in self.warm_start],
+                }
+                if conf.warm_start
+                else {}
+            ),
         }
 
     def new_optimizer(self) -> Optimizer:
         """A fresh optimizer of this plan (same seed: the same trials in the same order)."""
         space = to_configspace(self.params, seed=self.conf.seed)
-        return optimizer_entry(self.algorithm).make(space, self.schedule, self.conf, self.n_trials)
+        optimizer = optimizer_entry(self.algorithm).make(
+            space, self.schedule, self.conf, self.n_trials
+        )
+        if self.warm_start:
+            seed_with = getattr(optimizer, "warm_start", None)
+            if seed_with is None:
+                raise SearchSpaceError(
+                    f"`hydra.sweeper.warm_start`: the {self.algorithm} optimiser takes no warm "
+                    "start (it has no `warm_start` method)"
+                )
+            seed_with([to_vector(c, space) for c in self.warm_start])
+        return optimizer
 
 
 def plan(
@@ -175,8 +197,12 @@ def plan(
     arguments: list[str],
     task_config: DictConfig | None = None,
     params_without: Callable[[str], dict[str, Any]] | None = None,
+    journaled_warm_start: list[dict[str, Any]] | None = None,
 ) -> SweepPlan:
     """Validate the sweep's inputs and plan it; nothing is written or launched.
+
+    `journaled_warm_start`: a resumed sweep's warm-start configurations, from its journal
+    (its sources are not read again: they may have changed or gone since).
 
     Raises:
         SearchSpaceError, FidelityError, ValueError: naming the offending key.
@@ -221,4 +247,11 @@ def plan(
     record = schedule_record(schedule, algorithm, n_seeds) | entry.cost(
         schedule, conf, n_trials, n_seeds
     )
-    return SweepPlan(algorithm, conf, tuple(fixed), params, schedule, n_trials, record)
+    if journaled_warm_start is not None:
+        warm = tuple(journaled_warm_start)
+    else:
+        warm = tuple(load_configurations(list(conf.warm_start), space))
+    sweep = SweepPlan(algorithm, conf, tuple(fixed), params, schedule, n_trials, record, warm)
+    if warm:
+        sweep.new_optimizer()  # an optimiser without warm starts is refused here, before any job
+    return sweep

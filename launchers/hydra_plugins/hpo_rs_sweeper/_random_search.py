@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from ConfigSpace import ConfigurationSpace
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
 from hydra_plugins.hpo_rs_sweeper._trials import Best, Trial, config_key, draw_new, vector_to_config
@@ -26,6 +27,11 @@ class RandomSearch:
         self.trials: dict[int, Trial] = {}
         self.fitness: dict[int, float] = {}
         self._asked: set[tuple[tuple[str, Any], ...]] = set()
+        self._warm: list[npt.NDArray[np.float64]] = []
+
+    def warm_start(self, vectors: list[npt.NDArray[np.float64]]) -> None:
+        """Configurations (as vectors, best first) asked before any random draw."""
+        self._warm = [np.asarray(v, dtype=np.float64) for v in vectors]
 
     def next_budget(self) -> int | None:
         """The budget of the next `ask` (None once `max_trials` were asked)."""
@@ -37,13 +43,18 @@ class RandomSearch:
         """A fresh random configuration at the maximum budget (None once `max_trials` asked)."""
         if self.max_trials is not None and len(self.trials) >= self.max_trials:
             return None
-        vector, new = draw_new(
-            self.rng,
-            self.dim,
-            lambda v: config_key(vector_to_config(self.space, v)) not in self._asked,
-        )
+
+        def is_new(v: npt.NDArray[np.float64]) -> bool:
+            return config_key(vector_to_config(self.space, v)) not in self._asked
+
+        while self._warm and not is_new(self._warm[0]):
+            self._warm.pop(0)
+        if self._warm:
+            vector, origin = self._warm.pop(0), "warm_start"
+        else:
+            vector, new = draw_new(self.rng, self.dim, is_new)
+            origin = "random" if new else "exhausted"  # exhausted: a finite space, all asked
         config = vector_to_config(self.space, vector)
-        origin = "random" if new else "exhausted"  # exhausted: a finite space, all asked
         self._asked.add(config_key(config))
         trial = Trial(
             len(self.trials),

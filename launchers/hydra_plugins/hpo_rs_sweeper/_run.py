@@ -108,6 +108,26 @@ def validate_task(sweep: SweepPlan, compose: Callable[[list[str]], DictConfig]) 
         raise
 
 
+def _journaled_warm_start(sweep_dir: Path, conf: Any) -> list[dict[str, Any]] | None:
+    """The warm start a resumed sweep began with, where it names the same sources.
+
+    None where there is none (other sources are then read, and the header check refuses
+    the resume, naming `warm_start_sources`).
+    """
+    path = sweep_dir / EVENTS
+    if not conf.warm_start or not path.is_file():
+        return None
+    with path.open() as journal:
+        first = journal.readline()
+    try:
+        header = json.loads(first).get("sweep", {})
+    except json.JSONDecodeError:
+        return None  # the journal's own reader names the problem
+    if header.get("warm_start_sources") != list(conf.warm_start):
+        return None
+    return list(header.get("warm_start", []))
+
+
 def run_sweep(
     algorithm: str,
     raw_conf: DictConfig,
@@ -128,7 +148,8 @@ def run_sweep(
         RuntimeError: when the failure rate is exceeded (after cancelling work in flight).
     """
     conf = typed_conf(algorithm, raw_conf)
-    sweep = plan(algorithm, conf, arguments, task_config, params_without)
+    journaled = _journaled_warm_start(sweep_dir, conf) if conf.resume else None
+    sweep = plan(algorithm, conf, arguments, task_config, params_without, journaled)
     total = sweep.record.get("total_env_steps")
     log.info(
         "%s sweep: budgets %s, brackets %s, %s full-budget equivalents, %s env steps with %d "

@@ -169,6 +169,9 @@ class SweeperConf:
     # "module:function" the task declares; called with the composed config of the first trial
     # before any job starts (its exception ends the sweep there); the sweeper imports no task
     validate_task: str | None = None
+    # earlier sweep dirs or YAML files of configurations that seed the first trials, best
+    # first (`_warm_start.py`); the configurations themselves go into the journal header
+    warm_start: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         _choice("direction", self.direction, ("minimize", "maximize"))
