@@ -132,6 +132,9 @@ def test_warm_start_sources_are_checked_against_the_space(tmp_path):
     good = tmp_path / "good.yaml"
     good.write_text("- {x: 3.25, n: 5, c: b}\n- {x: -4.5, n: 1, c: c}\n")
     assert load_configurations([str(good)], space) == WARM
+    drawn = tmp_path / "drawn.yaml"  # a weight drawn per configuration is this sweep's to draw
+    drawn.write_text("- {x: 3.25, n: 5, c: b, w: 0.3}\n")
+    assert load_configurations([str(drawn)], space, frozenset({"w"})) == WARM[:1]
     results = tmp_path / "optimization_results.yaml"
     results.write_text("best_params: {x: 1.0, n: 2, c: a}\nbest_value: 3.0\n")
     assert load_configurations([str(results)], space) == [{"x": 1.0, "n": 2, "c": "a"}]

@@ -250,7 +250,8 @@ def plan(
     if journaled_warm_start is not None:
         warm = tuple(journaled_warm_start)
     else:
-        warm = tuple(load_configurations(list(conf.warm_start), space))
+        drawn = frozenset(conf.random_weights)
+        warm = tuple(load_configurations(list(conf.warm_start), space, drawn))
     sweep = SweepPlan(algorithm, conf, tuple(fixed), params, schedule, n_trials, record, warm)
     if warm:
         sweep.new_optimizer()  # an optimiser without warm starts is refused here, before any job

@@ -50,8 +50,13 @@ def _from_yaml(path: Path) -> list[dict[str, Any]]:
     )
 
 
-def load_configurations(sources: list[str], space: ConfigurationSpace) -> list[dict[str, Any]]:
+def load_configurations(
+    sources: list[str], space: ConfigurationSpace, drawn: frozenset[str] = frozenset()
+) -> list[dict[str, Any]]:
     """Every source's configurations, in order, each checked against `space` (duplicates once).
+
+    `drawn`: parameters this sweep draws per configuration (`random_weights`); an earlier
+    sweep's trials record them, and they are left out here (this sweep draws its own).
 
     Raises:
         SearchSpaceError: for a missing source, or a configuration with a parameter outside
@@ -66,7 +71,8 @@ def load_configurations(sources: list[str], space: ConfigurationSpace) -> list[d
             configs = _from_yaml(path)
         else:
             raise SearchSpaceError(f"warm start `{source}`: no such sweep dir or YAML file")
-        for config in configs:
+        for found_config in configs:
+            config = {k: v for k, v in found_config.items() if k not in drawn}
             _check(config, space, source)
             if config not in found:
                 found.append(config)
