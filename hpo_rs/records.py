@@ -205,6 +205,21 @@ class RunRecord:
         """The JSON object of `run_record.json`."""
         return cast(dict[str, Any], to_jsonable(self))
 
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> RunRecord:
+        """A finished record read back (`run_record.json`); keys it does not declare ignored.
+
+        Raises:
+            ValueError: naming the first field the data lacks, or a status other than ok.
+        """
+        names = [f.name for f in dataclasses.fields(cls)]
+        missing = [name for name in names if name not in data]
+        if missing:
+            raise ValueError(f"not a finished run record: no `{missing[0]}`")
+        if data["status"] != "ok":
+            raise ValueError(f"not a finished run record: status {data['status']!r}")
+        return cls(**{name: data[name] for name in names})
+
 
 def build_record(
     config: Mapping[str, Any],
@@ -215,7 +230,7 @@ def build_record(
     wall_s: float,
     reward_facts: Mapping[str, Any],
     policy: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> RunRecord:
     """The run record of a finished training (o_goal and returns from the fresh re-evaluation).
 
     `reward_facts` are the env's derived reward values (normalisation factors, normalised
@@ -272,7 +287,7 @@ def build_record(
         versions=package_versions(),
         platform=platform_facts(),
         git_revision=git_revision(),
-    ).to_json()
+    )
 
 
 def build_infeasible_record(

@@ -20,6 +20,7 @@ from hpo_rs.envs import complete_env, env_adapter
 from hpo_rs.objectives import Objective
 from hpo_rs.records import (
     RECORD_NAME,
+    RunRecord,
     build_infeasible_record,
     build_record,
     host_key,
@@ -120,7 +121,7 @@ def prepare(config: dict[str, Any]) -> RunSpec:
     return spec
 
 
-def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[str, Any]:
+def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> RunRecord:
     """Validate, train, evaluate and write the run record; returns the record.
 
     Raises:
@@ -151,20 +152,20 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> dict[
         record = build_record(
             config, spec, objective, result, overrides, time.perf_counter() - start, facts, policy
         )
-        write_record(output_dir / RECORD_NAME, record)  # before tracking: never lost to it
-        tracker.summary(int(record["env_steps"]), _final_scalars(record), _trial(spec))
+        write_record(output_dir / RECORD_NAME, record.to_json())  # before tracking
+        tracker.summary(record.env_steps, _final_scalars(record), _trial(spec))
     finally:
         tracker.close()
     return record
 
 
-def _final_scalars(record: dict[str, Any]) -> dict[str, float]:
+def _final_scalars(record: RunRecord) -> dict[str, float]:
     """What a sweep reads of a finished training: the told value first."""
     return {
-        "told_value": record["objective_value"],  # what the sweeper is told
-        "o_goal_mean": record["o_goal_mean"],
-        "o_goal_std": record["o_goal_std"],
-        "default_return_mean": record["default_return_mean"],  # the default-shaped return
+        "told_value": record.objective_value,  # what the sweeper is told
+        "o_goal_mean": record.o_goal_mean,
+        "o_goal_std": record.o_goal_std,
+        "default_return_mean": record.default_return_mean,  # the default-shaped return
     }
 
 
@@ -179,30 +180,28 @@ def _trial(spec: RunSpec) -> dict[str, Any]:
     }
 
 
-def _finished_record(path: Path, config: dict[str, Any]) -> dict[str, Any] | None:
+def _finished_record(path: Path, config: dict[str, Any]) -> RunRecord | None:
     """The record at `path` if it finished (`ok`) with exactly this resolved config."""
     if not path.is_file():
         return None
     try:
-        record = json.loads(path.read_text())
-    except json.JSONDecodeError:
-        return None  # written atomically, so only a foreign file can be torn: retrain
-    if record.get("status", "ok") != "ok" or record.get("config") != to_jsonable(config):
-        return None
-    return cast(dict[str, Any], record)
+        data = json.loads(path.read_text())
+        record = RunRecord.from_json(data)
+    except (json.JSONDecodeError, ValueError):
+        return None  # torn (a foreign file: ours are atomic), unfinished or incomplete: retrain
+    return record if record.config == to_jsonable(config) else None
 
 
-def summary(record: dict[str, Any], path: Path) -> str:
+def summary(record: RunRecord, path: Path) -> str:
     """A short human summary of a run record."""
-    sel = record["selected_checkpoint"]
+    r = record
     return (
-        f"{record['environment']} {record['algorithm']} ({record['objective']} objective, "
-        f"{record['budget']} budget, seed {record['seed']}): trained {record['env_steps']} steps "
-        f"in {record['wall_s']:.1f} s; selected checkpoint @ {sel['env_steps']} steps; "
-        f"o_goal {record['o_goal_mean']:.2f} +- {record['o_goal_std']:.2f}, "
-        f"default-shaped return {record['default_return_mean']:.2f} +- "
-        f"{record['default_return_std']:.2f} over {record['n_episodes']} fresh episodes; "
-        f"objective ({record['direction']}) = {record['objective_value']:.4g}; record: {path}"
+        f"{r.environment} {r.algorithm} ({r.objective} objective, {r.budget} budget, seed "
+        f"{r.seed}): trained {r.env_steps} steps in {r.wall_s:.1f} s; selected checkpoint @ "
+        f"{r.selected_checkpoint['env_steps']} steps; o_goal {r.o_goal_mean:.2f} +- "
+        f"{r.o_goal_std:.2f}, default-shaped return {r.default_return_mean:.2f} +- "
+        f"{r.default_return_std:.2f} over {r.n_episodes} fresh episodes; objective "
+        f"({r.direction}) = {r.objective_value:.4g}; record: {path}"
     )
 
 
@@ -247,7 +246,7 @@ def main(cfg: DictConfig) -> dict[str, Any]:
     if not isinstance(seeds, list):
         record = run(config, output_dir, overrides)
         log.info(summary(record, output_dir / RECORD_NAME))
-        return {"values": float(record["objective_value"]), "env_steps": int(record["env_steps"])}
+        return {"values": float(record.objective_value), "env_steps": record.env_steps}
     for seed in seeds[1:]:  # validate every seed's spec before training any (the first: in run)
         prepare({**config, "seed": seed})
     values, steps = [], 0
@@ -255,6 +254,6 @@ def main(cfg: DictConfig) -> dict[str, Any]:
         seed_dir = output_dir / f"seed_{seed}"
         record = run({**config, "seed": seed}, seed_dir, overrides)
         log.info(summary(record, seed_dir / RECORD_NAME))
-        values.append(float(record["objective_value"]))
-        steps += int(record["env_steps"])
+        values.append(float(record.objective_value))
+        steps += record.env_steps
     return {"values": values, "env_steps": steps}
