@@ -58,7 +58,9 @@ def test_every_rung_and_batch_choice_trains_within_one_unit(
     sweeper = compose_sweeper(*base)
     fidelity = sweeper["fidelity"]
     schedule = make_schedule(fidelity["max"], fidelity["min"], fidelity["eta"], fidelity["quantum"])
-    batches = [int(b) for b in re.findall(r"\d+", sweeper["params"]["algo.batch_size"])]
+    space = sweeper["params"]["algo.batch_size"]  # derived (a dict) or written (a sweep string)
+    choices = space["choices"] if isinstance(space, dict) else re.findall(r"\d+", space)
+    batches = [int(b) for b in choices]
     assert len(batches) >= 3
     checked = 0
     for budget, batch in itertools.product(schedule.budgets, batches):
