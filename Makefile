@@ -53,8 +53,11 @@ campaign-smoke: install  ## The miniature campaign, then its tables and figures 
 	$(PY) -m launchers.campaign --preset smoke --out outputs/campaign-smoke
 	$(MAKE) tables figures RESULTS=outputs/campaign-smoke TABLES=outputs/campaign-smoke/tables FIGURES=outputs/campaign-smoke/figures
 
-test: install lint type  ## Lint, type-check and run every CPU test
-	$(PY) -m pytest -m "not gpu" -rs $(PYTEST_ARGS)
+# The sweeper's own tests (tests/plugin) run once, where they prove the most: in the bare venv
+# of `test-sweeper-alone`, which holds the plugin and nothing of hpo-rs.
+test: install lint type  ## Lint, type-check and run every CPU test (the sweeper's in its bare venv)
+	$(PY) -m pytest -m "not gpu" -rs --ignore=tests/plugin $(PYTEST_ARGS)
+	$(MAKE) --no-print-directory test-sweeper-alone
 
 test-fast: install  ## Tests without the slow tier (real trainings, subprocesses)
 	$(PY) -m pytest -m "not slow and not gpu" -rs $(PYTEST_ARGS)
