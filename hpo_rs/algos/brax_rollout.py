@@ -17,33 +17,66 @@ from brax.training import acting
 from hpo_rs.evaluation import EpisodeBatch
 from hpo_rs.spec import RunSpec
 
-EpisodeFn = Callable[[Any, Any], tuple[Any, Any, Any]]
+EpisodeFn = Callable[[Any, Any], Any]
 
 
 def make_episode_evaluator(
-    env: Any, make_policy: Callable[..., Any], n_episodes: int, episode_length: int, metric: str
+    env: Any,
+    make_policy: Callable[..., Any],
+    n_episodes: int,
+    episode_length: int,
+    metric: str,
+    *,
+    states_of: int = 0,
 ) -> EpisodeFn:
     """A jitted (params, key) -> per-episode (o_goal, default return, length) on `env`.
 
     All episodes run in parallel (Brax's training wrappers and `EvalWrapper`, which sums every
     logged metric over each episode until it ends); deterministic actions. Episode i starts
-    from the i-th of `jax.random.split(key, n_episodes)`.
+    from the i-th of `jax.random.split(key, n_episodes)`. With `states_of=k` the program also
+    returns the physics states of the first k episodes, (scores, first states, states per
+    step), stepped as `acting.generate_unroll` steps them; it is another program, which XLA
+    fuses differently (see `BraxRollouts.trajectories`).
     """
     eval_env = EvalWrapper(wrap(env, episode_length=episode_length))
 
-    @jax.jit
-    def run(params: Any, key: Any) -> tuple[Any, Any, Any]:
-        state = eval_env.reset(jax.random.split(key, n_episodes))
-        policy = make_policy(params, deterministic=True)
-        state, _ = acting.generate_unroll(eval_env, state, policy, key, episode_length)
-        metrics = state.info["eval_metrics"]
+    def scores(final: Any) -> tuple[Any, Any, Any]:
+        metrics = final.info["eval_metrics"]
         return (
             metrics.episode_metrics[metric],
             metrics.episode_metrics["reward"],
             metrics.episode_steps,
         )
 
+    def first(state: Any) -> Any:
+        return jax.tree.map(lambda a: a[:states_of], state.pipeline_state)
+
+    @jax.jit
+    def run(params: Any, key: Any) -> Any:
+        state = eval_env.reset(jax.random.split(key, n_episodes))
+        policy = make_policy(params, deterministic=True)
+        if not states_of:
+            final, _ = acting.generate_unroll(eval_env, state, policy, key, episode_length)
+            return scores(final)
+
+        def step(carry: tuple[Any, Any], _: Any) -> tuple[tuple[Any, Any], Any]:
+            state, current_key = carry
+            current_key, next_key = jax.random.split(current_key)
+            nstate, _ = acting.actor_step(eval_env, state, policy, current_key)
+            return (nstate, next_key), first(nstate)
+
+        (final, _), states = jax.lax.scan(step, (state, key), (), length=episode_length)
+        return scores(final), first(state), states
+
     return run
+
+
+def _batch(o_goal: Any, returns: Any, lengths: Any) -> EpisodeBatch:
+    return EpisodeBatch(
+        o_goal=np.asarray(o_goal, dtype=np.float64),
+        default_return=np.asarray(returns, dtype=np.float64),
+        length=np.asarray(lengths).astype(np.int64),
+    )
 
 
 class BraxRollouts:
@@ -59,67 +92,41 @@ class BraxRollouts:
         self._runs: dict[int, EpisodeFn] = {}
         self.make_policy: Callable[..., Any] | None = None
 
+    def _evaluator(self, n: int, states_of: int = 0) -> EpisodeFn:
+        assert self.make_policy is not None, "no policy recorded yet"
+        return make_episode_evaluator(
+            self.env,
+            self.make_policy,
+            n,
+            self._spec.env.episode_steps,
+            self.metric,
+            states_of=states_of,
+        )
+
     def rollout(self, params: Any, seeds: tuple[int, ...]) -> EpisodeBatch:
         """`len(seeds)` episodes of the deterministic policy, reset keys from `seeds[0]`."""
-        assert self.make_policy is not None, "no policy recorded yet"
         n = len(seeds)
         if n not in self._runs:
-            self._runs[n] = make_episode_evaluator(
-                self.env, self.make_policy, n, self._spec.env.episode_steps, self.metric
-            )
-        o_goal, returns, lengths = jax.device_get(
-            self._runs[n](params, jax.random.PRNGKey(seeds[0]))
-        )
-        return EpisodeBatch(
-            o_goal=np.asarray(o_goal, dtype=np.float64),
-            default_return=np.asarray(returns, dtype=np.float64),
-            length=np.asarray(lengths).astype(np.int64),
-        )
+            self._runs[n] = self._evaluator(n)
+        return _batch(*jax.device_get(self._runs[n](params, jax.random.PRNGKey(seeds[0]))))
 
     def trajectories(
         self, params: Any, seeds: tuple[int, ...], episodes: int
     ) -> tuple[list[Any], EpisodeBatch]:
         """The physics states of the first `episodes` episodes of `rollout(params, seeds)`.
 
-        The same batch from the same reset keys, stepped as `acting.generate_unroll` steps it,
-        but a program that also returns the states: XLA fuses it differently, the float32
-        results differ in the last bits, and contact dynamics can amplify that within tens of
-        steps. So the scores returned are those of the episodes shown, which can differ from
-        the evaluation's (`rollout` reproduces those exactly). Returns the states in order,
-        episode after episode (for `brax.io.html`), and the shown episodes' scores.
+        The same batch from the same reset keys, but a program that also returns the states:
+        XLA fuses it differently, the float32 results differ in the last bits, and contact
+        dynamics can amplify that within tens of steps. So the scores returned are those of the
+        episodes shown, which can differ from the evaluation's (`rollout` reproduces those
+        exactly). Returns the states in order, episode after episode (for `brax.io.html`), and
+        the shown episodes' scores.
         """
-        assert self.make_policy is not None, "no policy recorded yet"
-        make_policy, n, length = self.make_policy, len(seeds), self._spec.env.episode_steps
-        eval_env = EvalWrapper(wrap(self.env, episode_length=length))
-
-        def first(state: Any) -> Any:
-            return jax.tree.map(lambda a: a[:episodes], state.pipeline_state)
-
-        @jax.jit
-        def run(params: Any, key: Any) -> tuple[Any, Any, Any]:
-            state = eval_env.reset(jax.random.split(key, n))
-            policy = make_policy(params, deterministic=True)
-
-            def step(carry: tuple[Any, Any], _: Any) -> tuple[tuple[Any, Any], Any]:
-                state, current_key = carry
-                current_key, next_key = jax.random.split(current_key)
-                nstate, _ = acting.actor_step(eval_env, state, policy, current_key)
-                return (nstate, next_key), first(nstate)
-
-            (final, _), states = jax.lax.scan(step, (state, key), (), length=length)
-            return first(state), states, final.info["eval_metrics"]
-
-        start, states, metrics = jax.device_get(run(params, jax.random.PRNGKey(seeds[0])))
-        lengths = np.asarray(metrics.episode_steps)[:episodes].astype(np.int64)
+        run = self._evaluator(len(seeds), states_of=episodes)
+        scores, start, states = jax.device_get(run(params, jax.random.PRNGKey(seeds[0])))
+        batch = _batch(*(np.asarray(a)[:episodes] for a in scores))
         shown = []
-        for i, steps in enumerate(lengths):
+        for i, steps in enumerate(batch.length):
             shown.append(jax.tree.map(lambda a, i=i: a[i], start))
             shown.extend(jax.tree.map(lambda a, i=i, t=t: a[t, i], states) for t in range(steps))
-        batch = EpisodeBatch(
-            o_goal=np.asarray(metrics.episode_metrics[self.metric], dtype=np.float64)[:episodes],
-            default_return=np.asarray(metrics.episode_metrics["reward"], dtype=np.float64)[
-                :episodes
-            ],
-            length=lengths,
-        )
         return shown, batch

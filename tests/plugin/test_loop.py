@@ -22,7 +22,7 @@ from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, SweepAborted, Swee
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._plan import plan
 from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
-from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
+from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
 from hydra_plugins.hpo_rs_sweeper._state import ResumeMismatch
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf, typed_conf
 from omegaconf import OmegaConf
@@ -848,3 +848,24 @@ def test_a_third_optimiser_registered_elsewhere_sweeps_and_resumes(tmp_path, mon
     assert [key(t) for t in _trials(tmp_path / "s")] == [key(t) for t in _trials(tmp_path / "ref")]
     assert len(_trials(tmp_path / "s")) == 6
     assert OmegaConf.load(tmp_path / "s" / "optimization_results.yaml").name == "third"
+
+
+def test_a_warm_start_is_refused_at_the_plan_for_an_optimiser_that_declares_none(
+    tmp_path, monkeypatch
+):
+    from hydra_plugins.hpo_rs_sweeper.api import OPTIMIZERS
+
+    monkeypatch.setitem(OPTIMIZERS, "third", _third_entry())  # its entry has no warm_start
+    earlier = tmp_path / "earlier.yaml"
+    earlier.write_text("- {x: 1.0, y: 2.0}\n")
+    raw = {"fidelity": {"max": 90, "key": "budget"}, "limits": {"n_trials": 6}, "warm_start": [str(earlier)]}  # fmt: skip
+    space = {"x": "interval(-5.0, 5.0)", "y": "interval(-5.0, 5.0)"}
+
+    def conf(name):
+        return replace(typed_conf(name, OmegaConf.create(raw)), params=space)
+
+    with pytest.raises(SearchSpaceError, match=r"third optimiser takes no warm start.*: dehb, random$"):  # fmt: skip
+        plan("third", conf("third"), [])
+    # the same configuration warm-starts the built-ins: their first trial
+    for name in ("dehb", "random"):
+        assert plan(name, conf(name), []).new_optimizer().ask().config == {"x": 1.0, "y": 2.0}

@@ -612,6 +612,20 @@ def test_a_whole_line_that_is_no_event_is_an_error_naming_it(tmp_path):
         Journal(path).read()
 
 
+def test_the_journal_header_is_read_from_the_first_line_alone(tmp_path):
+    from hydra_plugins.hpo_rs_sweeper._events import Header, Journal
+
+    path = tmp_path / "sweeper_events.jsonl"
+    assert Journal(path).header() is None  # no journal yet
+    header = {"type": "header", "sweep": {"warm_start_sources": ["a"]}, "time": 1.0}
+    path.write_text(json.dumps(header) + "\n" + '{"type": "cancel", "trial_id": 1, "time": 2.0}\n')
+    assert Journal(path).header() == Header(sweep={"warm_start_sources": ["a"]}, time=1.0)
+    path.write_text(json.dumps(header)[:-3])  # torn by a crash before the line ended
+    assert Journal(path).header() is None
+    path.write_text('{"type": "cancel", "trial_id": 1, "time": 2.0}\n')  # no header first
+    assert Journal(path).header() is None
+
+
 def test_the_first_round_samples_every_rungs_first_population_uniformly():
     """As the reference's random initial populations: in brackets 0..s_max a bracket's first
     rung is uniform samples, so the full budget's population does not start from promotions

@@ -240,6 +240,14 @@ class Journal:
             if event.durable:
                 os.fsync(handle.fileno())
 
+    def header(self) -> Header | None:
+        """The first line's header, without reading on; None: no journal, or a torn first line."""
+        if not self.path.is_file():
+            return None
+        with self.path.open("rb") as handle:
+            event = self._decode(handle.readline(), 1)
+        return event if isinstance(event, Header) else None
+
     def read(self, repair: bool = False) -> list[Event]:
         """All complete events.
 

@@ -4,7 +4,9 @@ A sweep asks its optimiser for trials, tells it their fitness (lower is better),
 budget comes next and which trial is the incumbent: nothing else. `OPTIMIZERS[name]` says how
 to build one for a plan (`make`), how many trials it runs when the limits name none
 (`trial_limit`), what a sweep of it costs under its limits (`cost`: the dry run's total and the
-ETA), what of its settings a resume must match (`header`), and the config schema it reads.
+ETA), what of its settings a resume must match (`header`), the config schema it reads, and
+whether it takes a warm start (`warm_start`: seeds a built one with configurations to ask
+first; None, and a sweep that names one is refused at its plan).
 `register_optimizer` adds one from anywhere (a test module registers a third), with no change
 to this package.
 """
@@ -15,6 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+import numpy as np
+import numpy.typing as npt
 from ConfigSpace import ConfigurationSpace
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
@@ -69,6 +73,8 @@ class OptimizerEntry:
     schema: type[SweeperConf] | str = "SweeperConf"
     trial_limit: Callable[[Schedule, SweeperConf], int | None] = _no_limit
     header: Callable[[SweeperConf], dict[str, Any]] = field(default=_nothing)
+    # (built optimiser, the configurations' vectors in [0, 1]^d) -> None: asked first, in order
+    warm_start: Callable[[Any, list[npt.NDArray[np.float64]]], None] | None = None
 
 
 OPTIMIZERS: dict[str, OptimizerEntry] = {}
@@ -149,6 +155,7 @@ register_optimizer(
         _dehb_cost,
         "DEHBSweeperConf",
         header=lambda conf: {"de": vars(getattr(conf, "de"))},  # noqa: B009
+        warm_start=DEHB.warm_start,
     ),
 )
 register_optimizer(
@@ -159,5 +166,6 @@ register_optimizer(
         "RandomSweeperConf",
         trial_limit=_random_trials,
         header=lambda conf: {"de": None},  # the journals' header has always held the key
+        warm_start=RandomSearch.warm_start,
     ),
 )

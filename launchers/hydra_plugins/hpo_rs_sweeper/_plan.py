@@ -15,7 +15,7 @@ import numpy as np
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra_plugins.hpo_rs_sweeper._events import Seed
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule, make_schedule
-from hydra_plugins.hpo_rs_sweeper._optimizers import Optimizer, optimizer_entry
+from hydra_plugins.hpo_rs_sweeper._optimizers import OPTIMIZERS, Optimizer, optimizer_entry
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
 from hydra_plugins.hpo_rs_sweeper._trials import Trial, derive_seed
 from hydra_plugins.hpo_rs_sweeper._warm_start import load_configurations, to_vector
@@ -177,17 +177,11 @@ class SweepPlan:
     def new_optimizer(self) -> Optimizer:
         """A fresh optimizer of this plan (same seed: the same trials in the same order)."""
         space = to_configspace(self.params, seed=self.conf.seed)
-        optimizer = optimizer_entry(self.algorithm).make(
-            space, self.schedule, self.conf, self.n_trials
-        )
+        entry = optimizer_entry(self.algorithm)
+        optimizer = entry.make(space, self.schedule, self.conf, self.n_trials)
         if self.warm_start:
-            seed_with = getattr(optimizer, "warm_start", None)
-            if seed_with is None:
-                raise SearchSpaceError(
-                    f"`hydra.sweeper.warm_start`: the {self.algorithm} optimiser takes no warm "
-                    "start (it has no `warm_start` method)"
-                )
-            seed_with([to_vector(c, space) for c in self.warm_start])
+            assert entry.warm_start is not None, "refused by plan()"
+            entry.warm_start(optimizer, [to_vector(c, space) for c in self.warm_start])
         return optimizer
 
 
@@ -247,12 +241,15 @@ def plan(
     record = schedule_record(schedule, algorithm, n_seeds) | entry.cost(
         schedule, conf, n_trials, n_seeds
     )
+    if conf.warm_start and entry.warm_start is None:
+        raise SearchSpaceError(
+            f"`hydra.sweeper.warm_start`: the {algorithm} optimiser takes no warm start (its "
+            "registry entry declares none); those that do: "
+            + ", ".join(sorted(n for n, e in OPTIMIZERS.items() if e.warm_start is not None))
+        )
     if journaled_warm_start is not None:
         warm = tuple(journaled_warm_start)
     else:
         drawn = frozenset(conf.random_weights)
         warm = tuple(load_configurations(list(conf.warm_start), space, drawn))
-    sweep = SweepPlan(algorithm, conf, tuple(fixed), params, schedule, n_trials, record, warm)
-    if warm:
-        sweep.new_optimizer()  # an optimiser without warm starts is refused here, before any job
-    return sweep
+    return SweepPlan(algorithm, conf, tuple(fixed), params, schedule, n_trials, record, warm)

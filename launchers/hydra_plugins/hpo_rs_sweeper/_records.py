@@ -23,6 +23,8 @@ from omegaconf import OmegaConf
 
 log = logging.getLogger(__name__)
 
+TRIALS = "trials.jsonl"  # one line per told trial: what people, warm starts and tools read
+
 
 @dataclass(frozen=True)
 class TrialRecord:
@@ -107,7 +109,7 @@ class Outputs:
         trials: list[TrialRecord],
     ) -> None:
         """After a tell: one more line; the result files too when the incumbent moved."""
-        _append(self.sweep_dir / "trials.jsonl", _line(record))
+        _append(self.sweep_dir / TRIALS, _line(record))
         if incumbent is not None:
             _append(self.sweep_dir / "incumbent.jsonl", _line(incumbent))
             self.write_results(bests, trials)
@@ -119,7 +121,7 @@ class Outputs:
         bests: dict[str, Best | None],
     ) -> None:
         """Every output from the state (fresh start, after a resume, at the end)."""
-        write_atomic(self.sweep_dir / "trials.jsonl", "".join(map(_line, trials)))
+        write_atomic(self.sweep_dir / TRIALS, "".join(map(_line, trials)))
         write_atomic(self.sweep_dir / "incumbent.jsonl", "".join(map(_line, incumbents)))
         self.write_results(bests, trials)
 

@@ -36,6 +36,7 @@ from hydra_plugins.hpo_rs_sweeper._plan import (
     trial_overrides,
     trial_seeds,
 )
+from hydra_plugins.hpo_rs_sweeper._records import TRIALS
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from omegaconf import DictConfig, OmegaConf
@@ -117,15 +118,10 @@ def _journaled_warm_start(sweep_dir: Path, conf: Any) -> list[dict[str, Any]] | 
     path = sweep_dir / EVENTS
     if not conf.warm_start or not path.is_file():
         return None
-    with path.open() as journal:
-        first = journal.readline()
-    try:
-        header = json.loads(first).get("sweep", {})
-    except json.JSONDecodeError:
-        return None  # the journal's own reader names the problem
-    if header.get("warm_start_sources") != list(conf.warm_start):
+    header = Journal(path).header()  # None when torn: the journal's own reader says so later
+    if header is None or header.sweep.get("warm_start_sources") != list(conf.warm_start):
         return None
-    return list(header.get("warm_start", []))
+    return list(header.sweep.get("warm_start", []))
 
 
 def run_sweep(
@@ -215,7 +211,7 @@ def run_sweep(
 
 def _holds_results(sweep_dir: Path) -> bool:
     """Trials recorded, or job folders (numbered, as the sweep names them), in `sweep_dir`."""
-    trials = sweep_dir / "trials.jsonl"
+    trials = sweep_dir / TRIALS
     if trials.is_file() and trials.stat().st_size:
         return True
     return sweep_dir.is_dir() and any(p.is_dir() and p.name.isdigit() for p in sweep_dir.iterdir())

@@ -17,16 +17,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from ConfigSpace import CategoricalHyperparameter, Configuration, ConfigurationSpace
+from hydra_plugins.hpo_rs_sweeper._records import TRIALS
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError
 from omegaconf import OmegaConf
 
-TRIALS_FILE = "trials.jsonl"
-
 
 def _from_sweep(folder: Path) -> list[dict[str, Any]]:
-    path = folder / TRIALS_FILE
+    path = folder / TRIALS
     if not path.is_file():
-        raise SearchSpaceError(f"warm start `{folder}`: no {TRIALS_FILE} there (not a sweep dir)")
+        raise SearchSpaceError(f"warm start `{folder}`: no {TRIALS} there (not a sweep dir)")
     lines = path.read_text().splitlines()
     records = [json.loads(line) for line in lines if line.strip()]
     done = [r for r in records if r.get("status") == "ok"]
