@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import os
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, cast
 
@@ -17,20 +17,25 @@ from omegaconf import DictConfig, OmegaConf
 from hpo_rs import resolvers
 from hpo_rs.algos.registry import make_trainer, trainer_entry
 from hpo_rs.envs import complete_env, env_adapter
+from hpo_rs.execution import (
+    EXECUTION_KEYS,
+    build_execution_spec,
+    cap_cpu_isa,
+    use_compilation_cache,
+)
 from hpo_rs.objectives import Objective
 from hpo_rs.records import (
     RECORD_NAME,
     RunRecord,
     build_infeasible_record,
     build_record,
-    host_key,
     save_policy,
     to_jsonable,
     write_record,
 )
-from hpo_rs.spec import RunSpec, build_run_spec
-from hpo_rs.tracking import check_tracker, make_tracker
-from hpo_rs.typed import ConfigError, InfeasibleConfig
+from hpo_rs.spec import TASK_KEYS, RunSpec, build_run_spec
+from hpo_rs.tracking import make_tracker
+from hpo_rs.typed import InfeasibleConfig, require
 
 log = logging.getLogger(__name__)
 resolvers.register()  # before Hydra composes: the sweeper's inputs are derived from the config
@@ -45,79 +50,33 @@ def make_objective(spec: RunSpec) -> Objective:
     )
 
 
-XLA_CPU_ISAS = ("SSE4_2", "AVX", "AVX2", "AVX512", "AVX512_VNNI", "AVX512_BF16", "AMX", "AMX_FP16")
-
-
-def check_cpu_isa(isa: str | None) -> None:
-    """Raise ConfigError for an `xla_cpu_max_isa` XLA does not know (null: no cap)."""
-    if isa is not None and isa not in XLA_CPU_ISAS:
-        raise ConfigError(
-            f"`xla_cpu_max_isa` is {isa!r}; allowed: {', '.join(XLA_CPU_ISAS)} or null"
-        )
-
-
-def cap_cpu_isa(isa: str | None) -> None:
-    """Cap XLA:CPU's code generation at `isa` (before JAX starts its backend).
-
-    With an AVX-512 target XLA records LLVM's tuning flags `+prefer-no-gather/-scatter` among
-    the compile features, and its cache loader reports them as unsupported on the very machine
-    that compiled them (jax-ml/jax#38445): 306 log lines in one tiny cached Ant PPO job on an
-    AVX-512 Xeon. Capped at AVX2 none, and the job ran 67.6 s against 71.4 s (XLA:CPU prefers
-    256-bit vectors anyway). A `--xla_cpu_max_isa` already in XLA_FLAGS is the user's and wins.
+def check_top_level_keys(config: Mapping[str, Any]) -> None:
+    """Refuse a top-level key that no layer owns: the task's, execution's or the others'.
 
     Raises:
-        ConfigError: for a value XLA does not know, listing the allowed ones.
+        ConfigError: naming the unknown keys and every allowed one.
     """
-    check_cpu_isa(isa)
-    if not isa:
-        return
-    flags = os.environ.get("XLA_FLAGS", "")
-    if "--xla_cpu_max_isa" not in flags:
-        os.environ["XLA_FLAGS"] = f"{flags} --xla_cpu_max_isa={isa}".strip()
-
-
-def use_compilation_cache(directory: str | None) -> None:
-    """Share JAX's persistent compilation cache between jobs on the same kind of CPU.
-
-    Every job of a sweep compiles the same programs; measured on 2 CPU cores, the cache takes
-    a tiny Ant PPO job from 65 s (no cache) to 20 s. The cache is kept per CPU kind
-    (`host_key`). Uncapped (`cap_cpu_isa`), XLA logs `Loading XLA:CPU AOT result. Target
-    machine feature +prefer-no-gather is not supported on the host machine ...` for every
-    cached program an AVX-512 Intel CPU loads, also the one that compiled it (jax-ml/jax#38445):
-    harmless there, hence the per-CPU folders; one line of ours says so.
-    """
-    if not directory:
-        return
-    import jax
-
-    config: Any = jax.config  # untyped upstream
-    path = Path(directory).expanduser().resolve() / host_key()
-    path.mkdir(parents=True, exist_ok=True)
-    config.update("jax_compilation_cache_dir", str(path))
-    config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    if jax.default_backend() == "cpu":
-        log.info(
-            "compilation cache %s: without xla_cpu_max_isa, XLA:CPU may print 'Target machine "
-            "feature +prefer-no-gather is not supported on the host machine' for each cached "
-            "program; harmless, the cache holds this CPU's programs only (jax-ml/jax#38445)",
-            path,
-        )
+    known = TASK_KEYS | EXECUTION_KEYS | resolvers.LAYER_KEYS
+    unknown = sorted(set(config) - known)
+    require(not unknown, f"unknown top-level key(s) {unknown}; allowed: {', '.join(sorted(known))}")
 
 
 def prepare(config: dict[str, Any]) -> RunSpec:
     """The validated run spec, the env's and the trainer's own checks included; nothing is built.
 
+    The execution settings are checked too (`build_execution_spec`), so one call refuses any
+    bad value of the config.
+
     Raises:
         ConfigError: for invalid configuration, naming the key and the allowed values.
         InfeasibleConfig: for valid values the environment cannot run together.
     """
+    check_top_level_keys(config)
+    build_execution_spec(config)
     # a generic env's terms are discovered by its adapter before the spec can be validated
     spec = build_run_spec({**config, "env": complete_env(config["env"])})
-    check_cpu_isa(config.get("xla_cpu_max_isa"))
     env_adapter(spec.env).validate(spec.env)
     trainer_entry(spec.env.trainer).check(spec.algo.hyperparameters)
-    check_tracker(config.get("logger") or {})
     return spec
 
 
@@ -129,14 +88,15 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> RunRe
         InfeasibleConfig: before anything is trained, after writing an `infeasible` record.
     """
     start = time.perf_counter()
-    if config.get("reuse_records"):
+    execution = build_execution_spec(config)
+    if execution.reuse_records:
         done = _finished_record(output_dir / RECORD_NAME, config)
         if done is not None:
             log.info("reusing the finished record of this exact configuration in %s", output_dir)
             return done
     # before anything starts JAX: a generic Brax env's probe (in `prepare`) compiles already
-    cap_cpu_isa(config.get("xla_cpu_max_isa"))
-    use_compilation_cache(config.get("compilation_cache_dir"))
+    cap_cpu_isa(execution.xla_cpu_max_isa)
+    use_compilation_cache(execution.compilation_cache_dir)
     try:
         spec = prepare(config)
     except InfeasibleConfig as err:
@@ -144,11 +104,11 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> RunRe
         raise
     objective = make_objective(spec)
     trainer = make_trainer(spec.env.trainer)
-    tracker = make_tracker(config.get("logger") or {}, output_dir, config)
+    tracker = make_tracker(execution.logger, output_dir, config)
     try:
         result = trainer.train(spec, objective, tracker)
         facts = env_adapter(spec.env).reward_facts(spec.env)
-        policy = save_policy(result, output_dir) if config.get("save_policy", True) else None
+        policy = save_policy(result, output_dir) if execution.save_policy else None
         record = build_record(
             config, spec, objective, result, overrides, time.perf_counter() - start, facts, policy
         )

@@ -188,7 +188,7 @@ class SacHyperparameters:
 def rollout_quantum(hyperparameters: Mapping[str, Any]) -> int:
     """Env steps an algorithm trains in one indivisible unit: the one definition.
 
-    The run spec's `rollout_steps` and the sweeper's fidelity quantum (`hpo_rs.resolvers`)
+    The run spec's `rollout_steps` and the sweeper's fidelity quantum (`hpo_rs.sweep_inputs`)
     both call it, on the typed fields or the raw `algo` config. SBX PPO: `n_steps * n_envs`
     (a rollout); Brax PPO (it has `n_minibatches`): `batch_size * n_minibatches * n_steps`
     per update, whatever `n_envs`; SAC: `train_freq` steps of every env.
@@ -436,8 +436,28 @@ EVAL_SEED_STREAM = 1  # periodic evaluations: the same episodes for every checkp
 FINAL_SEED_STREAM = 2  # re-evaluation of the selected checkpoint: fresh episodes
 
 
+# The top-level keys of the task: what decides a trained value. The others belong to execution
+# (`hpo_rs.execution`) and to the layers around a training (`hpo_rs.resolvers.LAYER_KEYS`);
+# `hpo_rs.run.prepare` refuses a key none of them owns.
+TASK_KEYS = frozenset(
+    {
+        "env",
+        "algo",
+        "protocol",  # as_printed | as_run: its options are set in the groups it names
+        "objective",
+        "budget",
+        "evaluation",
+        "seed",
+        "budget_steps",
+        "scaling",  # which reward scaling was asked for; checked against env.reward.scaling
+    }
+)
+
+
 def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
     """Validate the resolved config (a plain mapping) and derive the frozen run spec.
+
+    Reads the `TASK_KEYS` alone; the others are checked by their own layers.
 
     Args:
         cfg: `OmegaConf.to_container(cfg, resolve=True)` of the composed config.
@@ -445,29 +465,6 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
     Raises:
         ConfigError: for any invalid value, naming the key and the allowed values.
     """
-    known = {
-        "env",
-        "algo",
-        "protocol",  # as_printed | as_run: its options are set in the groups it names
-        "objective",
-        "budget",
-        "search",
-        "search_space",  # the sweeper's data; a training ignores it
-        "evaluation",
-        "seed",
-        "budget_steps",
-        "compilation_cache_dir",  # where JAX keeps compiled programs (execution, not training)
-        "xla_cpu_max_isa",  # XLA:CPU's instruction-set cap (execution; its rounding is recorded)
-        "logger",  # experiment tracking (hpo_rs.tracking: execution, not training)
-        "scaling",  # which reward scaling was asked for; checked against env.reward.scaling
-        "job_resources",  # what a cluster job asks for (the SLURM profiles; not training)
-        "landscape",  # a landscape grid's definition (the sweeper's and its callback's data)
-        "reuse_records",  # rerun: return a finished record of the same config (execution)
-        "save_policy",  # write the selected policy beside the record (execution)
-    }
-    unknown = sorted(set(cfg) - known)
-    require(not unknown, f"unknown top-level key(s) {unknown}; allowed: {', '.join(sorted(known))}")
-
     env_cfg = dict(cfg["env"])
     env = from_mapping(EnvSpec, env_cfg, "env")
     require(

@@ -243,3 +243,32 @@ def test_the_cpu_isa_cap_joins_xla_flags_unless_the_user_set_one(monkeypatch):
         ConfigError, match=r"`xla_cpu_max_isa` is 'AVX3'; allowed: SSE4_2, .*AMX_FP16 or null"
     ):
         cap_cpu_isa("AVX3")
+
+
+def test_execution_settings_are_their_own_typed_spec_and_every_layer_owns_its_keys(
+    compose_config,
+):
+    """The task spec reads the training's keys; execution's are typed apart, and a key that
+    no layer owns is refused, naming every allowed one."""
+    from hpo_rs.execution import EXECUTION_KEYS, ExecutionSpec, build_execution_spec
+    from hpo_rs.resolvers import LAYER_KEYS
+    from hpo_rs.spec import TASK_KEYS
+
+    config = compose_config("env=lunarlander", "algo=ppo", "logger=tensorboard")
+    assert set(config) <= TASK_KEYS | EXECUTION_KEYS | LAYER_KEYS  # the composed config: all owned
+    assert not TASK_KEYS & (EXECUTION_KEYS | LAYER_KEYS)
+    assert build_execution_spec(config) == ExecutionSpec(
+        logger=config["logger"],
+        compilation_cache_dir=".cache/jax",
+        xla_cpu_max_isa="AVX2",
+        reuse_records=False,
+        save_policy=True,
+    )
+    assert build_execution_spec({}) == ExecutionSpec()  # a hand-made config: the defaults
+    # the training's spec is the same whatever the execution settings say
+    quiet = {**config, "logger": {"name": "none"}, "save_policy": False, "xla_cpu_max_isa": None}
+    assert build_run_spec(quiet) == build_run_spec(config)
+    with pytest.raises(ConfigError, match=r"`save_policy` .*'maybe'"):
+        prepare({**config, "save_policy": "maybe"})
+    with pytest.raises(ConfigError, match=r"unknown top-level key\(s\) \['reuse_record'\]; allowed: .*reuse_records.*search_space"):  # fmt: skip
+        prepare({**config, "reuse_record": True})
