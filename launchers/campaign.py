@@ -32,9 +32,7 @@ import json
 import logging
 import math
 import os
-import shutil
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -53,7 +51,6 @@ from omegaconf import OmegaConf
 from launchers.campaign_plan import (
     CONF,
     ENTRY,
-    ROOT,
     WORKERS,
     CampaignError,
     Cell,
@@ -64,6 +61,7 @@ from launchers.campaign_plan import (
     load_preset,
     task_command,
 )
+from launchers.campaign_processes import Children, tail, wait_for_arrays_left_running
 from launchers.campaign_schedule import Task, run_side_by_side
 
 log = logging.getLogger("campaign")
@@ -73,8 +71,8 @@ LOCK = ".campaign.lock"  # held by the driver working on a folder
 
 
 @dataclass
-class Outcome:
-    """What the campaign did, for the summary and the exit code."""
+class CampaignTally:
+    """What the campaign did: its summary line and exit code (a job's outcome is the sweeper's)."""
 
     sweeps_run: int = 0
     sweeps_skipped: int = 0
@@ -84,89 +82,6 @@ class Outcome:
     failures: list[dict[str, Any]] = field(default_factory=list)
 
 
-class Children:
-    """The campaign's running subprocesses (sweep drivers, trainings), to stop them together.
-
-    A SIGINT or SIGTERM to the campaign is passed on as SIGTERM: each sweep driver then
-    journals a stop and cancels its local jobs, so a rerun resumes every sweep. Each child
-    also gets SIGTERM when the campaign dies without passing anything on (kill -9:
-    `launchers/parent_death.py`), so none runs on as an orphan beside a restart.
-    """
-
-    def __init__(self) -> None:
-        self.running: set[subprocess.Popen[str]] = set()
-        self.stopping: str | None = None
-        self.lock = threading.Lock()
-
-    def run(self, command: list[str], log_path: Path) -> int:
-        """Run `command` with its output appended to `log_path`; its exit status."""
-        log_path.parent.mkdir(parents=True, exist_ok=True)
-        env = {**os.environ, "HYDRA_FULL_ERROR": "1"}
-        with log_path.open("a") as handle:  # a restart appends: the earlier run's end stays
-            handle.write(f"=== {time.strftime('%Y-%m-%d %H:%M:%S')}: {' '.join(command)}\n")
-            handle.flush()
-            with self.lock:
-                if self.stopping:
-                    return -signal.SIGTERM
-                proc = subprocess.Popen(
-                    [sys.executable, "-m", "launchers.parent_death", str(os.getpid()), *command],
-                    cwd=ROOT,
-                    stdout=handle,
-                    stderr=subprocess.STDOUT,
-                    text=True,
-                    env=env,
-                )
-                self.running.add(proc)
-            try:
-                return proc.wait()
-            finally:
-                with self.lock:
-                    self.running.discard(proc)
-
-    def stop(self, signum: int, frame: Any) -> None:
-        """Signal handler: pass SIGTERM on to every child; start nothing more."""
-        name = signal.Signals(signum).name
-        with self.lock:
-            self.stopping = name
-            children = list(self.running)
-        log.warning("%s: stopping %d running sweep(s) and training(s)", name, len(children))
-        for proc in children:
-            proc.send_signal(signal.SIGTERM)
-
-
-ARRAY_POLL_S = 10.0  # how often a re-attached array is looked at
-
-
-def wait_for_arrays_left_running(group_dir: Path) -> bool:
-    """Wait for SLURM arrays of this folder that a stopped driver left queued or running.
-
-    Their ids are the folder names submitit keeps beside the trainings
-    (`.submitit/<array>_<task>`); `squeue` says which are still alive. Submitting the array
-    again instead would train each seed twice into the same folder. True if there was one.
-    """
-    ids = sorted({p.name.split("_")[0] for p in (group_dir / ".submitit").glob("[0-9]*_[0-9]*")})
-    waited = False
-    while shutil.which("squeue") and (alive := [i for i in ids if _queued(i)]):
-        waited, ids = True, alive
-        time.sleep(ARRAY_POLL_S)
-    return waited
-
-
-def _queued(job_id: str) -> bool:
-    """Whether SLURM still has the job queued or running (an unknown id is long gone)."""
-    listed = subprocess.run(
-        ["squeue", "--noheader", "--format=%i", f"--jobs={job_id}"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    return listed.returncode == 0 and bool(listed.stdout.strip())
-
-
-def _tail(path: Path, n: int = 20) -> str:
-    return "\n".join(path.read_text(errors="replace").splitlines()[-n:]) if path.is_file() else ""
-
-
 class Campaign:
     """Runs a preset's cells into `out`, resumably."""
 
@@ -174,7 +89,7 @@ class Campaign:
         self.preset = preset
         self.out = out
         self.cells = selected
-        self.outcome = Outcome()
+        self.tally = CampaignTally()
         self.lock = threading.Lock()  # tasks run in threads: counters and lists under it
         self.children = Children()
 
@@ -191,7 +106,7 @@ class Campaign:
             except SweepLockedError as err:
                 log.info("left to another driver: %s", err)
                 with self.lock:
-                    self.outcome.left_to_others += 1
+                    self.tally.left_to_others += 1
                 yield False
                 return
             yield True
@@ -204,7 +119,7 @@ class Campaign:
         folder = self.sweep_dir(cell, seed)
         if (folder / DONE).is_file():
             with self.lock:
-                self.outcome.sweeps_skipped += 1
+                self.tally.sweeps_skipped += 1
             return folder
         with self.claim(folder) as mine:
             return self._run_sweep(cell, seed, folder) if mine else None
@@ -235,7 +150,7 @@ class Campaign:
         if self.children.stopping:
             return None  # interrupted: resumed by the next run, not a failure
         with self.lock:
-            self.outcome.sweeps_run += 1
+            self.tally.sweeps_run += 1
         results = folder / "optimization_results.yaml"
         if status != 0 or not results.is_file():
             self._fail("sweep", cell, seed, None, command, folder.parent / f"run_{seed}.log")
@@ -288,7 +203,7 @@ class Campaign:
         if self.children.stopping:
             return
         with self.lock:
-            self.outcome.trainings_run += 1
+            self.tally.trainings_run += 1
         if status != 0 or not training.record.is_file():
             self._fail_training(training, command, training.run_dir / "training.log")
 
@@ -325,7 +240,7 @@ class Campaign:
         if self.children.stopping:
             return
         with self.lock:
-            self.outcome.trainings_run += len(group)
+            self.tally.trainings_run += len(group)
         for training in group:
             if not training.record.is_file():
                 self._fail_training(training, command, log_path)
@@ -357,10 +272,10 @@ class Campaign:
             "evaluation_seed": eval_seed,
             "command": command,
             "log": str(log_path),
-            "log_tail": _tail(log_path),
+            "log_tail": tail(log_path),
         }
         with self.lock, (self.out / "failures.jsonl").open("a") as handle:
-            self.outcome.failures.append(failure)
+            self.tally.failures.append(failure)
             handle.write(json.dumps(failure) + "\n")
         log.error("%s failed: %s (see %s)", kind, cell.label, log_path)
 
@@ -399,7 +314,7 @@ class Campaign:
             training.write_entry()
         pending = [t for t in trainings if not t.record.is_file()]  # resume: records are final
         with self.lock:
-            self.outcome.trainings_skipped += len(trainings) - len(pending)
+            self.tally.trainings_skipped += len(trainings) - len(pending)
         if not pending:
             return []
         pool = self.pool(pending[0].cell)
@@ -434,7 +349,7 @@ class Campaign:
         self.train_array(group)
         return []
 
-    def run(self) -> Outcome:
+    def run(self) -> CampaignTally:
         """Every sweep side by side within the pools, then the table.
 
         Longest expected sweep first (the critical path); each optimisation run's evaluation
@@ -453,15 +368,15 @@ class Campaign:
                 tasks += [self._sweep_task(cell, s, slots) for s in self.preset.optimisation_seeds]
         run_side_by_side(tasks, self.capacity(), self.preset.max_sweeps)
         self.collect()
-        return self.outcome
+        return self.tally
 
     def collect(self) -> None:
         """Rebuild the tables from every record under `out` (analysis owns their format)."""
         command = [sys.executable, "-m", "analysis", "collect", "--input", str(self.out)]
         log_path = self.out / "collect.log"
         if self.children.run(command, log_path) != 0 and not self.children.stopping:
-            log.error("the tables could not be rebuilt: %s", _tail(log_path, 5))
-            self.outcome.failures.append({"kind": "tables", "log": str(log_path)})
+            log.error("the tables could not be rebuilt: %s", tail(log_path, 5))
+            self.tally.failures.append({"kind": "tables", "log": str(log_path)})
 
     def sweep_slots(self) -> int:
         """Jobs each sweep keeps in flight: `hydra.sweeper.n_workers` if the preset sets it."""
@@ -527,7 +442,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     campaign = Campaign(preset, args.out, selected)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, campaign.children.stop)
-    outcome = campaign.run()
+    tally = campaign.run()
     if campaign.children.stopping:
         sys.stdout.write(
             f"campaign {preset.name} stopped by {campaign.children.stopping}: its sweeps "
@@ -535,13 +450,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 130
     sys.stdout.write(
-        f"campaign {preset.name} in {args.out}: sweeps {outcome.sweeps_run} run, "
-        f"{outcome.sweeps_skipped} already done; trainings {outcome.trainings_run} run, "
-        f"{outcome.trainings_skipped} already done; {outcome.left_to_others} folder(s) left to "
-        f"another driver; {len(outcome.failures)} failed (failures.jsonl); tables from every "
+        f"campaign {preset.name} in {args.out}: sweeps {tally.sweeps_run} run, "
+        f"{tally.sweeps_skipped} already done; trainings {tally.trainings_run} run, "
+        f"{tally.trainings_skipped} already done; {tally.left_to_others} folder(s) left to "
+        f"another driver; {len(tally.failures)} failed (failures.jsonl); tables from every "
         f"record under {args.out}: {args.out / 'evaluations.csv'}\n"
     )
-    return 1 if outcome.failures else 0
+    return 1 if tally.failures else 0
 
 
 if __name__ == "__main__":

@@ -405,7 +405,7 @@ def test_a_campaign_killed_with_sigkill_takes_its_children_with_it(tmp_path):
     # the campaign starts sweep drivers and trainings: from a worker thread) must still end
     code = (
         "import sys, threading; from pathlib import Path; "
-        "from launchers.campaign import Children; "
+        "from launchers.campaign_processes import Children; "
         "t = threading.Thread(target=Children().run, "
         "args=(['sleep', '300'], Path(sys.argv[1]))); t.start(); t.join()"
     )
@@ -456,6 +456,6 @@ def test_a_second_driver_is_kept_out_of_a_folder_another_holds(tmp_path):
     folder = campaign.sweep_dir(cell, 1)
     with sweep_lock(folder, LOCK, lock_folder=False):  # another driver works there
         assert campaign.sweep(cell, 1) is None
-    assert started == [] and campaign.outcome.left_to_others == 1
+    assert started == [] and campaign.tally.left_to_others == 1
     campaign.sweep(cell, 1)  # released: this driver takes it
     assert len(started) == 1 and f"hydra.sweep.dir={folder}" in started[0]
