@@ -9,7 +9,7 @@ import math
 
 from omegaconf import DictConfig, OmegaConf
 
-from hpo_rs.spec import most_specific
+from hpo_rs.budget import most_specific
 from hpo_rs.sweep_inputs import max_steps
 
 KEYS = frozenset({"job_resources"})  # top-level keys of this layer

@@ -1,5 +1,8 @@
 """Typed, frozen run specification built once from the composed Hydra config.
 
+The hyperparameters' types and checks live in `hpo_rs.hyperparameters`, the budget group's in
+`hpo_rs.budget`; both are re-exported here, the one place a run spec is read from.
+
 The config is never mutated: every derived value (gamma from 1-gamma, step counts scaled by the
 budget, evaluation reset seeds) is computed here into a separate `RunSpec`, and both are logged.
 The generic validation happens here; what one environment or trainer family cannot do is
@@ -10,43 +13,28 @@ and the allowed values (the conversion of a config section and the errors: `hpo_
 
 from __future__ import annotations
 
-import dataclasses
 import types
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal
 
+from hpo_rs.budget import BudgetConfig as BudgetConfig
+from hpo_rs.budget import most_specific as most_specific
+from hpo_rs.budget import resolve_episodes as resolve_episodes
+from hpo_rs.budget import resolve_step_scale as resolve_step_scale
+from hpo_rs.hyperparameters import HYPERPARAMETER_TYPES as HYPERPARAMETER_TYPES
+from hpo_rs.hyperparameters import Hyperparameters as Hyperparameters
+from hpo_rs.hyperparameters import PpoHyperparameters as PpoHyperparameters
+from hpo_rs.hyperparameters import SacHyperparameters as SacHyperparameters
+from hpo_rs.hyperparameters import VecEnvKind as VecEnvKind
+from hpo_rs.hyperparameters import gamma_from_one_minus as gamma_from_one_minus
+from hpo_rs.hyperparameters import one_minus_from_gamma as one_minus_from_gamma
+from hpo_rs.hyperparameters import rollout_quantum as rollout_quantum
+from hpo_rs.hyperparameters import scale_hyperparameters as scale_hyperparameters
+from hpo_rs.hyperparameters import scaled_steps as scaled_steps
+from hpo_rs.hyperparameters import validate_hyperparameters
 from hpo_rs.objectives import Direction
 from hpo_rs.typed import ConfigError, InfeasibleConfig, coerce, from_mapping, require
-
-T = TypeVar("T")
-
-# --------------------------------------------------------------------------------------------
-# The discount convention: searched and stored as 1 - gamma.
-# --------------------------------------------------------------------------------------------
-
-
-def gamma_from_one_minus(one_minus_gamma: float) -> float:
-    """Discount factor from its complement; the search space holds 1-gamma on a log scale.
-
-    Raises:
-        ConfigError: unless 0 < 1-gamma < 1.
-    """
-    require(
-        0.0 < one_minus_gamma < 1.0,
-        f"`algo.one_minus_gamma` ({one_minus_gamma}) must lie in (0, 1); gamma = 1 - it",
-    )
-    return 1.0 - one_minus_gamma
-
-
-def one_minus_from_gamma(gamma: float) -> float:
-    """Inverse of `gamma_from_one_minus`, for presets written with gamma itself."""
-    return 1.0 - gamma
-
-
-# --------------------------------------------------------------------------------------------
-# Spec dataclasses
-# --------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -127,88 +115,6 @@ class EnvSpec:
         return self.max_episode_steps
 
 
-VecEnvKind = Literal["dummy", "subproc"]  # training envs in this process or one process each
-
-
-@dataclass(frozen=True)
-class PpoHyperparameters:
-    """PPO as searched by the study (protocol.md section 3); names are SB3's."""
-
-    learning_rate: float
-    one_minus_gamma: float
-    gae_lambda: float
-    clip_range: float
-    ent_coef: float
-    vf_coef: float
-    batch_size: int
-    n_steps: int
-    n_epochs: int
-    n_envs: int = 1
-    max_grad_norm: float | None = 0.5  # None: no clipping (Brax only)
-    normalize_advantage: bool = True
-    net_arch: tuple[int, ...] = (64, 64)
-    training_steps: int = 1_000_000  # the baseline's (= paper budget's maximum) steps
-    eval_every_steps: int = 80_000
-    vec_env: VecEnvKind = "dummy"
-    n_minibatches: int | None = None  # Brax: minibatches per update (SB3 derives them)
-    normalize_observations: bool = False  # Brax: running observation normalisation
-
-    @property
-    def rollout_steps(self) -> int:
-        """Env steps per PPO rollout: the granularity at which PPO can stop (`rollout_quantum`)."""
-        return rollout_quantum(dataclasses.asdict(self))
-
-
-@dataclass(frozen=True)
-class SacHyperparameters:
-    """SAC as searched by the study (protocol.md section 3); names are SB3's."""
-
-    learning_rate: float
-    one_minus_gamma: float
-    tau: float
-    batch_size: int
-    n_envs: int = 1
-    train_freq: int = 1
-    gradient_steps: int = 1
-    learning_starts: int = 10_000
-    buffer_size: int = 1_000_000
-    ent_coef: str = "auto"
-    net_arch: tuple[int, ...] = (256, 256)
-    training_steps: int = 500_000
-    eval_every_steps: int = 25_000
-    vec_env: VecEnvKind = "dummy"
-    normalize_observations: bool = False  # Brax: running observation normalisation
-
-    @property
-    def rollout_steps(self) -> int:
-        """Env steps per collection (`train_freq` steps of every env; `rollout_quantum`)."""
-        return rollout_quantum(dataclasses.asdict(self))
-
-
-def rollout_quantum(hyperparameters: Mapping[str, Any]) -> int:
-    """Env steps an algorithm trains in one indivisible unit: the one definition.
-
-    The run spec's `rollout_steps` and the sweeper's fidelity quantum (`hpo_rs.sweep_inputs`)
-    both call it, on the typed fields or the raw `algo` config. SBX PPO: `n_steps * n_envs`
-    (a rollout); Brax PPO (it has `n_minibatches`): `batch_size * n_minibatches * n_steps`
-    per update, whatever `n_envs`; SAC: `train_freq` steps of every env.
-    """
-    hp = hyperparameters
-    n_envs = int(hp.get("n_envs", 1))
-    if hp.get("n_minibatches") is not None:
-        return int(hp["batch_size"]) * int(hp["n_minibatches"]) * int(hp["n_steps"])
-    if hp.get("n_steps") is not None:
-        return int(hp["n_steps"]) * n_envs
-    return int(hp.get("train_freq", 1)) * n_envs
-
-
-Hyperparameters = PpoHyperparameters | SacHyperparameters
-HYPERPARAMETER_TYPES: dict[str, type[PpoHyperparameters] | type[SacHyperparameters]] = {
-    "ppo": PpoHyperparameters,
-    "sac": SacHyperparameters,
-}
-
-
 @dataclass(frozen=True)
 class AlgoSpec:
     """Algorithm name plus its typed hyperparameters (with derived values as properties)."""
@@ -245,22 +151,6 @@ class EvaluationSpec:
     n_envs: int = 32  # parallel evaluation envs; inference is batched over them
     eval_seeds: tuple[int, ...] = ()  # reset seeds of the periodic evaluations
     final_seeds: tuple[int, ...] = ()  # fresh reset seeds for re-evaluating the selection
-
-
-@dataclass(frozen=True)
-class BudgetConfig:
-    """The `budget` config group as written (scales are resolved into the RunSpec)."""
-
-    name: str
-    step_scale: Mapping[str, float] = field(default_factory=lambda: {"default": 1.0})
-    # Episodes per periodic / final evaluation: a number, or per `<env>_<algo>`, `<env>`,
-    # `<algo>`, `default` (the paper: 128, but 20 during Wipe trainings).
-    eval_episodes: int | Mapping[str, int] = 128
-    final_eval_episodes: int | Mapping[str, int] = 128
-    brackets: Mapping[str, int] = field(
-        default_factory=dict
-    )  # DEHB brackets per algorithm (sweeps)
-    seeds: tuple[int, ...] = (5, 6, 7)  # training seeds per configuration (sweeps)
 
 
 @dataclass(frozen=True)
@@ -335,95 +225,6 @@ def _validate_reward(reward: RewardSpec, env: str) -> None:
             )
 
 
-def _validate_hyperparameters(hp: Hyperparameters) -> None:
-    require(hp.learning_rate > 0, f"`algo.learning_rate` ({hp.learning_rate}) must be > 0")
-    gamma_from_one_minus(hp.one_minus_gamma)
-    require(hp.batch_size >= 1, f"`algo.batch_size` ({hp.batch_size}) must be >= 1")
-    require(hp.n_envs >= 1, f"`algo.n_envs` ({hp.n_envs}) must be >= 1")
-    require(hp.training_steps >= 1, f"`algo.training_steps` ({hp.training_steps}) must be >= 1")
-    require(
-        hp.eval_every_steps >= 1, f"`algo.eval_every_steps` ({hp.eval_every_steps}) must be >= 1"
-    )
-    if isinstance(hp, PpoHyperparameters):
-        require(
-            0.0 <= hp.gae_lambda <= 1.0, f"`algo.gae_lambda` ({hp.gae_lambda}) must be in [0, 1]"
-        )
-        require(hp.clip_range > 0, f"`algo.clip_range` ({hp.clip_range}) must be > 0")
-        require(hp.ent_coef >= 0, f"`algo.ent_coef` ({hp.ent_coef}) must be >= 0")
-        require(hp.vf_coef >= 0, f"`algo.vf_coef` ({hp.vf_coef}) must be >= 0")
-        require(hp.n_epochs >= 1, f"`algo.n_epochs` ({hp.n_epochs}) must be >= 1")
-        # SB3 only warns and then trains on a truncated last mini-batch; we refuse instead.
-        require(
-            hp.n_minibatches is not None or hp.rollout_steps % hp.batch_size == 0,
-            f"`algo.batch_size` ({hp.batch_size}) must divide the rollout "
-            f"`algo.n_steps * algo.n_envs` ({hp.rollout_steps})",
-        )
-    else:
-        require(0.0 < hp.tau <= 1.0, f"`algo.tau` ({hp.tau}) must be in (0, 1]")
-        require(hp.train_freq >= 1, f"`algo.train_freq` ({hp.train_freq}) must be >= 1")
-        require(hp.gradient_steps >= 1, f"`algo.gradient_steps` ({hp.gradient_steps}) must be >= 1")
-        require(hp.buffer_size >= hp.batch_size, "`algo.buffer_size` must be >= `algo.batch_size`")
-
-
-def most_specific(values: Mapping[str, T], name: str, env: str, algo: str) -> tuple[str, T]:
-    """The entry of a per-(env, algo) budget mapping: `<env>_<algo>`, `<env>`, `<algo>`, `default`.
-
-    Raises:
-        ConfigError: if no key applies, naming the keys it may have.
-    """
-    keys = (f"{env}_{algo}", env, algo, "default")
-    for key in keys:
-        if key in values:
-            return key, values[key]
-    raise ConfigError(
-        f"`{name}` has no entry for {env}_{algo}; give one of "
-        f"{', '.join(f'`{k}`' for k in keys)} (has: {', '.join(values)})"
-    )
-
-
-def resolve_step_scale(step_scale: Mapping[str, float], env: str, algo: str, budget: str) -> float:
-    """The budget's scale for (env, algo) (see `most_specific`).
-
-    Raises:
-        ConfigError: if no key applies or the scale is not in (0, 1].
-    """
-    key, scale = most_specific(step_scale, f"budget.step_scale` of budget `{budget}", env, algo)
-    require(0 < scale <= 1, f"`budget.step_scale.{key}` ({scale}) must be in (0, 1]")
-    return scale
-
-
-def resolve_episodes(value: int | Mapping[str, int], name: str, env: str, algo: str) -> int:
-    """Evaluation episodes of (env, algo): a number or a per-(env, algo) mapping.
-
-    Raises:
-        ConfigError: if no key applies or the number is below 1.
-    """
-    key, n = (name, value) if isinstance(value, int) else most_specific(value, name, env, algo)
-    require(n >= 1, f"`{key if key == name else f'{name}.{key}'}` ({n}) must be >= 1")
-    return n
-
-
-def scaled_steps(steps: int, scale: float) -> int:
-    """A step count of the baseline at a budget's scale (at least 1)."""
-    return max(1, round(steps * scale))
-
-
-def scale_hyperparameters(hp: Hyperparameters, scale: float) -> Hyperparameters:
-    """Scale every step count of the baseline by the budget (learning starts, eval interval)."""
-    if scale == 1.0:
-        return hp
-    training_steps = scaled_steps(hp.training_steps, scale)
-    eval_every_steps = scaled_steps(hp.eval_every_steps, scale)
-    if isinstance(hp, SacHyperparameters):
-        return dataclasses.replace(
-            hp,
-            training_steps=training_steps,
-            eval_every_steps=eval_every_steps,
-            learning_starts=scaled_steps(hp.learning_starts, scale),
-        )
-    return dataclasses.replace(hp, training_steps=training_steps, eval_every_steps=eval_every_steps)
-
-
 def derive_seeds(seed: int, purpose: int, n: int) -> tuple[int, ...]:
     """`n` reset seeds derived from the training seed; `purpose` separates independent streams."""
     import numpy as np
@@ -486,7 +287,7 @@ def build_run_spec(cfg: Mapping[str, Any]) -> RunSpec:
         f"`algo.name` is {algo_name!r}; allowed: {', '.join(HYPERPARAMETER_TYPES)}",
     )
     hp = from_mapping(HYPERPARAMETER_TYPES[algo_name], algo_cfg, "algo")
-    _validate_hyperparameters(hp)
+    validate_hyperparameters(hp)
 
     budget = from_mapping(BudgetConfig, cfg["budget"], "budget")
     scale = resolve_step_scale(budget.step_scale, env.name, algo_name, budget.name)

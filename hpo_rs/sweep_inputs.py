@@ -13,8 +13,9 @@ from typing import Any, cast
 
 from omegaconf import DictConfig, OmegaConf
 
-from hpo_rs.spec import resolve_step_scale, scaled_steps
-from hpo_rs.spec import rollout_quantum as spec_rollout_quantum
+from hpo_rs.budget import resolve_step_scale
+from hpo_rs.hyperparameters import rollout_quantum as spec_rollout_quantum
+from hpo_rs.hyperparameters import scaled_steps
 
 KEYS = frozenset({"search", "search_space"})  # top-level keys of this layer
 

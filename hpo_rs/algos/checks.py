@@ -6,7 +6,7 @@ sweeper's task check too. The trainer registry binds each to its family.
 
 from __future__ import annotations
 
-from hpo_rs.spec import Hyperparameters, PpoHyperparameters
+from hpo_rs.hyperparameters import Hyperparameters, PpoHyperparameters
 from hpo_rs.typed import require
 
 
