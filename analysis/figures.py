@@ -25,6 +25,7 @@ from analysis.plots import (
     incumbent_curves,
     landscape_means,
     landscape_panel,
+    sweep_panels,
     unique_handles,
 )
 from analysis.schema import EXPERIMENT_ORDER, OBJECTIVES, display, environment_rank
@@ -305,51 +306,8 @@ def _log_norm(means: list[pd.DataFrame]) -> LogNorm:
 
 
 def sweep_figures(trials: pd.DataFrame, out: Path, name: str = "sweep") -> list[Path]:
-    """One sweep at a glance, for a user watching it run.
-
-    The incumbent over env steps, every trial's value per rung, the spread of its seeds.
-    """
+    """One sweep at a glance, for a user watching it run (`analysis.plots.sweep_panels`)."""
     out.mkdir(parents=True, exist_ok=True)
-    per_trial = trials.drop_duplicates("trial_id").reset_index(drop=True)
-    maximize = per_trial["direction"].iloc[0] == "maximize"
-    spent = per_trial["cost"].cumsum()
-    fig, (left, middle, right) = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
-    top = per_trial["rung"].max()
-    for label, mask in (
-        ("any fidelity", per_trial["status"] == "ok"),
-        ("full budget", (per_trial["status"] == "ok") & (per_trial["rung"] == top)),
-    ):
-        values = per_trial["value"].where(mask)
-        best = values.cummax() if maximize else values.cummin()
-        left.step(spent, best, where="post", marker="o", markersize=3, label=f"best at {label}")
-    left.set(xlabel="env steps spent (seeds counted)", ylabel="value", title="incumbent")
-    left.legend()
-    for rung, group in per_trial.groupby("rung"):
-        ok = group[group["status"] == "ok"]
-        middle.scatter(
-            ok["trial_id"],
-            ok["value"],
-            s=12,
-            label=f"rung {rung} ({group['budget'].iloc[0]:,} steps)",
-        )
-    failed = per_trial[per_trial["status"] != "ok"]
-    if len(failed):
-        middle.scatter(
-            failed["trial_id"],
-            failed["value"],
-            marker="x",
-            color="black",
-            label="failed / infeasible",
-        )
-    middle.set(xlabel="trial", ylabel="value (mean over seeds)", title="every trial, by rung")
-    middle.legend(fontsize="small")
-    spread = (
-        trials.dropna(subset=["seed_value"])
-        .groupby("trial_id")["seed_value"]
-        .agg(["min", "max", "mean"])
-    )
-    right.vlines(spread.index, spread["min"], spread["max"], linewidth=1.0, color="grey")
-    right.scatter(spread.index, spread["mean"], s=8, color="black", label="mean")
-    right.set(xlabel="trial", ylabel="value per seed (min to max)", title="seed spread")
-    right.legend()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    sweep_panels(trials, axes)
     return _save(fig, out, name)

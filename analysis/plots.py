@@ -210,3 +210,49 @@ def unique_handles(axes: Any) -> list[Any]:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(label, handle)
     return list(handles.values())
+
+
+def sweep_panels(trials: pd.DataFrame, axes: Sequence[Axes]) -> None:
+    """One sweep on three axes: the incumbent over env steps, every trial by rung, seed spread."""
+    per_trial = trials.drop_duplicates("trial_id").reset_index(drop=True)
+    maximize = per_trial["direction"].iloc[0] == "maximize"
+    spent = per_trial["cost"].cumsum()
+    left, middle, right = axes
+    top = per_trial["rung"].max()
+    for label, mask in (
+        ("any fidelity", per_trial["status"] == "ok"),
+        ("full budget", (per_trial["status"] == "ok") & (per_trial["rung"] == top)),
+    ):
+        values = per_trial["value"].where(mask)
+        best = values.cummax() if maximize else values.cummin()
+        left.step(spent, best, where="post", marker="o", markersize=3, label=f"best at {label}")
+    left.set(xlabel="env steps spent (seeds counted)", ylabel="value", title="incumbent")
+    left.legend()
+    for rung, group in per_trial.groupby("rung"):
+        ok = group[group["status"] == "ok"]
+        middle.scatter(
+            ok["trial_id"],
+            ok["value"],
+            s=12,
+            label=f"rung {rung} ({group['budget'].iloc[0]:,} steps)",
+        )
+    failed = per_trial[per_trial["status"] != "ok"]
+    if len(failed):
+        middle.scatter(
+            failed["trial_id"],
+            failed["value"],
+            marker="x",
+            color="black",
+            label="failed / infeasible",
+        )
+    middle.set(xlabel="trial", ylabel="value (mean over seeds)", title="every trial, by rung")
+    middle.legend(fontsize="small")
+    spread = (
+        trials.dropna(subset=["seed_value"])
+        .groupby("trial_id")["seed_value"]
+        .agg(["min", "max", "mean"])
+    )
+    right.vlines(spread.index, spread["min"], spread["max"], linewidth=1.0, color="grey")
+    right.scatter(spread.index, spread["mean"], s=8, color="black", label="mean")
+    right.set(xlabel="trial", ylabel="value per seed (min to max)", title="seed spread")
+    right.legend()
