@@ -41,15 +41,13 @@ from analysis.io import (
     read_sweep,
 )
 from analysis.landscapes import landscape_configurations, landscape_copies
+from analysis.render import render_latex, render_markdown, render_plain
 from analysis.schema import InputTableError
 from analysis.stats import GROUPINGS
 from analysis.tables import (
     best_configurations,
     column_tests,
     main_results,
-    render_latex,
-    render_markdown,
-    render_plain,
     scaling_table,
 )
 

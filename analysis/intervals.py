@@ -12,9 +12,10 @@ import numpy as np
 import pandas as pd
 
 from analysis.aggregate import run_label, with_baselines_per_objective
+from analysis.render import render_plain
 from analysis.schema import CELL_KEYS, EXPERIMENT_ORDER, OBJECTIVES, display
 from analysis.stats import interquartile_mean, probability_of_improvement, stratified_resamples
-from analysis.tables import environment_order, render_plain
+from analysis.tables import environment_order
 
 COMBINED = ("dehb", "dehb")
 

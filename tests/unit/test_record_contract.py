@@ -10,8 +10,8 @@ import dataclasses
 
 import pytest
 
-from analysis.io import InputTableError, _tidy_row
-from analysis.schema import CELL_KEYS
+from analysis.campaign_io import _tidy_row
+from analysis.schema import CELL_KEYS, InputTableError
 from hpo_rs.records import RunRecord
 
 FIELDS = [f.name for f in dataclasses.fields(RunRecord)]
