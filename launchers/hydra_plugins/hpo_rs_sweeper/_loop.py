@@ -9,7 +9,6 @@ finished. The derived outputs follow every tell.
 from __future__ import annotations
 
 import logging
-import math
 import os
 import threading
 import time
@@ -17,7 +16,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-import numpy as np
 from hydra_plugins.hpo_rs_sweeper._backends import Backend, Outcome
 from hydra_plugins.hpo_rs_sweeper._events import (
     EVENTS,
@@ -37,7 +35,8 @@ from hydra_plugins.hpo_rs_sweeper._events import (
 from hydra_plugins.hpo_rs_sweeper._files import HeldLock, naming_a_full_disk
 from hydra_plugins.hpo_rs_sweeper._optimizers import Optimizer
 from hydra_plugins.hpo_rs_sweeper._plan import seed_override, trial_overrides, trial_seeds
-from hydra_plugins.hpo_rs_sweeper._records import Outputs, progress_line
+from hydra_plugins.hpo_rs_sweeper._policy import fold_seeds, should_retry, too_many_failures
+from hydra_plugins.hpo_rs_sweeper._records import Outputs, progress_line, waiting_line
 from hydra_plugins.hpo_rs_sweeper._state import ResumeMismatch, SweepState, TrialState
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
 
@@ -45,12 +44,6 @@ log = logging.getLogger(__name__)
 
 
 STILL_WAITING_S = 300.0  # how often a driver waiting for results says so
-
-
-def _clock(seconds: float) -> str:
-    """h:mm:ss of a duration."""
-    whole = int(seconds)
-    return f"{whole // 3600}:{whole % 3600 // 60:02d}:{whole % 60:02d}"
 
 
 class DriverStopped(RuntimeError):
@@ -276,38 +269,16 @@ class SweepLoop:
         if now - self._quiet_since < STILL_WAITING_S:
             return
         self._quiet_since = now
-        running = [
-            (r.started, st.trial.trial_id, r)
-            for st in self.state.pending.values()
-            for r in st.runs
-            if r.in_flight and r.started is not None
-        ]
-        if not running:
-            return
-        started, trial_id, run = min(running, key=lambda item: item[0])
-        log.info(
-            "[sweep] waiting: %d job(s) in flight, no result for %s; the oldest, job %s "
-            "(trial %d, seed %s), running for %s",
-            len(running),
-            _clock(now - self._last_result),
-            run.job_id,
-            trial_id,
-            run.seed,
-            _clock(now - started),
-        )
+        line = waiting_line(self.state.pending.values(), now, self._last_result)
+        if line is not None:
+            log.info("[sweep] %s", line)
 
     def _record(self, trial_id: int, index: int, outcome: Outcome) -> None:
         """A job's outcome: a retry (the policy allows one) or the run's final result."""
         state = self.state.pending[trial_id]
         run = state.runs[index]
         error = outcome.error or "unknown error"
-        retry = (
-            not outcome.ok
-            and outcome.retryable
-            and run.attempt < self.conf.failure.max_retries
-            and not (self.exhausted and self.conf.limits.on_exhaustion == "cancel")
-        )
-        if retry:
+        if should_retry(outcome, run.attempt, self.conf, self.exhausted):
             attempt = f"trial {trial_id} seed {run.seed} attempt {run.attempt + 1}"
             log.warning("%s failed: %s; retrying", attempt, error)
             steps = state.trial.budget * run.n_seeds  # a retry spends its budget again
@@ -319,27 +290,9 @@ class SweepLoop:
             self._tell(state)
 
     def _tell(self, state: TrialState) -> None:
-        outcomes = [r.outcome for r in state.runs if r.outcome is not None]
-        values = [v for o in outcomes if o.ok for v in o.values]
-        failed = [o for o in outcomes if not o.ok]
-        mean, mean_error = math.nan, ""
-        if not failed:  # finite values can still average to inf (1e308 twice): checked here
-            with np.errstate(over="ignore", invalid="ignore"):
-                mean = float(np.mean(values))
-            if not math.isfinite(mean):
-                mean_error = f"the mean of the seeds' values {list(values)} is {mean}, not finite"
-        raw: float | None
-        if failed or mean_error:
-            worst, given = self.state.worst_raw, self.conf.failure.failed_value
-            raw = worst if given == "worst" else float(given)
-            # Infeasible: the task refused the configuration itself; it says nothing about
-            # the health of the sweep, so it does not count towards the failure rate.
-            retryable = bool(mean_error) or any(o.retryable for o in failed)
-            status = "failed" if retryable else "infeasible"
-        else:
-            raw, status = mean, "ok"
-        fitness = self.conf.sign * raw if raw is not None else self.conf.failed_fitness
-        errors = (*(e for r in state.runs for e in r.errors), *([mean_error] if mean_error else []))
+        raw, fitness, status, values, errors = fold_seeds(
+            state.runs, self.conf, self.state.worst_raw
+        )
         event = Tell(state.trial.trial_id, status, raw, fitness, tuple(values), errors, time.time())
         changed = self._log(event)
         trials, bests = self.state.trials, self.state.bests()
@@ -380,18 +333,11 @@ class SweepLoop:
             self._log(Cancel(state.trial.trial_id, time.time()))
 
     def _check_failure_rate(self) -> None:
-        failed = [r for r in self.state.trials if r.status == "failed"]
-        n, policy = len(self.state.trials), self.conf.failure
-        if n >= policy.min_trials and len(failed) > policy.max_failure_rate * n:
+        reason = too_many_failures(self.state.trials, self.conf.failure)
+        if reason is not None:
             self._cancel_all()
             self._rewrite()
-            details = "; ".join(
-                f"trial {r.trial_id}: {r.errors[-1] if r.errors else '?'}" for r in failed[:5]
-            )
-            raise SweepAborted(
-                f"sweep aborted: {len(failed)} of {n} trials failed, more than "
-                f"max_failure_rate={policy.max_failure_rate}: {details}"
-            )
+            raise SweepAborted(reason)
 
     def _rewrite(self) -> None:
         self.outputs.rewrite(self.state.trials, self.state.incumbents, self.state.bests())

@@ -12,14 +12,17 @@ from __future__ import annotations
 import json
 import logging
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hydra_plugins.hpo_rs_sweeper._files import finite_or_none, naming_a_full_disk, write_atomic
 from hydra_plugins.hpo_rs_sweeper._trials import Best
 from omegaconf import OmegaConf
+
+if TYPE_CHECKING:  # _state reads the records' types: no import cycle at run time
+    from hydra_plugins.hpo_rs_sweeper._state import TrialState
 
 log = logging.getLogger(__name__)
 
@@ -198,3 +201,27 @@ def progress_line(
         steps += f", {100 * spent / total_steps:.0f}% of plan, ETA {_clock(remaining)}"
     parts.append(steps)
     return " | ".join(parts)
+
+
+def _hms(seconds: float) -> str:
+    """h:mm:ss of a duration."""
+    whole = int(seconds)
+    return f"{whole // 3600}:{whole % 3600 // 60:02d}:{whole % 60:02d}"
+
+
+def waiting_line(pending: Iterable[TrialState], now: float, last_result: float) -> str | None:
+    """What a driver waiting for results says: jobs in flight, the oldest's age (None: none)."""
+    running = [
+        (r.started, st.trial.trial_id, r)
+        for st in pending
+        for r in st.runs
+        if r.in_flight and r.started is not None
+    ]
+    if not running:
+        return None
+    started, trial_id, run = min(running, key=lambda item: item[0])
+    return (
+        f"waiting: {len(running)} job(s) in flight, no result for {_hms(now - last_result)}; "
+        f"the oldest, job {run.job_id} (trial {trial_id}, seed {run.seed}), running for "
+        f"{_hms(now - started)}"
+    )
