@@ -57,9 +57,9 @@ BREAKS = [
     ),
     Break(
         "seed aggregation takes the first seed",
-        f"{PLUGIN}/_loop.py",
-        'raw, status = float(np.mean(values)), "ok"',
-        'raw, status = float(values[0]), "ok"',
+        f"{PLUGIN}/_policy.py",
+        "mean = float(np.mean(values))",
+        "mean = float(values[0])",
         ("tests/plugin/test_loop.py",),
     ),
     Break(
