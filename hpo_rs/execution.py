@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hpo_rs.records import host_key
+from hpo_rs.provenance import host_key
 from hpo_rs.tracking import check_tracker
 from hpo_rs.typed import ConfigError, coerce
 

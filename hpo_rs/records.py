@@ -1,5 +1,8 @@
 """The run record: one JSON file per training job, written atomically.
 
+What it carries of the code and the machine (versions, CPU, platform, git) comes from
+`hpo_rs.provenance`.
+
 Field names are the tidy results schema's (`analysis/schema.py`), so `analysis` reads records
 directly.
 """
@@ -10,11 +13,7 @@ import dataclasses
 import enum
 import hashlib
 import json
-import os
-import platform
-import subprocess
 from collections.abc import Mapping
-from importlib import metadata
 from pathlib import Path
 from typing import Any, cast
 
@@ -23,101 +22,13 @@ import numpy as np
 from hpo_rs.algos.base import EvalPoint, TrainResult
 from hpo_rs.files import atomic_path, strict_json_value, write_atomic
 from hpo_rs.objectives import Objective
+from hpo_rs.provenance import cpu_model as cpu_model
+from hpo_rs.provenance import git_revision, package_versions, platform_facts
+from hpo_rs.provenance import host_key as host_key
 from hpo_rs.spec import RunSpec
 
 RECORD_NAME = "run_record.json"
 SCHEMA_VERSION = 1
-VERSIONED_PACKAGES = (
-    "hpo-rs",
-    "sbx-rl",
-    "stable-baselines3",
-    "jax",
-    "jaxlib",
-    "flax",
-    "gymnasium",
-    "box2d",
-    "numpy",
-    "hydra-core",
-    "omegaconf",
-    "brax",
-    "mujoco",
-    "robosuite",
-)
-
-
-def package_versions() -> dict[str, str | None]:
-    """Installed versions of the packages a result depends on (None: not installed)."""
-    versions: dict[str, str | None] = {}
-    for name in VERSIONED_PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
-    return versions
-
-
-def host_key(cpuinfo: str | None = None) -> str:
-    """A name for this kind of CPU: the machine type and a digest of its feature flags.
-
-    XLA:CPU compiles for the host's features, so a cache shared over a cluster's file system
-    must not hand one node's programs to a node without those features (SIGILL).
-    """
-    if cpuinfo is None:
-        path = Path("/proc/cpuinfo")
-        cpuinfo = path.read_text() if path.is_file() else platform.processor()
-    flags = next((line for line in cpuinfo.splitlines() if line.startswith("flags")), cpuinfo)
-    digest = hashlib.sha256(" ".join(sorted(flags.split())).encode()).hexdigest()[:12]
-    return f"{platform.machine()}-{digest}"
-
-
-def cpu_model() -> str:
-    """The CPU's model name (`/proc/cpuinfo`), or what the platform says elsewhere."""
-    path = Path("/proc/cpuinfo")
-    if path.is_file():
-        for line in path.read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor() or platform.machine()
-
-
-def platform_facts() -> dict[str, Any]:
-    """What a training's numbers depend on beside the code and the packages.
-
-    The same training on the same machine is exactly reproducible; on another CPU XLA
-    compiles other code (instruction sets, vector widths) and float results may differ. So the
-    record names the CPU, its feature digest (`host_key`), the XLA flags in force (the
-    instruction-set cap among them), the threads this process may use, Python and the OS.
-    """
-    affinity = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
-    return {
-        "cpu": cpu_model(),
-        "cpu_features": host_key(),
-        "cpu_count": os.cpu_count(),
-        "threads_available": len(affinity) if affinity is not None else os.cpu_count(),
-        "xla_flags": os.environ.get("XLA_FLAGS", ""),
-        "jax_platforms": os.environ.get("JAX_PLATFORMS", ""),
-        "python": platform.python_version(),
-        "os": platform.platform(),
-    }
-
-
-def git_revision() -> str | None:
-    """The code's git commit (with `-dirty` for uncommitted changes), or None outside git."""
-    root = Path(__file__).resolve().parent.parent
-    try:
-        sha = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return f"{sha}-dirty" if dirty else sha
 
 
 def to_jsonable(value: Any) -> Any:
@@ -166,7 +77,7 @@ class RunRecord:
     """
 
     schema_version: int
-    status: str  # ok (an infeasible configuration writes build_infeasible_record's record)
+    status: str  # ok (a configuration refused before training writes an InfeasibleRecord)
     environment: str
     algorithm: str
     objective: str
@@ -290,20 +201,42 @@ def build_record(
     )
 
 
+@dataclasses.dataclass(frozen=True)
+class InfeasibleRecord:
+    """The record of a configuration refused before training (a defined, recorded failure).
+
+    Written where a finished run's `RunRecord` would be, so a sweep's job folder always says
+    what happened; `RunRecord.from_json` refuses it (status `infeasible`).
+    """
+
+    schema_version: int
+    status: str  # infeasible
+    reason: str
+    overrides: list[str]
+    config: dict[str, Any]  # the resolved config
+    versions: dict[str, str | None]
+    platform: dict[str, Any]
+    git_revision: str | None
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of `run_record.json`."""
+        return cast(dict[str, Any], to_jsonable(self))
+
+
 def build_infeasible_record(
     config: Mapping[str, Any], reason: str, overrides: list[str]
-) -> dict[str, Any]:
-    """The record of a configuration refused before training (a defined, recorded failure)."""
-    return {
-        "schema_version": SCHEMA_VERSION,
-        "status": "infeasible",
-        "reason": reason,
-        "overrides": overrides,
-        "config": to_jsonable(config),
-        "versions": package_versions(),
-        "platform": platform_facts(),
-        "git_revision": git_revision(),
-    }
+) -> InfeasibleRecord:
+    """The record of a configuration the environment cannot run, with the reason it gave."""
+    return InfeasibleRecord(
+        schema_version=SCHEMA_VERSION,
+        status="infeasible",
+        reason=reason,
+        overrides=overrides,
+        config=to_jsonable(config),
+        versions=package_versions(),
+        platform=platform_facts(),
+        git_revision=git_revision(),
+    )
 
 
 POLICY_NAME = "policy.zip"

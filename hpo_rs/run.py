@@ -100,7 +100,9 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> RunRe
     try:
         spec = prepare(config)
     except InfeasibleConfig as err:
-        write_record(output_dir / RECORD_NAME, build_infeasible_record(config, str(err), overrides))
+        write_record(
+            output_dir / RECORD_NAME, build_infeasible_record(config, str(err), overrides).to_json()
+        )
         raise
     objective = make_objective(spec)
     trainer = make_trainer(spec.env.trainer)

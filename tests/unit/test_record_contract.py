@@ -41,3 +41,26 @@ def test_a_tidy_row_reads_only_fields_the_run_record_declares(tmp_path):
         # and the row needs it: a record without it is refused, naming the field
         with pytest.raises(InputTableError, match=f"missing field '{field}'"):
             _tidy_row(entry, {k: v for k, v in record.items() if k != field}, tmp_path)
+
+
+def test_an_infeasible_record_is_typed_and_never_read_as_a_finished_one(tmp_path, caplog):
+    import json
+
+    from analysis.campaign_io import read_campaign
+    from hpo_rs.records import build_infeasible_record, write_record
+
+    record = build_infeasible_record({"seed": 3}, "too small to wipe", ["seed=3"])
+    data = record.to_json()
+    assert data["status"] == "infeasible" and data["reason"] == "too small to wipe"
+    assert data["config"] == {"seed": 3} and data["versions"]["numpy"]
+    with pytest.raises(ValueError, match="not a finished run record"):
+        RunRecord.from_json(data)
+    # a campaign folder holding it: analysis counts it refused, and the table stays empty
+    job = tmp_path / "job"
+    job.mkdir()
+    entry = {**{key: "x" for key in CELL_KEYS}, "optimisation_seed": 1, "evaluation_seed": 7}
+    (job / "campaign_entry.json").write_text(json.dumps({**entry, "kind": "training"}))
+    write_record(job / "run_record.json", data)
+    with caplog.at_level("INFO", logger="analysis.io"):
+        assert read_campaign(tmp_path, allow_empty=True).empty
+    assert "0 finished trainings, 0 without a record, 1 refused" in caplog.text
