@@ -360,14 +360,16 @@ def test_brax_training_writes_a_valid_run_record(tmp_path, env, algo):
         ratios = {k: reward["effective_weights"][k] / v for k, v in reward["weights"].items()}
         assert len({round(r, 12) for r in ratios.values()}) == 1  # one common factor
     assert record["versions"]["brax"] and record["versions"]["jax"]
-    _assert_brax_policy_kept(tmp_path / "run", record, replay=algo == "ppo")
+    # the re-evaluation and the replay once (PPO on Ant): the same programs for every Brax
+    # agent (`hpo_rs.algos.brax_rollout`); a Humanoid evaluator compiles for minutes here
+    _assert_brax_policy_kept(tmp_path / "run", record, reevaluated=algo == "ppo")
 
 
-def _assert_brax_policy_kept(job: Path, record: dict, replay: bool) -> None:
-    """The selected parameters are upstream's checkpoint beside the record.
+def _assert_brax_policy_kept(job: Path, record: dict, reevaluated: bool) -> None:
+    """The selected parameters are upstream's checkpoint beside the record, and they act.
 
-    They come back as the policy that scored what the record says (to float tolerance: the
-    evaluation sums on the device in float32).
+    `reevaluated`: they also come back as the policy that scored what the record says (to
+    float tolerance: the evaluation sums on the device in float32), and play.
     """
     from hpo_rs import load_policy
     from hpo_rs.policies import play, reevaluate
@@ -377,11 +379,11 @@ def _assert_brax_policy_kept(job: Path, record: dict, replay: bool) -> None:
     assert (job / entry["file"]).stat().st_size == entry["bytes"] > 0
     assert entry["env_steps"] == record["selected_checkpoint"]["env_steps"]
     final = record["final_evaluation"]
-    # every final episode again in the training's own jitted evaluation
-    episodes = reevaluate(job)
-    assert episodes.o_goal == pytest.approx(final["o_goal"], rel=1e-5, abs=1e-5)
-    assert episodes.length.tolist() == final["length"]
-    if replay:  # two episodes into Brax's viewer, each state of each step
+    if reevaluated:  # every final episode again in the training's own jitted evaluation
+        episodes = reevaluate(job)
+        assert episodes.o_goal == pytest.approx(final["o_goal"], rel=1e-5, abs=1e-5)
+        assert episodes.length.tolist() == final["length"]
+        # two episodes into Brax's viewer, each state of each step
         out, lines = play(job, job / "x.html", episodes=2)
         shown = [int(re.search(r"after (\d+) steps", line)[1]) for line in lines]  # type: ignore[index]
         assert len(lines) == 2 and all(1 <= n <= 100 for n in shown)
