@@ -2,12 +2,13 @@
 
 None of it changes a trained value; the task spec (`hpo_rs.spec`) holds what does.
 
-`ExecutionSpec` is built once, in `hpo_rs.run.prepare`, from the config's top-level execution
-keys (`EXECUTION_KEYS`), so a run reads no raw config for them.
+`ExecutionSpec` is built once per run (`hpo_rs.run.run`; `prepare` checks it) from the config's
+top-level execution keys (`EXECUTION_KEYS`), so a run reads no raw config for them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from collections.abc import Mapping
@@ -33,7 +34,7 @@ class ExecutionSpec:
     save_policy: bool = True  # write the selected policy beside the record
 
 
-EXECUTION_KEYS = frozenset(f.name for f in ExecutionSpec.__dataclass_fields__.values())
+EXECUTION_KEYS = frozenset(f.name for f in dataclasses.fields(ExecutionSpec))
 
 
 def build_execution_spec(config: Mapping[str, Any]) -> ExecutionSpec:

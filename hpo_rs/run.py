@@ -71,8 +71,13 @@ def prepare(config: dict[str, Any]) -> RunSpec:
         ConfigError: for invalid configuration, naming the key and the allowed values.
         InfeasibleConfig: for valid values the environment cannot run together.
     """
-    check_top_level_keys(config)
     build_execution_spec(config)
+    return _task_spec(config)
+
+
+def _task_spec(config: dict[str, Any]) -> RunSpec:
+    """`prepare` less the execution settings (`run` has built those already)."""
+    check_top_level_keys(config)
     # a generic env's terms are discovered by its adapter before the spec can be validated
     spec = build_run_spec({**config, "env": complete_env(config["env"])})
     env_adapter(spec.env).validate(spec.env)
@@ -98,7 +103,7 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> RunRe
     cap_cpu_isa(execution.xla_cpu_max_isa)
     use_compilation_cache(execution.compilation_cache_dir)
     try:
-        spec = prepare(config)
+        spec = _task_spec(config)
     except InfeasibleConfig as err:
         write_record(
             output_dir / RECORD_NAME, build_infeasible_record(config, str(err), overrides).to_json()

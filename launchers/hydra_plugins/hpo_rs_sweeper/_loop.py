@@ -293,7 +293,7 @@ class SweepLoop:
         raw, fitness, status, values, errors = fold_seeds(
             state.runs, self.conf, self.state.worst_raw
         )
-        event = Tell(state.trial.trial_id, status, raw, fitness, tuple(values), errors, time.time())
+        event = Tell(state.trial.trial_id, status, raw, fitness, values, errors, time.time())
         changed = self._log(event)
         trials, bests = self.state.trials, self.state.bests()
         self.outputs.append(
