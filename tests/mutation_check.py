@@ -29,14 +29,14 @@ class Break:
 BREAKS = [
     Break(
         "DE mutation returns a uniform vector",
-        f"{PLUGIN}/_optimizer.py",
+        f"{PLUGIN}/_variation.py",
         "return np.asarray(a + self.mutation_factor * (b - c))",
         "return self.rng.random(self.dim)",
         ("tests/plugin/test_units.py",),
     ),
     Break(
         "DE mutation ignores the difference vector",
-        f"{PLUGIN}/_optimizer.py",
+        f"{PLUGIN}/_variation.py",
         "return np.asarray(a + self.mutation_factor * (b - c))",
         "return np.asarray(a + 0.0 * (b - c))",
         ("tests/plugin/test_units.py",),
@@ -106,9 +106,9 @@ BREAKS = [
     ),
     Break(
         "the higher-rung kinds ignore their wins",
-        f"{PLUGIN}/_optimizer.py",
-        "rate = {kind: (sum(wins) + 1) / (len(wins) + 2) for kind, wins in self._wins[rung].items()}",
-        "rate = {kind: 1.0 for kind in self._wins[rung]}",
+        f"{PLUGIN}/_kinds.py",
+        "rate = {kind: (sum(wins) + 1) / (len(wins) + 2) for kind, wins in self.wins[rung].items()}",
+        "rate = {kind: 1.0 for kind in self.wins[rung]}",
         ("tests/plugin/test_units.py",),
     ),
     Break(

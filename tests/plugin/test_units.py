@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 from ConfigSpace import Categorical, Float, Integer
 from hydra_plugins.hpo_rs_sweeper._fidelity import FidelityError, make_schedule
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB, HIGHER_RUNG_KINDS, kind_of
+from hydra_plugins.hpo_rs_sweeper._kinds import HIGHER_RUNG_KINDS, KindShares, kind_of
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._plan import draw_random_weights, format_value, plan
 from hydra_plugins.hpo_rs_sweeper._random_search import RandomSearch
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError, to_configspace
@@ -302,11 +303,11 @@ def test_de_step_is_rand1_with_binomial_crossover():
     mutants = [a + 0.2 * (b - c) for a, b, c in itertools.permutations(parents, 3)]
     opt = _opt_with(crossover_prob=1.0)  # every component from the mutant
     for _ in range(20):
-        out = opt._mutate_and_cross(target, parents)
+        out = opt.variation.trial_vector(target, parents)
         assert any(np.allclose(out, m) for m in mutants)
     opt = _opt_with(crossover_prob=0.0)  # exactly one component forced from the mutant
     for _ in range(20):
-        out = opt._mutate_and_cross(target, parents)
+        out = opt.variation.trial_vector(target, parents)
         changed = np.flatnonzero(~np.isclose(out, target))
         assert len(changed) == 1
         assert any(np.isclose(out[changed[0]], m[changed[0]]) for m in mutants)
@@ -315,7 +316,7 @@ def test_de_step_is_rand1_with_binomial_crossover():
 def test_de_step_resamples_components_outside_the_unit_cube():
     parents = np.array([[0.99, 0.99], [1.0, 1.0], [0.0, 0.0]])  # mutant 1.19 everywhere
     opt = _opt_with(dim=2, crossover_prob=1.0)
-    outs = np.array([opt._mutate_and_cross(np.zeros(2), parents) for _ in range(200)])
+    outs = np.array([opt.variation.trial_vector(np.zeros(2), parents) for _ in range(200)])
     assert ((outs >= 0) & (outs <= 1)).all()
     assert outs.std() > 0.2  # uniform resamples, not clipping to the bound
 
@@ -356,15 +357,25 @@ def test_a_higher_rung_evolves_from_the_best_of_the_rung_below():
 
 
 def test_the_kind_shares_match_recent_successes():
-    opt = _opt_with()
-    assert opt._kind_shares(1) == pytest.approx(dict.fromkeys(HIGHER_RUNG_KINDS, 1 / 3))
-    opt._wins[1]["promotion"].extend([True] * 10)
-    opt._wins[1]["mutation"].extend([False] * 10)
+    kinds = KindShares(n_rungs=3)
+    assert kinds.shares(1) == pytest.approx(dict.fromkeys(HIGHER_RUNG_KINDS, 1 / 3))
+    for _ in range(10):
+        kinds.record(1, "promotion", won=True)
+        kinds.record(1, "mutation_redrawn", won=False)  # counts for `mutation`
     rates = {"promotion": 11 / 12, "mutation": 1 / 12, "mutation_same_rung": 1 / 2}
     expected = {kind: r / sum(rates.values()) for kind, r in rates.items()}
-    assert opt._kind_shares(1) == pytest.approx(expected)
-    opt._wins[1]["mutation"].extend([True] * 10)  # only the last SUCCESS_WINDOW count
-    assert opt._kind_shares(1)["mutation"] == pytest.approx(opt._kind_shares(1)["promotion"])
+    assert kinds.shares(1) == pytest.approx(expected)
+    assert kinds.shares(2) == pytest.approx(dict.fromkeys(HIGHER_RUNG_KINDS, 1 / 3))  # per rung
+    for _ in range(10):  # only the last SUCCESS_WINDOW count
+        kinds.record(1, "mutation", won=True)
+    assert kinds.shares(1)["mutation"] == pytest.approx(kinds.shares(1)["promotion"])
+
+
+def test_a_dehb_tell_into_a_full_slot_records_whether_its_kind_won():
+    opt = _filled(_opt_with(), 3)
+    higher = [t for t in opt.trials.values() if t.rung > 0]
+    recorded = sum(len(wins) for rung in opt.kinds.wins for wins in rung.values())
+    assert higher and 0 < recorded <= len(higher)  # only trials into a full slot count
 
 
 def test_a_trial_counts_for_the_kind_it_was():

@@ -10,17 +10,14 @@ runs there), one slot per member. As the reference implementation (`dehb` 0.0.5 
 - the target is never one of its own parents; a pool of fewer than three parents is filled
   with rand1 mutants of every rung's population together (one more than needed), a pool
   short after removing the target with fresh random vectors;
-- rand1 mutation, binomial crossover (one component forced from the mutant only when none
-  crossed), then each component outside [0, 1] resampled uniformly (boundary fix "random").
+- rand1 mutation, binomial crossover, the random boundary fix (`_variation.py`).
 
 Where we differ (each measured by `make bench-dehb`; the figures, dated, are in the README's
 "How our DEHB differs from the reference"):
 - **Three kinds of higher-rung trial, chosen by their success.** A trial aimed at a full slot
   of a higher rung is a promotion, a mutation with the rung below's parents (the reference's
   rule), or a mutation with the rung's own parents (`mutation_same_rung`), each with the
-  share its recent wins earned there (`_kind_shares`, probability matching as SaDE chooses
-  its strategies): promotions stay where the fidelities agree, own-rung evolution takes over
-  where the low fidelities mislead.
+  share its recent wins earned there (`_kinds.py`).
 - **A tenth of the lowest rung's evolved trials are uniform samples** (`RANDOM_FRACTION`):
   insurance against every population converging on a wrong basin.
 - **Empty slots**: a trial aimed at one is sampled uniformly (first rung) or promoted (higher
@@ -40,7 +37,6 @@ Trials are keyed by id; configurations are compared only to avoid duplicates.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -48,6 +44,7 @@ import numpy as np
 import numpy.typing as npt
 from ConfigSpace import ConfigurationSpace
 from hydra_plugins.hpo_rs_sweeper._fidelity import Schedule
+from hydra_plugins.hpo_rs_sweeper._kinds import KindShares
 from hydra_plugins.hpo_rs_sweeper._trials import (
     MAX_REDRAWS,
     Best,
@@ -56,19 +53,9 @@ from hydra_plugins.hpo_rs_sweeper._trials import (
     draw_new,
     vector_to_config,
 )
+from hydra_plugins.hpo_rs_sweeper._variation import MIN_PARENTS, Variation
 
-MIN_PARENTS = 3  # rand1 needs three distinct parents
-SUCCESS_WINDOW = 10  # recent selections per rung and kind that set the kinds' shares
 RANDOM_FRACTION = 0.1  # of the lowest rung's evolved trials, drawn uniformly instead
-# what a higher rung's trial into a full slot can be; each earns its share by its wins there
-HIGHER_RUNG_KINDS = ("promotion", "mutation", "mutation_same_rung")
-
-
-def kind_of(origin: str) -> str:
-    """The higher-rung kind a trial's origin counts for (a fallback counts as a mutation)."""
-    if origin == "promotion" or origin.startswith("mutation_same_rung"):
-        return origin.removesuffix("_redrawn")
-    return "mutation"
 
 
 @dataclass
@@ -101,8 +88,7 @@ class DEHB:
         self.schedule = schedule
         self.dim = len(list(space.values()))
         self.rng = np.random.default_rng(seed)
-        self.mutation_factor = mutation_factor
-        self.crossover_prob = crossover_prob
+        self.variation = Variation(self.rng, self.dim, mutation_factor, crossover_prob)
         self.max_brackets = max_brackets
         n_rungs = schedule.s_max + 1
         capacity = [0] * n_rungs
@@ -117,11 +103,7 @@ class DEHB:
             [None] * n for n in capacity
         ]
         self._next_slot = [0] * n_rungs
-        # per rung, whether recent trials of each kind won their slot (SaDE's memory)
-        self._wins: list[dict[str, deque[bool]]] = [
-            {kind: deque(maxlen=SUCCESS_WINDOW) for kind in HIGHER_RUNG_KINDS}
-            for _ in range(n_rungs)
-        ]
+        self.kinds = KindShares(n_rungs)
         self.brackets: list[_Bracket] = []
         self.trials: dict[int, Trial] = {}
         self.fitness: dict[int, float] = {}
@@ -177,7 +159,7 @@ class DEHB:
         slots = self.slots[trial.rung]
         member = slots[trial.target]
         if member is not None and trial.rung > 0:
-            self._wins[trial.rung][kind_of(trial.origin)].append(fitness <= member[1])
+            self.kinds.record(trial.rung, trial.origin, won=fitness <= member[1])
         if member is None or fitness <= member[1]:
             slots[trial.target] = (trial.vector, fitness)
 
@@ -233,20 +215,6 @@ class DEHB:
             t in self.fitness for t in bracket.asked[k]
         )
 
-    def _kind_shares(self, rung: int) -> dict[str, float]:
-        """P(each kind) at a full slot of a higher rung: probability matching of recent wins.
-
-        Success = the trial won its slot; Laplace-smoothed rates over the last
-        `SUCCESS_WINDOW` of each kind (the learning period of SaDE, Qin and Suganthan 2009).
-        """
-        rate = {kind: (sum(wins) + 1) / (len(wins) + 2) for kind, wins in self._wins[rung].items()}
-        total = sum(rate.values())
-        return {kind: r / total for kind, r in rate.items()}
-
-    def _choose_kind(self, rung: int) -> str:
-        shares = self._kind_shares(rung)
-        return str(self.rng.choice(list(shares), p=list(shares.values())))
-
     def _is_new(self, rung: int, vector: npt.NDArray[np.float64]) -> bool:
         return (rung, config_key(vector_to_config(self.space, vector))) not in self._asked
 
@@ -278,7 +246,9 @@ class DEHB:
         # a higher rung promotes into an empty slot (SH); into a full one it promotes or
         # evolves, each kind with the share it has earned there; a bracket's first rung samples
         # uniformly in the first Hyperband round (the reference's random initial populations)
-        kind = None if k == 0 else "promotion" if member is None else self._choose_kind(rung)
+        kind = (
+            None if k == 0 else "promotion" if member is None else self.kinds.choose(rung, self.rng)
+        )
         if kind == "promotion":
             vector, origin = self._promotion(bracket, k, rung), "promotion"
         if vector is None:
@@ -334,7 +304,7 @@ class DEHB:
     ) -> tuple[npt.NDArray[np.float64], str]:
         """A DE trial vector for `target`, redrawn while its configuration was asked before."""
         for attempt in range(MAX_REDRAWS):
-            vector = self._mutate_and_cross(target, parents)
+            vector = self.variation.trial_vector(target, parents)
             if self._is_new(rung, vector):
                 return vector, origin if attempt == 0 else f"{origin}_redrawn"
         return self._fresh_random(rung, "random_fallback")
@@ -364,39 +334,9 @@ class DEHB:
         best = [v for v, _ in sorted(source, key=lambda vf: vf[1])[:n]]
         pool = np.asarray(best, dtype=float).reshape(-1, self.dim)
         if len(pool) < MIN_PARENTS:
-            everyone = self._without_target(
+            everyone = self.variation.without_target(
                 np.asarray([v for pop in self.population for v, _ in pop], dtype=float), target
             )
-            fillers = [self._mutant(everyone) for _ in range(MIN_PARENTS - len(pool) + 1)]
+            fillers = [self.variation.mutant(everyone) for _ in range(MIN_PARENTS - len(pool) + 1)]
             pool = np.concatenate([pool, np.asarray(fillers)])
-        return self._without_target(pool, target)
-
-    def _without_target(
-        self, pool: npt.NDArray[np.float64], target: npt.NDArray[np.float64]
-    ) -> npt.NDArray[np.float64]:
-        """`pool` less one copy of the target, topped up to three with fresh random vectors."""
-        pool = pool.reshape(-1, self.dim)
-        same = np.flatnonzero(np.all(pool == target, axis=1))
-        if len(same) and len(pool) > 1:
-            pool = np.delete(pool, same[0], axis=0)
-        if len(pool) < MIN_PARENTS:
-            pool = np.concatenate([pool, self.rng.random((MIN_PARENTS - len(pool), self.dim))])
-        return pool
-
-    def _mutant(self, parents: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """rand1: a + F (b - c) of three distinct parents (not yet repaired to [0, 1])."""
-        a, b, c = parents[self.rng.choice(len(parents), 3, replace=False)]
-        return np.asarray(a + self.mutation_factor * (b - c))
-
-    def _mutate_and_cross(
-        self, target: npt.NDArray[np.float64], parents: npt.NDArray[np.float64]
-    ) -> npt.NDArray[np.float64]:
-        """rand1 mutation, binomial crossover, random boundary fix (the reference's order)."""
-        mutant = self._mutant(parents)
-        cross = self.rng.random(self.dim) < self.crossover_prob
-        if not cross.any():
-            cross[self.rng.integers(self.dim)] = True
-        trial = np.where(cross, mutant, target)
-        outside = (trial < 0) | (trial > 1)
-        trial[outside] = self.rng.random(int(outside.sum()))
-        return trial
+        return self.variation.without_target(pool, target)
