@@ -53,15 +53,6 @@ campaign-smoke: install  ## The miniature campaign, then its tables and figures 
 	$(PY) -m launchers.campaign --preset smoke --out outputs/campaign-smoke
 	$(MAKE) tables figures RESULTS=outputs/campaign-smoke TABLES=outputs/campaign-smoke/tables FIGURES=outputs/campaign-smoke/figures
 
-# The sweeper's own tests (tests/plugin) run once, where they prove the most: in the bare venv
-# of `test-sweeper-alone`, which holds the plugin and nothing of hpo-rs.
-test: install lint type  ## Lint, type-check and run every CPU test (the sweeper's in its bare venv)
-	$(PY) -m pytest -m "not gpu" -rs --ignore=tests/plugin $(PYTEST_ARGS)
-	$(MAKE) --no-print-directory test-sweeper-alone
-
-test-fast: install  ## Tests without the slow tier (real trainings, subprocesses)
-	$(PY) -m pytest -m "not slow and not gpu" -rs $(PYTEST_ARGS)
-
 # The sweeper as its own distribution (launchers/pyproject.toml) in a venv with nothing else:
 # its tests prove it needs neither hpo-rs nor the RL stack. `pytest` (not `python -m pytest`)
 # keeps the work tree off sys.path, so only the installed copy can be imported.
@@ -76,8 +67,29 @@ $(SWEEPER_STAMP): launchers/pyproject.toml requirements.lock $(shell find launch
 	rm -rf launchers/build launchers/*.egg-info  # setuptools' in-tree leftovers
 	touch $@
 
+SWEEPER_PYTEST = ../$(SWEEPER_VENV)/bin/pytest plugin -c ../pyproject.toml --rootdir .. -rs -p no:cacheprovider $(PYTEST_ARGS)
 test-sweeper-alone: $(SWEEPER_STAMP)  ## The sweeper plugin's tests in a bare venv with only hydra-hpo-rs-sweeper installed
-	cd tests && ../$(SWEEPER_VENV)/bin/pytest plugin -c ../pyproject.toml --rootdir .. -rs -p no:cacheprovider $(PYTEST_ARGS)
+	cd tests && $(SWEEPER_PYTEST)
+
+# The sweeper's own tests (tests/plugin) run once, where they prove the most: in the bare venv
+# of `test-sweeper-alone`, which holds the plugin and nothing of hpo-rs. They run beside the
+# main suite: they mostly wait on job processes while the main suite's trainings keep both
+# cores busy, so the main suite runs niced and the sweeper's timing-bound fault tests get the
+# CPU when they ask. The sweeper's output is printed whole once both suites have ended; either
+# failing fails the target, and an interrupt stops both.
+test: install lint type $(SWEEPER_STAMP)  ## Lint, type-check and run every CPU test (the sweeper's in its bare venv, alongside)
+	@log=$$(mktemp); \
+	(cd tests && exec $(SWEEPER_PYTEST)) >"$$log" 2>&1 & sweeper=$$!; \
+	trap 'kill $$sweeper 2>/dev/null; rm -f "$$log"; exit 130' INT TERM HUP; \
+	nice -n 10 $(PY) -m pytest -m "not gpu" -rs --ignore=tests/plugin $(PYTEST_ARGS); main=$$?; \
+	wait $$sweeper; alone=$$?; \
+	echo "==== the sweeper's tests in its bare venv (make test-sweeper-alone), run alongside ===="; \
+	cat "$$log"; rm -f "$$log"; \
+	echo "main suite: exit $$main; the sweeper alone: exit $$alone"; \
+	[ $$main -eq 0 ] && [ $$alone -eq 0 ]
+
+test-fast: install  ## Tests without the slow tier (real trainings, subprocesses)
+	$(PY) -m pytest -m "not slow and not gpu" -rs $(PYTEST_ARGS)
 
 lint: install  ## ruff check and format check
 	$(VENV)/bin/ruff check .

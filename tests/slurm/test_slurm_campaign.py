@@ -21,11 +21,11 @@ pytestmark = [pytest.mark.slurm, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[2]
 
-TINY_ON_SLURM = [
+TINY_OVERRIDES = next(item for item in TINY if item.startswith("overrides=["))
+TINY_ON_SLURM = [  # the local miniature, each job asking SLURM for 3 GB
     *TINY,
     "launcher=slurm",
-    "overrides=[budget.step_scale.sac=0.002,algo.eval_every_steps=250000,"
-    "budget.eval_episodes=2,budget.final_eval_episodes=2,hydra.launcher.mem_gb=3]",
+    TINY_OVERRIDES.removesuffix("]") + ",hydra.launcher.mem_gb=3]",
 ]
 
 
