@@ -445,17 +445,18 @@ def _zombie(pid: int) -> bool:
 def test_a_second_driver_is_kept_out_of_a_folder_another_holds(tmp_path):
     from hydra_plugins.hpo_rs_sweeper.files import sweep_lock
 
-    from launchers.campaign import LOCK, Campaign
+    from launchers.campaign import Campaign
+    from launchers.campaign_driver import LOCK
 
     preset = load_preset("smoke")
     selected = cells(preset)
     campaign = Campaign(preset, tmp_path, selected)
     started: list[list[str]] = []  # what the campaign would have run (nothing, here)
-    campaign.children.run = lambda command, log_path: started.append(command) or 1
+    campaign.driver.children.run = lambda command, log_path: started.append(command) or 1
     cell = next(c for c in selected if c.experiment != "base/base")
     folder = campaign.sweep_dir(cell, 1)
     with sweep_lock(folder, LOCK, lock_folder=False):  # another driver works there
         assert campaign.sweep(cell, 1) is None
-    assert started == [] and campaign.tally.left_to_others == 1
+    assert started == [] and campaign.driver.tally.left_to_others == 1
     campaign.sweep(cell, 1)  # released: this driver takes it
     assert len(started) == 1 and f"hydra.sweep.dir={folder}" in started[0]
