@@ -18,6 +18,9 @@ defaults:
   - optional hparams@algo: ${env}_${algo}
   - objective: single
   - budget: paper
+  # What a sweep spends at that budget: seeds per configuration, DEHB brackets per algorithm
+  # (conf/sweep_budget/<budget>.yaml; the sweeper's inputs read it, a training ignores it).
+  - optional sweep_budget: ${budget}
   # A sweep (-m) searches what `search` names; the paper's method by default. A single
   # training ignores it (the sweeper passes the searched values as overrides).
   - search: combined

@@ -2,6 +2,7 @@
 
 A budget scales the baseline's step counts (`step_scale`) and sets the evaluation episodes;
 each mapping is keyed `<env>_<algo>`, `<env>`, `<algo>` or `default`, the most specific wins.
+What a sweep spends at this budget (seeds, brackets) is the sweeper's: `conf/sweep_budget`.
 """
 
 from __future__ import annotations
@@ -25,10 +26,6 @@ class BudgetConfig:
     # `<algo>`, `default` (the paper: 128, but 20 during Wipe trainings).
     eval_episodes: int | Mapping[str, int] = 128
     final_eval_episodes: int | Mapping[str, int] = 128
-    brackets: Mapping[str, int] = field(
-        default_factory=dict
-    )  # DEHB brackets per algorithm (sweeps)
-    seeds: tuple[int, ...] = (5, 6, 7)  # training seeds per configuration (sweeps)
 
 
 def most_specific(values: Mapping[str, T], name: str, env: str, algo: str) -> tuple[str, T]:

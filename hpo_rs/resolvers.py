@@ -32,6 +32,8 @@ def register() -> None:
     for name, fn in (
         ("hpo_rs.max_steps", sweep_inputs.max_steps),
         ("hpo_rs.rollout_quantum", sweep_inputs.rollout_quantum),
+        ("hpo_rs.sweep_seeds", sweep_inputs.sweep_seeds),
+        ("hpo_rs.sweep_brackets", sweep_inputs.sweep_brackets),
         ("hpo_rs.search_params", sweep_inputs.search_params),
         ("hpo_rs.random_weights", sweep_inputs.random_weights),
         ("hpo_rs.job_minutes", job_resources.job_minutes),

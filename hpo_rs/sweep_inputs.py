@@ -2,8 +2,9 @@
 
 The sweeper knows no RL: it gets a fidelity range, a rollout quantum and a search space.
 These derive them from the env, algo, budget and search groups, with the same functions the
-run spec uses, so the two can never disagree. `search` and `search_space` are this layer's
-top-level keys: a training ignores them.
+run spec uses, so the two can never disagree. `search`, `search_space` and `sweep_budget`
+(the sweep's seeds and brackets at the chosen budget) are this layer's top-level keys: a
+training ignores them.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from hpo_rs.budget import resolve_step_scale
 from hpo_rs.hyperparameters import rollout_quantum as spec_rollout_quantum
 from hpo_rs.hyperparameters import scaled_steps
 
-KEYS = frozenset({"search", "search_space"})  # top-level keys of this layer
+KEYS = frozenset({"search", "search_space", "sweep_budget"})  # top-level keys of this layer
 
 SEARCH_MODES = ("search", "random", "fixed")
 
@@ -28,6 +29,35 @@ def max_steps(*, _root_: DictConfig) -> int:
         _root_.budget.step_scale, _root_.env.name, _root_.algo.name, _root_.budget.name
     )
     return scaled_steps(int(_root_.algo.training_steps), scale)
+
+
+def _sweep_budget(root: DictConfig, key: str) -> Any:
+    sweep_budget = root.get("sweep_budget")
+    if sweep_budget is None or key not in sweep_budget:
+        raise ValueError(
+            f"no sweep budget for `budget={root.budget.name}`: add "
+            f"conf/sweep_budget/{root.budget.name}.yaml with `seeds` (training seeds per "
+            "configuration) and `brackets` (per algorithm), or set "
+            "`hydra.sweeper.seeds.values` and `hydra.sweeper.limits.brackets`"
+        )
+    return sweep_budget[key]
+
+
+def sweep_seeds(*, _root_: DictConfig) -> list[int]:
+    """`hydra.sweeper.seeds.values`: the training seeds of each configuration at this budget."""
+    return [int(s) for s in _sweep_budget(_root_, "seeds")]
+
+
+def sweep_brackets(*, _root_: DictConfig) -> int:
+    """`hydra.sweeper.limits.brackets`: the DEHB brackets of this algorithm at this budget."""
+    brackets = _sweep_budget(_root_, "brackets")
+    algo = _root_.algo.name
+    if algo not in brackets:
+        raise ValueError(
+            f"`sweep_budget.brackets` of budget `{_root_.budget.name}` has no entry for "
+            f"`{algo}` (has: {', '.join(map(str, brackets))})"
+        )
+    return int(brackets[algo])
 
 
 def rollout_quantum(*, _root_: DictConfig) -> int:

@@ -280,6 +280,12 @@ def _with_scalings(cell: Cell, scalings: Sequence[str]) -> list[Cell]:
     return [cell, *extra]
 
 
+def pool_of(cell: Cell, preset: Preset) -> str:
+    """The pool a cell's jobs count against: Brax cells' is `gpu` with `slurm_gpu`."""
+    trainer = OmegaConf.load(CONF / "env" / f"{cell.env}.yaml").trainer
+    return "gpu" if preset.launcher == "slurm_gpu" and trainer == "brax" else "cpu"
+
+
 def task_command(overrides: Iterable[str], multirun: bool = False) -> list[str]:
     """The `python -m hpo_rs` command line of a training (`multirun`: of a sweep)."""
     return [sys.executable, "-m", "hpo_rs", *overrides, *(["-m"] if multirun else [])]
@@ -295,17 +301,19 @@ def expected_hours(cell: Cell, preset: Preset) -> float:
     """A sweep's expected wall hours, used for the order only.
 
     From the baseline's training steps at the budget's scale, the brackets' full-budget
-    equivalents, the seeds, `job_resources.steps_per_s` (conf/config.yaml) and the sweep's
-    workers, read from the raw config files (the campaign composes nothing).
+    equivalents and the seeds (`conf/sweep_budget`), `job_resources.steps_per_s`
+    (conf/config.yaml) and the sweep's workers, read from the raw config files (the campaign
+    composes nothing).
     """
     baseline = CONF / "hparams" / f"{cell.env}_{cell.algo}.yaml"
     defaults = OmegaConf.load(CONF / "algo" / f"{cell.algo}.yaml")  # an env without a preset
     hparams = OmegaConf.merge(defaults, OmegaConf.load(baseline) if baseline.is_file() else {})
     budget = OmegaConf.load(CONF / "budget" / f"{preset.budget}.yaml")
+    sweep_budget = OmegaConf.load(CONF / "sweep_budget" / f"{preset.budget}.yaml")
     resources = OmegaConf.load(CONF / "config.yaml").job_resources
     scale = float(per_pair(budget.step_scale, cell, 1.0))
     rate = float(per_pair(resources.steps_per_s, cell, 1.0))
-    brackets = int(budget.brackets[cell.algo])
+    brackets = int(sweep_budget.brackets[cell.algo])
     full_budgets = 8 / 3 * brackets  # a cycle of 3 brackets is 8 full budgets (eta 3)
-    steps = float(hparams.training_steps) * scale * full_budgets * len(budget.seeds)
+    steps = float(hparams.training_steps) * scale * full_budgets * len(sweep_budget.seeds)
     return steps / rate / 3600 / preset.sweep_workers

@@ -122,7 +122,7 @@ def run_demo(demo: str, seed: int, out: Path, quiet: bool = False) -> DemoResult
     start = time.perf_counter()
     task = DEMOS[demo]
     sweep = out / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_seed{seed}"
-    seeding = [f"budget.seeds=[{seed}]", f"hydra.sweeper.seed={seed}"]
+    seeding = [f"sweep_budget.seeds=[{seed}]", f"hydra.sweeper.seed={seed}"]
     _run([*task, *seeding, f"hydra.sweep.dir={sweep}", "-m"], quiet)
     seeds = OmegaConf.load(sweep / "multirun.yaml").hydra.sweeper.seeds["values"]
     baseline, baseline_dirs = [], []

@@ -3,5 +3,3 @@ name: small
 step_scale: {default: 0.1}
 eval_episodes: 32
 final_eval_episodes: 64
-seeds: [5, 6, 7]
-brackets: {ppo: 8, sac: 5}

@@ -13,5 +13,3 @@ step_scale:
   wipe_sac: 0.0008  # 1.25e6 -> 1,000 steps (~40 steps/s), learning starts 1, eval every 100
 eval_episodes: {default: 8, wipe: 2}  # a Wipe episode is up to 500 slow steps
 final_eval_episodes: {default: 16, wipe: 4}
-seeds: [5]  # one seed and one bracket: the demo sweep finishes in minutes
-brackets: {ppo: 1, sac: 1}

@@ -18,6 +18,6 @@ hydra:
       quantum: ${hpo_rs.rollout_quantum:}
     seeds:
       key: seed
-      values: ${budget.seeds}
+      values: ${hpo_rs.sweep_seeds:}  # conf/sweep_budget/<budget>.yaml
     limits:
-      brackets: ${budget.brackets.${algo.name}}
+      brackets: ${hpo_rs.sweep_brackets:}

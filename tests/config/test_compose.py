@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
+from omegaconf.errors import InterpolationResolutionError
 
 from hpo_rs.spec import build_run_spec
 
@@ -287,6 +288,31 @@ SAC_SPACE = {
     "algo.one_minus_gamma": "tag(log, interval(0.001, 0.2))",
     "algo.tau": "tag(log, interval(0.001, 0.1))",
 }
+
+
+def test_a_sweeps_seeds_and_brackets_are_its_sweep_budgets_not_the_tasks(
+    compose_sweeper, compose_config
+):
+    """conf/sweep_budget/<budget>.yaml sizes the sweep; the task's `budget` knows nothing of it."""
+    small = compose_sweeper("algo=sac", "budget=small")
+    assert small["seeds"]["values"] == [5, 6, 7] and small["limits"]["brackets"] == 5
+    one = compose_sweeper("algo=ppo", "budget=small", "sweep_budget.seeds=[9]")
+    assert one["seeds"]["values"] == [9] and one["limits"]["brackets"] == 8
+    config = compose_config("algo=ppo", "budget=small")
+    assert "seeds" not in config["budget"] and "brackets" not in config["budget"]
+    build_run_spec(config)  # the task builds without the sweep's layer
+    # a budget with no sweep budget: a training still composes; a sweep says what to add
+    build_run_spec(compose_config("budget=small", "~sweep_budget"))
+    with pytest.raises(
+        InterpolationResolutionError,
+        match=r"no sweep budget for `budget=small`: add conf/sweep_budget/small\.yaml",
+    ):
+        compose_sweeper("budget=small", "~sweep_budget")
+    with pytest.raises(
+        InterpolationResolutionError,
+        match=r"`sweep_budget.brackets` of budget `small` has no entry for `sac`",
+    ):
+        compose_sweeper("algo=sac", "budget=small", "~sweep_budget.brackets.sac")
 
 
 @pytest.mark.parametrize(
