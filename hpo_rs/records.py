@@ -33,6 +33,8 @@ SCHEMA_VERSION = 1
 
 def to_jsonable(value: Any) -> Any:
     """Plain JSON types from dataclasses, enums, mappings, tuples and numpy values."""
+    if isinstance(value, EvaluationSummary):  # its details flat beside its fields
+        return to_jsonable(value.to_json())
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         out = {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
         return out
@@ -49,23 +51,93 @@ def to_jsonable(value: Any) -> Any:
     return value
 
 
-def _point(point: EvalPoint, objective: Objective) -> dict[str, Any]:
-    episodes = point.episodes
-    return {
-        "env_steps": point.env_steps,
-        "objective_value": point.value,
-        "o_goal_mean": float(episodes.o_goal.mean()),
-        "o_goal_std": float(episodes.o_goal.std()),
-        "default_return_mean": float(episodes.default_return.mean()),
-        "default_return_std": float(episodes.default_return.std()),
-        "n_episodes": episodes.n_episodes,
-        "o_goal": episodes.o_goal.tolist(),
-        "default_return": episodes.default_return.tolist(),
-        "length": episodes.length.tolist(),
-        **{f"{name}_mean": float(v.mean()) for name, v in episodes.details.items()},
-        **{name: v.tolist() for name, v in episodes.details.items()},
-        "direction": objective.direction.value,
-    }
+@dataclasses.dataclass(frozen=True)
+class EvaluationSummary:
+    """One evaluation of a policy as the record keeps it: its statistics and every episode.
+
+    `details`: the env's own per-episode values (e.g. a task's completion), written into the
+    JSON beside the declared fields as `<name>` (every episode) and `<name>_mean`.
+    """
+
+    env_steps: int
+    objective_value: float
+    o_goal_mean: float
+    o_goal_std: float
+    default_return_mean: float
+    default_return_std: float
+    n_episodes: int
+    o_goal: list[float]
+    default_return: list[float]
+    length: list[int]
+    direction: str
+    details: dict[str, list[float]]
+
+    @classmethod
+    def of(cls, point: EvalPoint, objective: Objective) -> EvaluationSummary:
+        """The summary of one evaluation point of a training."""
+        episodes = point.episodes
+        return cls(
+            env_steps=point.env_steps,
+            objective_value=point.value,
+            o_goal_mean=float(episodes.o_goal.mean()),
+            o_goal_std=float(episodes.o_goal.std()),
+            default_return_mean=float(episodes.default_return.mean()),
+            default_return_std=float(episodes.default_return.std()),
+            n_episodes=episodes.n_episodes,
+            o_goal=episodes.o_goal.tolist(),
+            default_return=episodes.default_return.tolist(),
+            length=episodes.length.tolist(),
+            direction=objective.direction.value,
+            details={name: v.tolist() for name, v in episodes.details.items()},
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object: the declared fields, each detail and its mean flat beside them."""
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        details = data.pop("details")
+        direction = data.pop("direction")
+        means = {f"{name}_mean": float(np.mean(v)) for name, v in details.items()}
+        return {**data, **means, **details, "direction": direction}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> EvaluationSummary:
+        """A summary read back; a key it does not declare is a detail (less the means).
+
+        Raises:
+            ValueError: naming the first declared field the data lacks.
+        """
+        return cls(**cls._fields_of(data))
+
+    @classmethod
+    def _fields_of(cls, data: Mapping[str, Any]) -> dict[str, Any]:
+        if not isinstance(data, Mapping):
+            raise ValueError(f"an evaluation summary is a JSON object, not {data!r}")
+        names = [f.name for f in dataclasses.fields(cls) if f.name != "details"]
+        missing = [name for name in names if name not in data]
+        if missing:
+            raise ValueError(f"an evaluation summary without `{missing[0]}`")
+        extra = {k: v for k, v in data.items() if k not in names}
+        details = {
+            k: v
+            for k, v in extra.items()
+            if not (k.endswith("_mean") and k[: -len("_mean")] in extra)
+        }
+        return {**{name: data[name] for name in names}, "details": details}
+
+
+@dataclasses.dataclass(frozen=True)
+class SelectedCheckpoint(EvaluationSummary):
+    """The evaluation point the selection rule chose: which one, by which rule and fitness."""
+
+    index: int
+    rule: str
+    fitness: str
+
+    def to_json(self) -> dict[str, Any]:
+        """Its choice first, then its evaluation (`EvaluationSummary.to_json`)."""
+        summary = super().to_json()
+        choice = {key: summary.pop(key) for key in ("index", "rule", "fitness")}
+        return {**choice, **summary}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,9 +171,9 @@ class RunRecord:
     wall_s: float
     train_wall_s: float
     eval_wall_s: float
-    selected_checkpoint: dict[str, Any]
-    final_evaluation: dict[str, Any]
-    evaluations: list[dict[str, Any]]
+    selected_checkpoint: SelectedCheckpoint
+    final_evaluation: EvaluationSummary  # the fresh re-evaluation of the selected checkpoint
+    evaluations: list[EvaluationSummary]  # the periodic ones, in training order
     overrides: list[str]
     config: dict[str, Any]  # the resolved config
     spec: dict[str, Any]
@@ -129,7 +201,16 @@ class RunRecord:
             raise ValueError(f"not a finished run record: no `{missing[0]}`")
         if data["status"] != "ok":
             raise ValueError(f"not a finished run record: status {data['status']!r}")
-        return cls(**{name: data[name] for name in names})
+        fields = {name: data[name] for name in names}
+        try:
+            fields["selected_checkpoint"] = SelectedCheckpoint.from_json(
+                data["selected_checkpoint"]
+            )
+            fields["final_evaluation"] = EvaluationSummary.from_json(data["final_evaluation"])
+            fields["evaluations"] = [EvaluationSummary.from_json(p) for p in data["evaluations"]]
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"not a finished run record: {err}") from err
+        return cls(**fields)
 
 
 def build_record(
@@ -148,8 +229,13 @@ def build_record(
     weights), recorded beside the weights as configured; `policy` the saved policy file
     (`save_policy`), None where none was written.
     """
-    final = _point(result.final, objective)
-    selected = _point(result.selected, objective)
+    final = EvaluationSummary.of(result.final, objective)
+    selected = SelectedCheckpoint(
+        **dataclasses.asdict(EvaluationSummary.of(result.selected, objective)),
+        index=result.selected_index,
+        rule=spec.evaluation.select,
+        fitness=spec.evaluation.fitness,
+    )
     # what the sweeper is told (`evaluation.fitness`); o_goal and returns stay the re-evaluation's
     told = final if spec.evaluation.fitness == "reevaluated" else selected
     return RunRecord(
@@ -165,25 +251,20 @@ def build_record(
         budget=spec.budget_name,
         budget_steps=spec.budget_steps,
         max_budget_steps=spec.max_budget_steps,
-        objective_value=told["objective_value"],
+        objective_value=told.objective_value,
         direction=objective.direction.value,
-        o_goal_mean=final["o_goal_mean"],
-        o_goal_std=final["o_goal_std"],
-        default_return_mean=final["default_return_mean"],
-        default_return_std=final["default_return_std"],
-        n_episodes=final["n_episodes"],
+        o_goal_mean=final.o_goal_mean,
+        o_goal_std=final.o_goal_std,
+        default_return_mean=final.default_return_mean,
+        default_return_std=final.default_return_std,
+        n_episodes=final.n_episodes,
         env_steps=result.env_steps,
         wall_s=wall_s,
         train_wall_s=result.wall_s,
         eval_wall_s=result.eval_wall_s,
-        selected_checkpoint={
-            "index": result.selected_index,
-            "rule": spec.evaluation.select,
-            "fitness": spec.evaluation.fitness,
-            **selected,
-        },
+        selected_checkpoint=selected,
         final_evaluation=final,
-        evaluations=[_point(p, objective) for p in result.evaluations],
+        evaluations=[EvaluationSummary.of(p, objective) for p in result.evaluations],
         overrides=overrides,
         config=to_jsonable(config),
         spec=to_jsonable(spec),

@@ -165,7 +165,7 @@ def summary(record: RunRecord, path: Path) -> str:
     return (
         f"{r.environment} {r.algorithm} ({r.objective} objective, {r.budget} budget, seed "
         f"{r.seed}): trained {r.env_steps} steps in {r.wall_s:.1f} s; selected checkpoint @ "
-        f"{r.selected_checkpoint['env_steps']} steps; o_goal {r.o_goal_mean:.2f} +- "
+        f"{r.selected_checkpoint.env_steps} steps; o_goal {r.o_goal_mean:.2f} +- "
         f"{r.o_goal_std:.2f}, default-shaped return {r.default_return_mean:.2f} +- "
         f"{r.default_return_std:.2f} over {r.n_episodes} fresh episodes; objective "
         f"({r.direction}) = {r.objective_value:.4g}; record: {path}"

@@ -12,9 +12,10 @@ import pytest
 
 from analysis.campaign_io import _tidy_row
 from analysis.schema import CELL_KEYS, InputTableError
-from hpo_rs.records import RunRecord
+from hpo_rs.records import EvaluationSummary, RunRecord
 
 FIELDS = [f.name for f in dataclasses.fields(RunRecord)]
+SUMMARY_FIELDS = [f.name for f in dataclasses.fields(EvaluationSummary) if f.name != "details"]
 
 
 def _record() -> dict:
@@ -64,3 +65,45 @@ def test_an_infeasible_record_is_typed_and_never_read_as_a_finished_one(tmp_path
     with caplog.at_level("INFO", logger="analysis.io"):
         assert read_campaign(tmp_path, allow_empty=True).empty
     assert "0 finished trainings, 0 without a record, 1 refused" in caplog.text
+
+
+def test_an_evaluation_summary_reads_back_typed_with_the_envs_own_details():
+    from hpo_rs.records import SelectedCheckpoint
+
+    written = {
+        "env_steps": 500,
+        "objective_value": 0.5,
+        "o_goal_mean": 0.5,
+        "o_goal_std": 0.5,
+        "default_return_mean": 2.0,
+        "default_return_std": 1.0,
+        "n_episodes": 2,
+        "o_goal": [0.0, 1.0],
+        "default_return": [1.0, 3.0],
+        "length": [10, 20],
+        "task_complete_mean": 0.5,  # the env's own per-episode value and its mean
+        "task_complete": [0.0, 1.0],
+        "direction": "maximize",
+    }
+    summary = EvaluationSummary.from_json(written)
+    assert summary.details == {"task_complete": [0.0, 1.0]} and summary.length == [10, 20]
+    assert summary.to_json() == written and list(summary.to_json()) == list(written)
+    chosen = {"index": 1, "rule": "best", "fitness": "periodic", **written}
+    selected = SelectedCheckpoint.from_json(chosen)
+    assert (selected.index, selected.details) == (1, summary.details)
+    assert selected.to_json() == chosen and list(selected.to_json()) == list(chosen)
+    with pytest.raises(ValueError, match="without `length`"):
+        EvaluationSummary.from_json({k: v for k, v in written.items() if k != "length"})
+
+
+def test_a_record_with_an_unreadable_evaluation_is_not_a_finished_one():
+    record = {**_record(), "status": "ok"}  # every field a number
+    with pytest.raises(ValueError, match="not a finished run record: an evaluation summary is"):
+        RunRecord.from_json(record)
+    summary = {**{name: 0 for name in SUMMARY_FIELDS}, "task_complete": [1.0]}
+    record |= {"selected_checkpoint": {"index": 0, "rule": "best", "fitness": "periodic"}}
+    record |= {"final_evaluation": summary, "evaluations": [summary]}
+    with pytest.raises(ValueError, match=r"not a finished run record: .*without `env_steps`"):
+        RunRecord.from_json(record)  # the selected checkpoint has no evaluation
+    record["selected_checkpoint"] |= summary
+    assert RunRecord.from_json(record).final_evaluation.details == {"task_complete": [1.0]}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 
-from hpo_rs.records import RunRecord
+from hpo_rs.records import EvaluationSummary, RunRecord
 from hpo_rs.run import _finished_record
 
 
@@ -13,10 +13,17 @@ def test_only_a_finished_record_of_the_same_config_is_reused(tmp_path):
     config = {"seed": 3, "algo": {"learning_rate": 3e-4, "net_arch": (64, 64)}}
     path = tmp_path / "run_record.json"
     assert _finished_record(path, config) is None  # nothing there
+    summary = {  # an evaluation summary's fields (typed when read back)
+        **{f.name: 0 for f in dataclasses.fields(EvaluationSummary) if f.name != "details"},
+        "o_goal": [1.0],
+    }
     record = {  # every field a finished record declares (their values do not matter here)
         **{f.name: 0 for f in dataclasses.fields(RunRecord)},
         "status": "ok",
         "config": {"seed": 3, "algo": {"learning_rate": 3e-4, "net_arch": [64, 64]}},
+        "selected_checkpoint": {"index": 0, "rule": "best", "fitness": "periodic", **summary},
+        "final_evaluation": summary,
+        "evaluations": [summary],
     }
     path.write_text(json.dumps(record))
     reused = _finished_record(path, config)  # tuples are lists in JSON
