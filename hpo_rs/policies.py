@@ -1,7 +1,7 @@
 """Saved policies: load one from a job folder, re-evaluate it, render its episodes.
 
-A training writes its selected policy beside its record (`hpo_rs.records.save_policy`): SBX
-the model file SB3 loads, Brax upstream's checkpoint zipped. Here it comes back through its
+A training writes its selected policy beside its record (`save_policy`): SBX the model file
+SB3 loads, Brax upstream's checkpoint zipped. Here it comes back through its
 trainer's reader (`hpo_rs.algos.registry`) as a batched, deterministic policy (`load_policy`),
 is re-evaluated on the record's own final seeds (`reevaluate`: the recorded o_goal; SBX
 exactly, Brax to float tolerance) and rendered (`play`: Gymnasium frames to a GIF through
@@ -18,15 +18,41 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hpo_rs.algos.base import SavedPolicy
+from hpo_rs.algos.base import SavedPolicy, TrainResult
 from hpo_rs.algos.registry import trainer_entry
 from hpo_rs.evaluation import EpisodeBatch, PolicyFn
+from hpo_rs.files import atomic_path
 from hpo_rs.records import RECORD_NAME
 from hpo_rs.spec import RunSpec
 
 
 class PolicyError(ValueError):
     """A job folder without a usable policy; the message says why."""
+
+
+POLICY_NAME = "policy.zip"
+
+
+def save_policy(result: TrainResult, output_dir: Path) -> dict[str, Any] | None:
+    """Write the selected policy beside the record, atomically; its entry in the record.
+
+    None where the trainer saves none. The checksum lets a reader
+    (`hpo_rs.load_policy`) refuse a file that is not the one this record describes.
+    """
+    if result.save_policy is None:
+        return None
+    path = output_dir / POLICY_NAME
+    save = result.save_policy
+    with atomic_path(path, suffix=".zip") as tmp:
+        policy_format = save(tmp)
+    data = path.read_bytes()
+    return {
+        "file": POLICY_NAME,
+        "format": policy_format,
+        "sha256": hashlib.sha256(data).hexdigest(),
+        "bytes": len(data),
+        "env_steps": result.selected.env_steps,  # the selected checkpoint's
+    }
 
 
 def _record(job_dir: Path) -> dict[str, Any]:

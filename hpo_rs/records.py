@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-import hashlib
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -20,7 +19,7 @@ from typing import Any, cast
 import numpy as np
 
 from hpo_rs.algos.base import EvalPoint, TrainResult
-from hpo_rs.files import atomic_path, strict_json_value, write_atomic
+from hpo_rs.files import strict_json_value, write_atomic
 from hpo_rs.objectives import Objective
 from hpo_rs.provenance import cpu_model as cpu_model
 from hpo_rs.provenance import git_revision, package_versions, platform_facts
@@ -227,7 +226,7 @@ def build_record(
 
     `reward_facts` are the env's derived reward values (normalisation factors, normalised
     weights), recorded beside the weights as configured; `policy` the saved policy file
-    (`save_policy`), None where none was written.
+    (`hpo_rs.policies.save_policy`), None where none was written.
     """
     final = EvaluationSummary.of(result.final, objective)
     selected = SelectedCheckpoint(
@@ -318,31 +317,6 @@ def build_infeasible_record(
         platform=platform_facts(),
         git_revision=git_revision(),
     )
-
-
-POLICY_NAME = "policy.zip"
-
-
-def save_policy(result: TrainResult, output_dir: Path) -> dict[str, Any] | None:
-    """Write the selected policy beside the record, atomically; its entry in the record.
-
-    None where the trainer saves none. The checksum lets a reader
-    (`hpo_rs.load_policy`) refuse a file that is not the one this record describes.
-    """
-    if result.save_policy is None:
-        return None
-    path = output_dir / POLICY_NAME
-    save = result.save_policy
-    with atomic_path(path, suffix=".zip") as tmp:
-        policy_format = save(tmp)
-    data = path.read_bytes()
-    return {
-        "file": POLICY_NAME,
-        "format": policy_format,
-        "sha256": hashlib.sha256(data).hexdigest(),
-        "bytes": len(data),
-        "env_steps": result.selected.env_steps,  # the selected checkpoint's
-    }
 
 
 def write_record(path: Path, record: Mapping[str, Any]) -> None:

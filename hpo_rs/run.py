@@ -24,12 +24,12 @@ from hpo_rs.execution import (
     use_compilation_cache,
 )
 from hpo_rs.objectives import Objective
+from hpo_rs.policies import save_policy
 from hpo_rs.records import (
     RECORD_NAME,
     RunRecord,
     build_infeasible_record,
     build_record,
-    save_policy,
     to_jsonable,
     write_record,
 )

@@ -62,7 +62,8 @@ def test_a_failed_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
 def test_every_package_names_the_record_file_as_hpo_rs_writes_it():
     # the three packages import nothing of each other: each has one constant, tied here
     from analysis.io import RECORD_NAME as read_by_analysis
-    from hpo_rs.records import POLICY_NAME, RECORD_NAME
+    from hpo_rs.policies import POLICY_NAME
+    from hpo_rs.records import RECORD_NAME
     from launchers import campaign_plan, landscape
 
     assert read_by_analysis == campaign_plan.RECORD == landscape.RECORD == RECORD_NAME
