@@ -187,6 +187,8 @@ def read_sweep(sweep_dir: Path) -> pd.DataFrame:
                     "budget": trial["budget"],
                     "status": trial["status"],
                     "value": trial["value"],
+                    # what the optimiser was told, minimised (a failure: the worst seen)
+                    "fitness": trial.get("fitness"),
                     "direction": trial["direction"],
                     "cost": trial["cost"],
                     "seed": seed if not isinstance(seed, list) else None,

@@ -19,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis import published, report
+from analysis.configurations import best_configurations, render_best_configurations
 from analysis.figures import (
     boxplot_figures,
     incumbent_figures,
@@ -44,12 +45,7 @@ from analysis.landscapes import landscape_configurations, landscape_copies
 from analysis.render import render_latex, render_markdown, render_plain
 from analysis.schema import InputTableError
 from analysis.stats import GROUPINGS
-from analysis.tables import (
-    best_configurations,
-    column_tests,
-    main_results,
-    scaling_table,
-)
+from analysis.tables import column_tests, main_results, scaling_table
 
 log = logging.getLogger("analysis")
 
@@ -126,7 +122,14 @@ def write_tables(
             render_latex(perf, decimals, metric),
         )
     paths += _write_table(pd.concat(lme_parts, ignore_index=True), out, "lme")
-    paths += _write_table(best_configurations(df), out, "best_configurations")
+    best = best_configurations(df)
+    paths += _write_table(
+        best,
+        out,
+        "best_configurations",
+        render_best_configurations(best, "md"),
+        render_best_configurations(best, "tex"),
+    )
     scaling = scaling_table(everything, grouping)
     if scaling is None:
         log.info("no cell ran both reward scalings: no explicit vs implicit scaling table")
@@ -318,7 +321,7 @@ def _run(args: argparse.Namespace) -> list[Path]:
         return write_figures(args.input, args.out, tuple(args.landscape_cell))
     if args.command == "sweep":
         args.out = args.out or args.dir / "figures"
-        return sweep_figures(read_sweep(args.dir), args.out)
+        return sweep_figures(read_sweep(args.dir), args.out, folder=str(args.dir))
     if args.command == "collect":
         args.out = args.out or args.input
         return collect(args.input, args.out)

@@ -18,6 +18,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from analysis.aggregate import run_label, with_baselines_per_objective
+from analysis.figure_manifest import figure_manifest
+from analysis.files import write_atomic
 from analysis.landscapes import landscape_cell, landscape_grid
 from analysis.plots import (
     BASELINE_COLOR,
@@ -40,14 +42,16 @@ DPI = 200
 
 
 def _save(fig: Figure, out: Path, name: str) -> list[Path]:
-    """A figure as vector PDF and 200-dpi PNG."""
+    """A figure as vector PDF and 200-dpi PNG, and what it draws (`figure_manifest`) as JSON."""
     paths = []
     for suffix in ("png", "pdf"):
         path = out / f"{name}.{suffix}"
         fig.savefig(path, dpi=DPI, bbox_inches="tight")
         paths.append(path)
+    manifest = out / f"{name}.json"
+    write_atomic(manifest, json.dumps(figure_manifest(fig), indent=1))
     plt.close(fig)
-    return paths
+    return [*paths, manifest]
 
 
 def _environments(df: pd.DataFrame) -> list[str]:
@@ -305,9 +309,26 @@ def _log_norm(means: list[pd.DataFrame]) -> LogNorm:
     return LogNorm(vmin=max(low, 1e-9), vmax=high)
 
 
-def sweep_figures(trials: pd.DataFrame, out: Path, name: str = "sweep") -> list[Path]:
-    """One sweep at a glance, for a user watching it run (`analysis.plots.sweep_panels`)."""
+def sweep_figures(
+    trials: pd.DataFrame, out: Path, name: str = "sweep", folder: str = ""
+) -> list[Path]:
+    """One sweep at a glance, for a user watching it run (`analysis.plots.sweep_panels`).
+
+    Titled with the sweep's folder, its direction and how many trials finished or failed.
+    """
     out.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
     sweep_panels(trials, axes)
+    fig.suptitle(sweep_title(trials, folder))
     return _save(fig, out, name)
+
+
+def sweep_title(trials: pd.DataFrame, folder: str = "") -> str:
+    """`<folder>: minimize, 13 trials (1 failed or infeasible)`."""
+    per_trial = trials.drop_duplicates("trial_id")
+    failed = int((per_trial["status"] != "ok").sum())
+    head = f"{folder}: " if folder else ""
+    return (
+        f"{head}{per_trial['direction'].iloc[0]}, {len(per_trial)} trials "
+        f"({failed} failed or infeasible)"
+    )

@@ -7,6 +7,7 @@ Figure objects (written by `analysis.figures`, the only module writing figure fi
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 from pathlib import Path
 
@@ -16,10 +17,10 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
+from analysis.configurations import display_configuration
 from analysis.io import LANDSCAPE_COLUMNS
 from analysis.plots import landscape_panel, unique_handles
 from analysis.schema import display
-from analysis.tables import display_configuration
 
 LANDSCAPE_HYPERPARAMETERS = ("gamma", "gae_lambda", "learning_rate")
 LANDSCAPE_WEIGHTS = ("tilt", "distance", "velocity")  # the paper's row order
@@ -92,44 +93,56 @@ def landscape_grid(
 ) -> Figure:
     """One of the paper's 3 x 3 landscape figures (`optimal`: "weight" or "hyperparameter").
 
+    rewmin ("weight"): rows the weights, columns the hyperparameters along x; algmin
+    ("hyperparameter"): transposed as the paper draws it, rows the hyperparameters along y,
+    columns the weights along x.
+
     `cells` maps (hyperparameter, weight) to the table drawn there; a table in `copies`, or
     a cell without one, is marked instead of drawn. `incumbents` and `baseline` are
     configurations in display names (`landscape_configurations`): dots, and dashed lines.
     """
-    fig, axes = plt.subplots(3, 3, figsize=(10, 8.5), sharey=True, constrained_layout=True)
+    transposed = optimal == "hyperparameter"  # algmin: rows the hyperparameters, x the weights
+    fig, axes = plt.subplots(
+        3,
+        3,
+        figsize=(10, 8.5),
+        sharex=transposed,
+        sharey="row" if transposed else True,
+        constrained_layout=True,
+    )
     mesh = None
-    for r, weight in enumerate(LANDSCAPE_WEIGHTS):
-        for c, hp in enumerate(LANDSCAPE_HYPERPARAMETERS):
-            ax = axes[r][c]
-            name = cells.get((hp, weight))
-            if name is None or name in copies:
-                why = (
-                    "no data"
-                    if name is None
-                    else f"not released:\n{name} is a copy of\n{copies[name]}"
-                )
-                ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes, fontsize=8)
-                ax.set_facecolor("#eeeeee")
-                ax.set_xticks([])
-            else:
-                defaults = _grid_points(baseline, hp, weight)
-                mesh = landscape_panel(
-                    landscapes[name],
-                    optimal=optimal,
-                    norm=norm,
-                    defaults=defaults[0] if defaults else None,
-                    incumbents=_grid_points(incumbents, hp, weight),
-                    ax=ax,
-                )
-                if hp != "gae_lambda":
-                    ax.set_xscale("log")
-                if hp == "gamma":  # the grid holds 1 - gamma: gamma grows to the right
-                    ax.invert_xaxis()
-                    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{1 - x:.4g}"))
-            if r == 2:
-                ax.set_xlabel(HP_LABELS[hp])
-            if c == 0:
-                ax.set_ylabel(WEIGHT_LABELS[weight])
+    for r, c in itertools.product(range(3), range(3)):
+        hp = LANDSCAPE_HYPERPARAMETERS[r if transposed else c]
+        weight = LANDSCAPE_WEIGHTS[c if transposed else r]
+        ax = axes[r][c]
+        name = cells.get((hp, weight))
+        hp_axis = ax.yaxis if transposed else ax.xaxis
+        if name is None or name in copies:
+            why = (
+                "no data" if name is None else f"not released:\n{name} is a copy of\n{copies[name]}"
+            )
+            ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes, fontsize=8)
+            ax.set_facecolor("#eeeeee")
+            hp_axis.set_ticks([])
+        else:
+            defaults = _grid_points(baseline, hp, weight)
+            mesh = landscape_panel(
+                landscapes[name],
+                optimal=optimal,
+                norm=norm,
+                defaults=defaults[0] if defaults else None,
+                incumbents=_grid_points(incumbents, hp, weight),
+                ax=ax,
+            )
+            if hp != "gae_lambda":
+                (ax.set_yscale if transposed else ax.set_xscale)("log")
+            if hp == "gamma":  # the grid holds 1 - gamma: gamma grows to the right (or up)
+                (ax.invert_yaxis if transposed else ax.invert_xaxis)()
+                hp_axis.set_major_formatter(FuncFormatter(lambda v, _: f"{1 - v:.4g}"))
+        if r == 2:
+            ax.set_xlabel(WEIGHT_LABELS[weight] if transposed else HP_LABELS[hp])
+        if c == 0:
+            ax.set_ylabel(HP_LABELS[hp] if transposed else WEIGHT_LABELS[weight])
     if mesh is not None:
         fig.colorbar(mesh, ax=axes, label="mean landing time (log scale)", shrink=0.6)
     fig.legend(handles=unique_handles(axes), loc="outside upper right", ncol=3)

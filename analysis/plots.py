@@ -142,53 +142,45 @@ def landscape_panel(
 ) -> Any:
     """The mean o_goal over seeds on the (hyperparameter, weight) grid, on a shared colour norm.
 
-    `optimal`: "weight" draws the best weight per hyperparameter value (the paper's rewmin),
-    "hyperparameter" the best hyperparameter value per weight (algmin); `defaults` the
-    baseline's (hyperparameter, weight) as dashed yellow lines; `incumbents` the joint
-    optimisations' configurations as black dots. Returns the colour mesh (for a colorbar).
+    `optimal`: "weight" draws the best weight per hyperparameter value (the paper's rewmin:
+    hyperparameter along x, weight along y), "hyperparameter" the best hyperparameter value
+    per weight (algmin, transposed as the paper draws it: weight along x, hyperparameter
+    along y); either way the optimum is traced along y over x. `defaults` the baseline's
+    (hyperparameter, weight) as dashed yellow lines; `incumbents` the joint optimisations'
+    configurations as black dots. Returns the colour mesh (for a colorbar).
     """
     ax = _axes(ax)
     means = landscape_means(grid)
     hp, weights = means.columns.to_numpy(), means.index.to_numpy()
+    transposed = optimal == "hyperparameter"
+    x, y, values = (weights, hp, means.to_numpy().T) if transposed else (hp, weights, means)
     mesh = ax.pcolormesh(
-        hp,
-        weights,
-        means.to_numpy(),
+        x,
+        y,
+        np.asarray(values),
         shading="nearest",
         cmap="magma_r" if minimize else "magma",
         norm=norm,
         rasterized=True,  # one image in a PDF: vector quads show white seams, weigh 1.4 MB
     )
-    best_weight = _optimum(means, axis=0, minimize=minimize)
-    best_hp = _optimum(means, axis=1, minimize=minimize)
-    if optimal == "weight":
-        ax.plot(
-            hp,
-            best_weight.to_numpy(),
-            color="blue",
-            marker=".",
-            markersize=3,
-            linewidth=1.0,
-            label="optimal reward weight",
-        )
-    else:
-        ax.plot(
-            best_hp.to_numpy(),
-            weights,
-            color="blue",
-            marker=".",
-            markersize=3,
-            linewidth=1.0,
-            label="optimal hyperparameter",
-        )
+    best = _optimum(means, axis=1 if transposed else 0, minimize=minimize)
+    ax.plot(
+        x,
+        best.to_numpy(),
+        color="blue",
+        marker=".",
+        markersize=3,
+        linewidth=1.0,
+        label=f"optimal {'hyperparameter' if transposed else 'reward weight'}",
+    )
     if defaults is not None:
-        ax.axvline(
-            defaults[0], color="yellow", linestyle="--", linewidth=1.0, label="baseline value"
-        )
-        ax.axhline(defaults[1], color="yellow", linestyle="--", linewidth=1.0)
+        along_x, along_y = defaults[::-1] if transposed else defaults
+        ax.axvline(along_x, color="yellow", linestyle="--", linewidth=1.0, label="baseline value")
+        ax.axhline(along_y, color="yellow", linestyle="--", linewidth=1.0)
     if incumbents:
-        x, y = zip(*incumbents, strict=True)
-        ax.scatter(x, y, color="black", s=8, zorder=3, label="optimisation incumbent")
+        first, second = zip(*incumbents, strict=True)
+        dots = (second, first) if transposed else (first, second)
+        ax.scatter(*dots, color="black", s=8, zorder=3, label="optimisation incumbent")
     return mesh
 
 
@@ -213,7 +205,12 @@ def unique_handles(axes: Any) -> list[Any]:
 
 
 def sweep_panels(trials: pd.DataFrame, axes: Sequence[Axes]) -> None:
-    """One sweep on three axes: the incumbent over env steps, every trial by rung, seed spread."""
+    """One sweep on three axes: the incumbent over env steps, every trial by rung, seed spread.
+
+    The incumbent lines hold their value between improvements; a failed or infeasible trial
+    is drawn where the optimiser saw it (the imputed value it was told: the worst seen); the
+    value axes are logarithmic where the values are positive and span more than 10x.
+    """
     per_trial = trials.drop_duplicates("trial_id").reset_index(drop=True)
     maximize = per_trial["direction"].iloc[0] == "maximize"
     spent = per_trial["cost"].cumsum()
@@ -223,8 +220,8 @@ def sweep_panels(trials: pd.DataFrame, axes: Sequence[Axes]) -> None:
         ("any fidelity", per_trial["status"] == "ok"),
         ("full budget", (per_trial["status"] == "ok") & (per_trial["rung"] == top)),
     ):
-        values = per_trial["value"].where(mask)
-        best = values.cummax() if maximize else values.cummin()
+        values = per_trial["value"].where(mask).astype(float)
+        best = (values.cummax() if maximize else values.cummin()).ffill()
         left.step(spent, best, where="post", marker="o", markersize=3, label=f"best at {label}")
     left.set(xlabel="env steps spent (seeds counted)", ylabel="value", title="incumbent")
     left.legend()
@@ -238,12 +235,13 @@ def sweep_panels(trials: pd.DataFrame, axes: Sequence[Axes]) -> None:
         )
     failed = per_trial[per_trial["status"] != "ok"]
     if len(failed):
+        told = (-1.0 if maximize else 1.0) * pd.to_numeric(failed["fitness"], errors="coerce")
         middle.scatter(
             failed["trial_id"],
-            failed["value"],
+            told,
             marker="x",
             color="black",
-            label="failed / infeasible",
+            label=f"failed / infeasible ({len(failed)}), at the value imputed",
         )
     middle.set(xlabel="trial", ylabel="value (mean over seeds)", title="every trial, by rung")
     middle.legend(fontsize="small")
@@ -256,3 +254,8 @@ def sweep_panels(trials: pd.DataFrame, axes: Sequence[Axes]) -> None:
     right.scatter(spread.index, spread["mean"], s=8, color="black", label="mean")
     right.set(xlabel="trial", ylabel="value per seed (min to max)", title="seed spread")
     right.legend()
+    shown = pd.to_numeric(trials["seed_value"], errors="coerce").dropna()
+    shown = pd.concat([shown, pd.to_numeric(per_trial["value"], errors="coerce").dropna()])
+    if len(shown) and shown.min() > 0 and shown.max() > 10 * shown.min():
+        for ax in axes:
+            ax.set_yscale("log")

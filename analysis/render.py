@@ -67,15 +67,7 @@ def render_latex(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") 
 
     Rows: environment and algorithm, then hpo/rpo; columns: the objectives.
     """
-    lines = [
-        "% needs \\usepackage{booktabs,multirow}",
-        r"\begin{table}[t]",
-        r"\centering",
-        r"\begin{tabular}{ll" + "r" * len(OBJECTIVES) + "}",
-        r"\toprule",
-        " & hpo/rpo & " + " & ".join(display(o) for o in OBJECTIVES) + r" \\",
-        r"\midrule",
-    ]
+    blocks = []
     for (env, algo), block in perf.groupby(["environment", "algorithm"], sort=False):
         rows = []
         for hpo, rpo in EXPERIMENT_ORDER:
@@ -92,19 +84,47 @@ def render_latex(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") 
             if any(c != "-" for c in cells):
                 rows.append(latex_text(f"{hpo}/{rpo}") + " & " + " & ".join(cells) + r" \\")
         name = latex_text(f"{display(str(env))} {display(str(algo))}")
-        lines += [
-            rf"\multirow{{{len(rows)}}}{{*}}{{{name}}} & " + rows[0],
-            *(" & " + row for row in rows[1:]),
-            r"\midrule",
-        ]
-    lines[-1] = r"\bottomrule"
-    lines += [
-        r"\end{tabular}",
-        rf"\caption{{{latex_text(legend(metric))}}}",
-        rf"\label{{tab:{metric}}}",
-        r"\end{table}",
+        blocks.append(
+            [
+                rf"\multirow{{{len(rows)}}}{{*}}{{{name}}} & " + rows[0],
+                *(" & " + r for r in rows[1:]),
+            ]
+        )
+    lines = [
+        "% needs \\usepackage{booktabs,multirow}",
+        *latex_table(
+            "ll" + "r" * len(OBJECTIVES),
+            " & hpo/rpo & " + " & ".join(display(o) for o in OBJECTIVES) + r" \\",
+            blocks,
+            latex_text(legend(metric)),
+            f"tab:{metric}",
+        ),
     ]
     return "\n".join(lines) + "\n"
+
+
+def latex_table(
+    spec: str, header: str, blocks: list[list[str]], caption: str, label: str, size: str = ""
+) -> list[str]:
+    """A booktabs table float: `blocks` of body rows, a rule between them; `size`: font size."""
+    body = [
+        row for i, block in enumerate(blocks) for row in (*([r"\midrule"] if i else []), *block)
+    ]
+    return [
+        r"\begin{table}[t]",
+        r"\centering",
+        *([size] if size else []),
+        r"\begin{tabular}{" + spec + "}",
+        r"\toprule",
+        header,
+        r"\midrule",
+        *body,
+        r"\bottomrule",
+        r"\end{tabular}",
+        rf"\caption{{{caption}}}",
+        rf"\label{{{label}}}",
+        r"\end{table}",
+    ]
 
 
 _LATEX_SPECIAL = {c: "\\" + c for c in "&%$#_{}"} | {
@@ -130,13 +150,14 @@ def render_plain(table: pd.DataFrame, fmt: str) -> str:
     """Any tidy table as Markdown (`md`) or booktabs LaTeX (`tex`), for a reader.
 
     Labels in their display names (LunarLander, PPO, single objective), true/false as
-    yes/no, numbers to six significant digits; the CSV beside it keeps the raw values.
+    yes/no, numbers to six significant digits; the CSV beside it keeps the raw values. The
+    LaTeX is a landscape `longtable` that breaks across pages, its cell and experiment
+    columns joined (`Ant PPO single`, `dehb/rs`) and its numbers to four significant
+    digits, a column with one value throughout said once above it, so that it fits a page.
     """
-    cols = list(table.columns)
-    rows = [
-        [_plain(v, c) for v, c in zip(r, cols, strict=True)] for r in table.itertuples(index=False)
-    ]
     if fmt == "md":
+        cols = list(table.columns)
+        rows = [_plain_row(r, cols) for r in table.itertuples(index=False)]
         return (
             "\n".join(
                 ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
@@ -144,18 +165,78 @@ def render_plain(table: pd.DataFrame, fmt: str) -> str:
             )
             + "\n"
         )
-    body = [" & ".join(latex_text(c) for c in r) + r" \\" for r in rows]
-    header = " & ".join(latex_text(c) for c in cols) + r" \\"
+    shown = _joined(table)
+    constant = [c for c in shown.columns if len(shown) > 1 and shown[c].nunique() == 1]
+    said = ", ".join(f"{c.replace('_', ' ')}: {shown[c].iloc[0]}" for c in constant)
+    return _longtable(shown.drop(columns=constant), said)
+
+
+def _plain_row(row: tuple[Any, ...], cols: list[str]) -> list[str]:
+    return [_plain(v, c) for v, c in zip(row, cols, strict=True)]
+
+
+# columns shown as one in LaTeX: (new name, parts, separator)
+_JOINED = (
+    ("cell", ("environment", "algorithm", "objective"), " "),
+    ("hpo/rpo", ("hpo", "rpo"), "/"),
+    ("best", ("best_hpo", "best_rpo"), "/"),
+)
+
+
+def _joined(table: pd.DataFrame) -> pd.DataFrame:
+    """`table` with each group of `_JOINED` columns it holds whole shown as one column."""
+    shown = pd.DataFrame(
+        {c: [_plain(v, c, digits=4) for v in table[c]] for c in table.columns}, index=table.index
+    )
+    if "objective" in table.columns:  # `single` / `multi` inside a joined cell
+        shown["objective"] = table["objective"].astype(str)
+    for name, parts, separator in _JOINED:
+        if all(part in shown.columns for part in parts):
+            at = list(shown.columns).index(parts[0])
+            joined = [separator.join(v) for v in zip(*(shown[p] for p in parts), strict=True)]
+            shown = shown.drop(columns=list(parts))
+            shown.insert(at, name, joined)
+    return shown
+
+
+# LaTeX headers shorter than their column names (the CSV keeps the names)
+_SHORT_HEADERS = {
+    "p_value": "p",
+    "p_white": "p White",
+    "p_shapiro": "p Shapiro",
+    "n_outliers": "outliers",
+    "n_evaluations": "n",
+    "p_improvement": "P(impr.)",
+    "p_improvement_low": "P low",
+    "p_improvement_high": "P high",
+}
+
+
+def _longtable(shown: pd.DataFrame, said: str = "") -> str:
+    """`shown` as a landscape longtable; `said`: what holds for every row, above it."""
+    cols = list(shown.columns)
+    names = [_SHORT_HEADERS.get(c, c.replace("_", " ")) for c in cols]
+    header = " & ".join(latex_text(name) for name in names) + r" \\"
+    body = [
+        " & ".join(latex_text(str(c)) for c in r) + r" \\" for r in shown.itertuples(index=False)
+    ]
     return (
         "\n".join(
             [
-                r"\begin{tabular}{" + "l" * len(cols) + "}",
+                "% needs \\usepackage{booktabs,longtable,pdflscape}",
+                r"\begin{landscape}",
+                r"{\small\setlength{\tabcolsep}{3pt}",
+                r"\begin{longtable}{" + "l" * len(cols) + "}",
+                *([rf"\caption*{{{latex_text(said)}}} \\"] if said else []),
                 r"\toprule",
                 header,
                 r"\midrule",
-                *body,
+                r"\endhead",
                 r"\bottomrule",
-                r"\end{tabular}",
+                r"\endfoot",
+                *body,
+                r"\end{longtable}}",
+                r"\end{landscape}",
             ]
         )
         + "\n"
@@ -165,7 +246,7 @@ def render_plain(table: pd.DataFrame, fmt: str) -> str:
 _LABEL_COLUMNS = {"environment", "algorithm", "objective"}
 
 
-def _plain(value: Any, column: str = "") -> str:
+def _plain(value: Any, column: str = "", digits: int = 6) -> str:
     if isinstance(value, bool | np.bool_):
         return "yes" if value else "no"
     if column in _LABEL_COLUMNS and isinstance(value, str):
@@ -173,5 +254,5 @@ def _plain(value: Any, column: str = "") -> str:
     if isinstance(value, float):
         if not np.isfinite(value):
             return ""
-        return f"{value:.6g}" if 1e-3 <= abs(value) < 1e6 else f"{value:.3g}"
+        return f"{value:.{digits}g}" if 1e-3 <= abs(value) < 1e6 else f"{value:.3g}"
     return str(value)

@@ -33,8 +33,10 @@ TABLES = (
      "p-value of the experiment effect (REML, random intercept per optimisation run), White's "
      "and Shapiro-Wilk's p-values on the residuals, points beyond 2 sd removed."),
     ("scaling", "Explicit vs implicit reward scaling", "The paper's Table 4 (Brax SAC)."),
-    ("best_configurations", "Best configurations", "Per environment and algorithm, the "
-     "optimisation run with the best median o_goal, in protocol.md's units."),
+    ("best_configurations", "Best configurations", "The paper's best-configuration tables: "
+     "per algorithm, for each environment the optimisation run with the best median o_goal, "
+     "its objective, experiment, median (median std) and searched values in protocol.md's "
+     "names and units (the full configuration: best_configurations.csv)."),
     ("iqm_probability_of_improvement", "IQM and probability of improvement",
      "Beyond the paper: interquartile mean with a stratified-bootstrap 95% interval and the "
      "probability that dehb/dehb beats the cell."),

@@ -137,6 +137,8 @@ def test_figures_and_report_commands(tmp_path):
         "ppo_boxplots_aggregated.pdf",
         "ppo_boxplots_separated.png",
         "ppo_boxplots_separated.pdf",
+        "ppo_boxplots_aggregated.json",  # what each figure draws (figure_manifest)
+        "ppo_boxplots_separated.json",
         "quirks.json",  # for the report: none here
     }
     assert _tables(evaluations, tmp_path / "t", reps=20) == 0
@@ -257,9 +259,11 @@ def test_plot_functions_draw_the_expected_artists():
     )
     from matplotlib.colors import LogNorm
 
-    for optimal, line in (
-        ("weight", ([0.01, 0.1], [0.0, 0.0])),
-        ("hyperparameter", ([0.01] * 3, [0, 1, 2])),
+    # rewmin: hyperparameter along x, the best weight per value; algmin transposed as the
+    # paper draws it: weight along x, the best hyperparameter per weight along y
+    for optimal, line, baseline_x, dot in (
+        ("weight", ([0.01, 0.1], [0.0, 0.0]), 0.01, (0.05, 1.5)),
+        ("hyperparameter", ([0, 1, 2], [0.01] * 3), 1.0, (1.5, 0.05)),
     ):
         _, ax = plt.subplots()
         mesh = landscape_panel(
@@ -274,6 +278,8 @@ def test_plot_functions_draw_the_expected_artists():
         np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), line[1])
         assert mesh.get_array().max() == pytest.approx(100 * 0.1 + 2 + 5)  # the mean over seeds
         assert len(ax.get_lines()) == 3 and len(ax.collections) == 2  # defaults, dots
+        assert ax.get_lines()[1].get_xdata()[0] == baseline_x  # the baseline's vertical line
+        np.testing.assert_allclose(ax.collections[1].get_offsets()[0], dot)
     plt.close("all")
 
 
@@ -408,6 +414,66 @@ def test_the_figures_of_one_running_sweep(tmp_path):
     assert damaged.returncode == 2 and "trials.jsonl, line 3: not a trial record" in damaged.stderr
 
 
+def test_the_sweep_figure_holds_its_incumbent_and_says_where_failures_count():
+    """Unbroken incumbent lines, each failure at the value the optimiser was told, a log
+    value axis for values that span more than 10x, and a title that counts the trials."""
+    from analysis.figures import sweep_title
+    from analysis.io import read_sweep
+    from analysis.plots import sweep_panels
+
+    failed = {**_trial(1, 0, None, "failed"), "fitness": 500.0}  # told the worst seen
+    lines = [_trial(0, 0, 500.0), failed, _trial(2, 0, 40.0), _trial(3, 1, 60.0)]
+    lines.append(_trial(4, 2, 30.0))
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as folder:
+        (Path(folder) / "trials.jsonl").write_text("".join(json.dumps(t) + "\n" for t in lines))
+        trials = read_sweep(Path(folder))
+    fig, axes = plt.subplots(1, 3)
+    sweep_panels(trials, axes)
+    left, middle, _ = axes
+    any_fidelity, full_budget = (line.get_ydata() for line in left.get_lines())
+    np.testing.assert_array_equal(any_fidelity, [500, 500, 40, 40, 30])  # held, never a gap
+    assert np.isnan(full_budget[:4]).all() and full_budget[4] == 30  # until the first full one
+    crosses = [c for c in middle.collections if "failed" in c.get_label()]
+    assert len(crosses) == 1 and "imputed" in crosses[0].get_label()
+    np.testing.assert_array_equal(crosses[0].get_offsets(), [[1, 500.0]])
+    assert all(ax.get_yscale() == "log" for ax in axes)  # 29 to 501 spans over 10x
+    assert (
+        sweep_title(trials, "multirun/x")
+        == "multirun/x: minimize, 5 trials (1 failed or infeasible)"
+    )
+    plt.close(fig)
+
+
+def test_each_figure_says_what_it_draws_and_every_legend_colour_is_its_series(tmp_path):
+    """The manifest beside each figure, on a table of the paper's size: in every incumbent
+    panel each experiment is drawn in the colour the shared legend gives it, and dehb/dehb in
+    one colour everywhere; the boxplots' right column is the std the tables print."""
+    assert (
+        main(
+            ["figures", "--input", str(_paper_sized_table(tmp_path)), "--out", str(tmp_path / "f")]
+        )
+        == 0
+    )
+    pngs = sorted(p.stem for p in (tmp_path / "f").glob("*.png"))
+    assert pngs == sorted(p.stem for p in (tmp_path / "f").glob("*.json") if p.stem != "quirks")
+    ours = "hpo=dehb rpo=dehb (ours)"
+    for algo, panels in (("ppo", 6), ("sac", 8)):
+        manifest = json.loads((tmp_path / "f" / f"{algo}_incumbent_performance.json").read_text())
+        legend = {entry["label"]: entry["colour"] for entry in manifest["legend"]}
+        assert ours in legend and len(manifest["panels"]) == panels
+        for panel in manifest["panels"]:
+            lines = [s for s in panel["series"] if s["kind"] == "line" and s["label"] in legend]
+            assert any(s["label"] == ours for s in lines), panel["title"]
+            for series in lines:
+                assert series["colour"] == legend[series["label"]], (panel["title"], series)
+    boxes = json.loads((tmp_path / "f" / "ppo_boxplots_separated.json").read_text())
+    right = [p for p in boxes["panels"] if p["ylabel"].startswith("std")]
+    assert right and all("CV" in p["ylabel"] for p in right)  # and says the paper's name
+
+
 def test_the_html_report_renders_in_a_browser_with_every_image_decoded(tmp_path):
     """A real browser opens report.html: every embedded figure decodes, the page is not blank."""
     import subprocess
@@ -450,3 +516,127 @@ def test_the_html_report_renders_in_a_browser_with_every_image_decoded(tmp_path)
     assert done.returncode == 0 and shot.is_file(), done.stderr[-2000:]
     pixels = matplotlib.image.imread(shot)
     assert pixels.shape[:2] == (1600, 1200) and pixels.std() > 0.05  # not a blank page
+
+
+PAPER_PAIRS = [
+    ("lunarlander", "ppo", "minimize"),
+    ("lunarlander", "sac", "minimize"),
+    ("ant", "ppo", "maximize"),
+    ("ant", "sac", "maximize"),
+    ("humanoid", "ppo", "maximize"),
+    ("humanoid", "sac", "maximize"),
+    ("wipe", "sac", "maximize"),
+]
+
+
+BRAX_SAC = {("ant", "sac"), ("humanoid", "sac")}
+
+
+def _paper_sized_table(tmp_path):
+    """Every cell of the paper (7 pairs x 2 objectives x 5 experiments, no dehb/rs where the
+    paper has none, Brax SAC under both reward scalings), every run with a configuration
+    whose reward terms have Wipe's long names: the widest tables there are. Its incumbent
+    curves beside it, as a campaign's folder holds them."""
+    rng = np.random.default_rng(1)
+    experiments = [("base", "dehb"), ("dehb", "base"), ("dehb", "rs"), ("dehb", "dehb")]
+    config = {
+        "algo": {"learning_rate": 3.1234e-4, "one_minus_gamma": 0.0123, "batch_size": 256},
+        "env": {
+            "reward": {
+                "weights": {
+                    "arm_limit_collision_penalty": -83.09,
+                    "distance_th_multiplier": 2.603,
+                    "excess_force_penalty_mul": 0.03087,
+                }
+            }
+        },
+    }
+    parts, curves = [], []
+    for env, algo, direction in PAPER_PAIRS:
+        for objective in ("single", "multi"):
+            # as in the paper, the multi-objective Brax and Wipe panels have no dehb/rs
+            ran = [e for e in experiments if not (e == ("dehb", "rs") and objective == "multi"
+                                                  and env != "lunarlander")]  # fmt: skip
+            cells = {("base", "base"): [list(1000 + rng.normal(0, 10, 10))]}
+            cells |= {e: [list(900 + rng.normal(0, 50, 10)) for _ in range(5)] for e in ran}
+            curves += [
+                {"environment": env, "algorithm": algo, "objective": objective, "hpo": hpo,
+                 "rpo": rpo, "optimisation_seed": seed, "step": step,
+                 "incumbent_value": 1000.0 - 10 * step - seed}
+                for hpo, rpo in ran for seed in range(1, 6) for step in range(5)
+            ]  # fmt: skip
+            part = tidy_rows(
+                cells, environment=env, algorithm=algo, objective=objective, direction=direction
+            )
+            part["config_json"] = json.dumps(config)
+            part["scaling"] = "explicit" if (env, algo) in BRAX_SAC else pd.NA
+            parts.append(part)
+            if (env, algo) in BRAX_SAC:  # Table 4: the same cells under implicit scaling
+                parts.append(part.assign(scaling="implicit", o_goal_mean=part["o_goal_mean"] + 5))
+    path = tmp_path / "evaluations.csv"
+    pd.concat(parts).to_csv(path, index=False)
+    pd.DataFrame(curves).to_csv(tmp_path / "incumbents.csv", index=False)  # a campaign's folder
+    return path
+
+
+def _pdflatex() -> str:
+    """Debian's pdflatex (`.ci/run` installs it; there the test may not skip)."""
+    import os
+    import shutil
+
+    found = shutil.which("pdflatex")
+    if found is None:
+        if os.environ.get("HPO_RS_REQUIRE_PDFLATEX"):
+            pytest.fail("HPO_RS_REQUIRE_PDFLATEX is set but no pdflatex is installed")
+        pytest.skip("no pdflatex here (Debian: apt-get install texlive-latex-extra)")
+    return found
+
+
+def test_every_latex_table_compiles_and_fits_its_page(tmp_path):
+    """Each `.tex` in a plain article with the packages its first line names: no error and no
+    box more than 20 pt too wide or too high, on tables of the paper's size."""
+    import subprocess
+
+    pdflatex = _pdflatex()
+    assert _tables(_paper_sized_table(tmp_path), tmp_path / "t", reps=20) == 0
+    written = sorted((tmp_path / "t").glob("*.tex"))
+    assert len(written) == 6  # the scaling table (Table 4) included
+    for table in written:
+        needs = re.match(r"% needs \\usepackage\{([^}]*)\}", table.read_text())
+        assert needs, f"{table.name}: its first line names the packages it needs"
+        document = tmp_path / f"doc_{table.stem}.tex"
+        document.write_text(
+            "\\documentclass{article}\n\\usepackage[T1]{fontenc}\n"
+            f"\\usepackage{{{needs[1]}}}\n\\begin{{document}}\n\\input{{{table}}}\n"
+            "\\end{document}\n"
+        )
+        done = subprocess.run(
+            [pdflatex, "-interaction=nonstopmode", "-halt-on-error", document.name],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        log = (tmp_path / f"doc_{table.stem}.log").read_text(errors="replace")
+        assert done.returncode == 0, (table.name, re.findall(r"^!.*$", log, flags=re.M))
+        boxes = [float(x) for x in re.findall(r"Overfull \\[hv]box \((\d+\.?\d*)pt too", log)]
+        assert all(b <= 20 for b in boxes), (table.name, boxes)
+
+
+def test_the_best_configurations_read_as_the_papers_table(tmp_path):
+    """One table per algorithm, parameters as rows and environments as columns, display
+    names; the configuration's JSON only in the CSV."""
+    assert _tables(_paper_sized_table(tmp_path), tmp_path / "t", reps=20) == 0
+    md = (tmp_path / "t" / "best_configurations.md").read_text()
+    assert "**PPO**" in md and "**SAC**" in md
+    assert "| | LunarLander | Ant | Humanoid |\n" in md
+    assert "| | LunarLander | Ant | Humanoid | Wipe |\n" in md
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in md.splitlines()}
+    assert rows["learning rate"].count("0.0003123") == 4  # SAC's row: one per environment
+    assert rows["gamma"].count("0.9877") == 4  # 1 - one_minus_gamma
+    assert "arm_limit_collision_penalty" in rows and "-83.09" in rows["arm_limit_collision_penalty"]
+    assert "model_kwargs" not in md and "{" not in md
+    tex = (tmp_path / "t" / "best_configurations.tex").read_text()
+    assert tex.count(r"\begin{table}") == 2 and r"arm\_limit\_collision\_penalty" in tex
+    best = pd.read_csv(tmp_path / "t" / "best_configurations.csv")
+    assert len(best) == len(PAPER_PAIRS) and best["configuration"].str.startswith("{").all()

@@ -8,8 +8,9 @@ import pandas as pd
 import pytest
 from helpers_tidy import REFERENCE
 
+from analysis.configurations import best_configurations
 from analysis.io import PUBLISHED_INCUMBENTS, read_evaluations, read_incumbents
-from analysis.tables import best_configurations, column_tests
+from analysis.tables import column_tests
 
 pytestmark = pytest.mark.skipif(
     not (REFERENCE / "optimisation_experiments").is_dir(),
@@ -223,7 +224,7 @@ def test_the_papers_figures_by_name_from_the_published_data(tmp_path):
         "landscape_algmin",
     ]
     assert {p.name for p in out.iterdir()} == {
-        f"{n}.{s}" for n in names for s in ("png", "pdf")
+        f"{n}.{s}" for n in names for s in ("png", "pdf", "json")
     } | {"quirks.json"}
     for name in names:
         with Image.open(out / f"{name}.png") as png:

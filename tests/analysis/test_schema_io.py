@@ -304,7 +304,7 @@ def test_out_pointing_at_a_file_is_refused_before_reading(tmp_path):
 
 
 def test_our_configs_show_in_the_papers_units():
-    from analysis.tables import display_configuration
+    from analysis.configurations import display_configuration
 
     ours = {
         "algo": {"learning_rate": 3e-4, "one_minus_gamma": 0.05, "tau": 0.005, "batch_size": 512},
