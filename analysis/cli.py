@@ -21,6 +21,7 @@ import pandas as pd
 from analysis import published, report
 from analysis.configurations import best_configurations, render_best_configurations
 from analysis.figures import (
+    BASELINE_CONVENTIONS,
     boxplot_figures,
     incumbent_figures,
     landscape_figures,
@@ -42,8 +43,8 @@ from analysis.io import (
     read_sweep,
 )
 from analysis.landscapes import landscape_configurations, landscape_copies
-from analysis.render import render_latex, render_markdown, render_plain
-from analysis.schema import InputTableError
+from analysis.render import DIFFERS, render_latex, render_markdown, render_plain
+from analysis.schema import CELL_KEYS, InputTableError
 from analysis.stats import GROUPINGS
 from analysis.tables import column_tests, main_results, scaling_table
 
@@ -114,12 +115,17 @@ def write_tables(
     for metric, name in (("o_goal", "task_performance"), ("default_return", "default_shaped")):
         perf, lme = column_tests(df, metric, grouping, decimals, baselines_compete)
         lme_parts.append(lme)
+        marked = perf
+        if grouping != "paper":  # where the paper's grouping marks a cell the other way
+            theirs, _ = column_tests(df, metric, "paper", decimals, baselines_compete)
+            paper = perf[CELL_KEYS].merge(theirs[[*CELL_KEYS, "bold"]], on=CELL_KEYS, how="left")
+            marked = perf.assign(**{DIFFERS: perf["bold"].to_numpy() != paper["bold"].to_numpy()})
         paths += _write_table(
             perf,
             out,
             name,
-            render_markdown(perf, decimals, metric),
-            render_latex(perf, decimals, metric),
+            render_markdown(marked, decimals, metric),
+            render_latex(marked, decimals, metric),
         )
     paths += _write_table(pd.concat(lme_parts, ignore_index=True), out, "lme")
     best = best_configurations(df)
@@ -143,12 +149,17 @@ def write_tables(
 
 
 def write_figures(
-    evaluations: Path, out: Path, landscape_cell: tuple[str, str] = ("lunarlander", "ppo")
+    evaluations: Path,
+    out: Path,
+    landscape_cell: tuple[str, str] = ("lunarlander", "ppo"),
+    baseline_convention: str = "stated",
 ) -> list[Path]:
     """Boxplots from the evaluations; incumbent curves and landscapes where the data have them.
 
     `landscape_cell`: the (environment, algorithm) whose runs the landscape figures mark
-    (`--landscape-cell`; the study's landscapes are LunarLander PPO's).
+    (`--landscape-cell`; the study's landscapes are LunarLander PPO's);
+    `baseline_convention`: how the multi-objective baseline line is computed
+    (`figures.BASELINE_CONVENTIONS`).
     """
     out.mkdir(parents=True, exist_ok=True)
     df = read_evaluations(evaluations)
@@ -167,7 +178,7 @@ def write_figures(
             incumbents = read_incumbent_table(ours) if ours.is_file() else None
     quirks = []
     if incumbents is not None and len(incumbents):
-        paths += incumbent_figures(incumbents, out, df)
+        paths += incumbent_figures(incumbents, out, df, baseline_convention)
         quirks += report.incumbent_quirks(incumbents)
     landscape_dir = (root / PUBLISHED_LANDSCAPES) if root else (folder / "landscapes")
     if landscape_dir.is_dir():
@@ -280,6 +291,13 @@ def main(argv: list[str] | None = None) -> int:
                 help="the environment and algorithm of the landscape grids (default: the "
                 "study's, lunarlander ppo)",
             )
+            p.add_argument(
+                "--baseline-convention",
+                choices=BASELINE_CONVENTIONS,
+                default="stated",
+                help="the multi-objective baseline line: the stated scalarisation "
+                "w_mean*mean -/+ w_std*std (default), or the paper's w_mean*mean*(1 -/+ std/100)",
+            )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.command == "published":
@@ -318,7 +336,9 @@ def _run(args: argparse.Namespace) -> list[Path]:
             args.baselines_compete,
         )
     if args.command == "figures":
-        return write_figures(args.input, args.out, tuple(args.landscape_cell))
+        return write_figures(
+            args.input, args.out, tuple(args.landscape_cell), args.baseline_convention
+        )
     if args.command == "sweep":
         args.out = args.out or args.dir / "figures"
         return sweep_figures(read_sweep(args.dir), args.out, folder=str(args.dir))

@@ -128,8 +128,16 @@ def boxplot_figures(df: pd.DataFrame, out: Path) -> list[Path]:
     return paths
 
 
+# how a multi-objective baseline line is drawn: the stated scalarisation (ours), or the paper's
+BASELINE_CONVENTIONS = ("stated", "paper")
+
+
 def _objective_value(rows: pd.DataFrame, objective: str, weights: tuple[float, float]) -> pd.Series:
-    """Each training's objective value: o_goal's mean, or the multi objective's scalarisation."""
+    """Each training's objective value: o_goal's mean, or the multi objective's scalarisation.
+
+    A series, one value per training; the paper's convention is one value for the cell, so
+    it is `baseline_value`'s.
+    """
     if objective == "single":
         return rows["o_goal_mean"]
     sign = rows["direction"].map({"minimize": 1.0, "maximize": -1.0})
@@ -153,13 +161,16 @@ def _multi_weights(rows: pd.DataFrame) -> tuple[float, float] | None:
 
 
 def incumbent_figures(
-    incumbents: pd.DataFrame, out: Path, evaluations: pd.DataFrame | None = None
+    incumbents: pd.DataFrame,
+    out: Path,
+    evaluations: pd.DataFrame | None = None,
+    baseline_convention: str = "stated",
 ) -> list[Path]:
     """Per algorithm, the paper's incumbent figure: objectives (rows) x environments (columns).
 
     Median incumbent per optimisation step over runs with a min/max band, per experiment;
-    the baseline's median objective value dashed (from `evaluations`, where given); one
-    legend for the figure.
+    the baseline's median objective value dashed (from `evaluations`, where given; a
+    multi-objective one by `baseline_convention`), its formula in the panel; one legend.
     """
     paths: list[Path] = []
     for algo in sorted(incumbents["algorithm"].unique()):
@@ -186,7 +197,7 @@ def incumbent_figures(
                         column.groupby(["hpo", "rpo"]), key=lambda kv: EXPERIMENT_ORDER.index(kv[0])
                     )
                 }
-                found = _baseline_value(evaluations, algo, env, objective)
+                found = baseline_value(evaluations, algo, env, objective, baseline_convention)
                 baseline = found[0] if found else None
                 if found:
                     ax.text(0.01, 0.01, found[1], transform=ax.transAxes, fontsize="x-small")
@@ -219,16 +230,21 @@ def _direction(evaluations: pd.DataFrame | None, incumbents: pd.DataFrame, env: 
     return None
 
 
-def _baseline_value(
-    evaluations: pd.DataFrame | None, algo: str, env: str, objective: str
+def baseline_value(
+    evaluations: pd.DataFrame | None,
+    algo: str,
+    env: str,
+    objective: str,
+    convention: str = "stated",
 ) -> tuple[float, str] | None:
     """The baseline's median objective value in a cell, and how it was computed.
 
-    None without evaluations. A multi-objective baseline is the stated scalarisation of each
-    baseline training, w_mean * mean -/+ w_std * std (the std against the direction); the
-    paper's line
-    was w_mean * mean * (1 -/+ std / 100), the std read as a percentage, which puts it
-    elsewhere (PPO Ant: 2854 there, 3384 here). Said in the panel.
+    None without evaluations. A multi-objective baseline is, by default, the stated
+    scalarisation of each baseline training, w_mean * mean -/+ w_std * std (the std against
+    the direction); `convention` "paper" draws the paper's line, computed from the
+    baseline's table cell as w_mean * median mean * (1 -/+ median std / 100), the std read
+    as a percentage, which puts it elsewhere (PPO Ant multi: 2854, as the paper prints, by
+    this rule; 3384 by the stated one). Said in the panel.
     """
     if evaluations is None:
         return None
@@ -245,7 +261,13 @@ def _baseline_value(
     value = float(_objective_value(base, objective, weights).median())
     if objective != "multi":
         return value, "baseline: median o_goal of its trainings"
-    sign = "+" if str(base["direction"].iloc[0]) == "minimize" else "-"
+    minimize = str(base["direction"].iloc[0]) == "minimize"
+    sign = "+" if minimize else "-"
+    if convention == "paper":
+        mean, std = float(base["o_goal_mean"].median()), float(base["o_goal_std"].median())
+        value = weights[0] * mean * (1 + (1 if minimize else -1) * std / 100)
+        formula = f"{weights[0]:g}·median mean·(1 {sign} median std/100)"
+        return value, f"baseline (the paper's): {formula}"
     return value, f"baseline: median of {weights[0]:g}·mean {sign} {weights[1]:g}·std"
 
 

@@ -19,7 +19,15 @@ LEGENDS = {
 }
 
 
-def legend(metric: str) -> str:
+# a performance table's optional column: the cell's bold mark differs under the paper's grouping
+DIFFERS = "bold_differs_by_paper_grouping"
+DIFFERS_NOTE = (
+    " +: bold the other way by the paper's grouping of the mixed model (runs labelled 1..5 "
+    "shared across experiments)."
+)
+
+
+def legend(metric: str, differs: bool = False) -> str:
     """What a performance table's numbers and marks mean (printed under its title)."""
     return (
         f"Each cell: the median over the optimisation runs of each run's median of "
@@ -27,13 +35,17 @@ def legend(metric: str) -> str:
         "the per-training standard deviation (what the paper labels CV). Bold: the best "
         "optimisation experiment of the column and every one not significantly different "
         "from it (mixed-effects test, p >= 0.05); the baseline (base/base) never competes. "
-        "-: not run."
+        "-: not run." + (DIFFERS_NOTE if differs else "")
     )
+
+
+def _differs(perf: pd.DataFrame) -> bool:
+    return DIFFERS in perf.columns and bool(perf[DIFFERS].any())
 
 
 def render_markdown(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") -> str:
     """The paper's layout: a row per experiment cell, a column per objective, bold as the paper."""
-    lines = [f"_{legend(metric)}_"]
+    lines = [f"_{legend(metric, _differs(perf))}_"]
     for (env, algo), block in perf.groupby(["environment", "algorithm"], sort=False):
         lines += [
             f"\n**{display(str(env))} {display(str(algo))}**\n",
@@ -48,18 +60,19 @@ def render_markdown(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal
                     & (block["rpo"] == rpo)
                     & (block["objective"] == objective)
                 ]
-                cells.append(_cell_text(hit, decimals, "**{}**"))
+                cells.append(_cell_text(hit, decimals, "**{}**", "+"))
             if any(c != "-" for c in cells):
                 lines.append(f"| {hpo}/{rpo} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def _cell_text(hit: pd.DataFrame, decimals: int, bold: str) -> str:
+def _cell_text(hit: pd.DataFrame, decimals: int, bold: str, differs: str) -> str:
     if hit.empty:
         return "-"
     row = hit.iloc[0]
     text = f"{row['median']:.{decimals}f} ({row['median_std']:.{decimals}f})"
-    return bold.format(text) if row["bold"] else text
+    mark = differs if bool(row.get(DIFFERS, False)) else ""
+    return (bold.format(text) if row["bold"] else text) + mark
 
 
 def render_latex(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") -> str:
@@ -78,6 +91,7 @@ def render_latex(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") 
                     ],
                     decimals,
                     r"\textbf{{{}}}",
+                    "$^{+}$",
                 )
                 for o in OBJECTIVES
             ]
@@ -96,7 +110,7 @@ def render_latex(perf: pd.DataFrame, decimals: int = 0, metric: str = "o_goal") 
             "ll" + "r" * len(OBJECTIVES),
             " & hpo/rpo & " + " & ".join(display(o) for o in OBJECTIVES) + r" \\",
             blocks,
-            latex_text(legend(metric)),
+            latex_text(legend(metric, _differs(perf))),
             f"tab:{metric}",
         ),
     ]

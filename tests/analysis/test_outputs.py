@@ -474,6 +474,34 @@ def test_each_figure_says_what_it_draws_and_every_legend_colour_is_its_series(tm
     assert right and all("CV" in p["ylabel"] for p in right)  # and says the paper's name
 
 
+def test_the_multi_objective_baseline_line_by_either_convention(tmp_path):
+    """Stated: the median over baseline trainings of 0.5 mean + 0.5 std (landing time:
+    minimised, the std counts against); the paper's: 0.5 x median mean x (1 + median std/100)."""
+    from analysis.figures import baseline_value
+
+    rows = tidy_rows({("base", "base"): [[200.0, 300.0, 400.0]]}, objective="multi")
+    rows["o_goal_std"] = [10.0, 40.0, 20.0]
+    runs = tidy_rows({("dehb", "dehb"): [[250.0]]}, objective="multi")
+    runs["config_json"] = json.dumps({"objective": {"mean_weight": 0.5, "std_weight": 0.5}})
+    table = pd.concat([rows, runs], ignore_index=True)
+    stated = baseline_value(table, "ppo", "lunar", "multi", "stated")
+    paper = baseline_value(table, "ppo", "lunar", "multi", "paper")
+    assert stated is not None and stated[0] == pytest.approx(np.median([105, 170, 210]))
+    assert paper is not None and paper[0] == pytest.approx(0.5 * 300 * (1 + 20 / 100))
+    assert "0.5·mean + 0.5·std" in stated[1] and "(1 + median std/100)" in paper[1]
+    _campaign_table(tmp_path)
+    curves = [
+        {"environment": "lunar", "algorithm": "ppo", "objective": "multi", "hpo": "dehb",
+         "rpo": "dehb", "optimisation_seed": 1, "step": step, "incumbent_value": 300.0 - step}
+        for step in range(3)
+    ]  # fmt: skip
+    pd.DataFrame(curves).to_csv(tmp_path / "incumbents.csv", index=False)
+    args = ["figures", "--input", str(tmp_path), "--out", str(tmp_path / "f")]
+    assert main([*args, "--baseline-convention", "paper"]) == 0
+    with pytest.raises(SystemExit):
+        main([*args, "--baseline-convention", "mine"])
+
+
 def test_the_html_report_renders_in_a_browser_with_every_image_decoded(tmp_path):
     """A real browser opens report.html: every embedded figure decodes, the page is not blank."""
     import subprocess

@@ -238,3 +238,14 @@ def test_the_papers_figures_by_name_from_the_published_data(tmp_path):
     assert any("learning-rate_angle-weight" in q and "not drawn" in q for q in quirks)
     cells = {landscape_cell(p.stem) for p in (REFERENCE / "landscape_analysis").glob("*.csv")}
     assert len(cells) == 9 and None not in cells  # the 3 x 3 grid, from the file names
+
+
+def test_the_papers_multi_objective_baseline_line_on_its_convention(published):
+    """PPO Ant multi: the paper's figure draws its baseline at 2854 (its convention, from the
+    baseline cell); the stated scalarisation puts it at 3384."""
+    from analysis.figures import baseline_value
+
+    paper = baseline_value(published, "ppo", "ant", "multi", "paper")
+    stated = baseline_value(published, "ppo", "ant", "multi", "stated")
+    assert paper is not None and round(paper[0]) == 2854 and "the paper's" in paper[1]
+    assert stated is not None and round(stated[0]) == 3384

@@ -231,3 +231,24 @@ def test_a_spread_no_non_negative_episodes_can_have_is_a_data_quirk():
     signed = df.assign(o_goal_mean=[-1.0, 12.0])  # an objective that can be negative: no bound
     signed.loc[1, "o_goal_std"] = 1000.0
     assert table_quirks(_cells(signed)) == []
+
+
+def test_a_cell_the_papers_grouping_marks_the_other_way_is_marked(tmp_path):
+    """Under our grouping dehb/rs is not significantly worse (bold); under the paper's it is
+    (not bold): its cell carries the `+` mark, and the legend says what it means."""
+    from analysis.cli import write_tables
+
+    wiggle = [0.0, 0.3, -0.3, 0.1, -0.1]
+    cells = {
+        ("dehb", "dehb"): [[10.0 * k + 0.5 + w for w in wiggle] for k in range(1, 6)],
+        ("dehb", "rs"): [[10.0 * k + w + 0.05 * k for w in wiggle] for k in range(1, 6)],
+    }  # _shared_run_offsets(0.5), as a file
+    tidy_rows(cells, direction="maximize").to_csv(tmp_path / "e.csv", index=False)
+    for grouping, marked in (("run", True), ("paper", False)):
+        write_tables(tmp_path / "e.csv", tmp_path / grouping, grouping, 2, 20, 0)
+        md = (tmp_path / grouping / "task_performance.md").read_text()
+        tex = (tmp_path / grouping / "task_performance.tex").read_text()
+        rs = next(line for line in md.splitlines() if line.startswith("| dehb/rs"))
+        assert rs.endswith(")**+ | - |") is marked and ("+: bold the other way" in md) is marked
+        assert ("$^{+}$" in tex) is marked
+        assert "| dehb/dehb | **" in md and ")**+" not in md.split("| dehb/dehb |")[1][:12]
