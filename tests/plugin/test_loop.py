@@ -36,14 +36,22 @@ def ok(p, job):
     return Outcome(True, values=(_value(p),))
 
 
-def _loop(tmp_path, fn=ok, brackets=3, order_seed=0, backend_options=None, **settings):
+def _loop(
+    tmp_path, fn=ok, brackets=3, order_seed=0, backend_options=None, clock=time.time, **settings
+):
     space = to_configspace({"x": "interval(-5.0, 5.0)", "y": "interval(-5.0, 5.0)"}, seed=0)
     schedule = make_schedule(90, None, 3, 1)
     opt = DEHB(space, schedule, 0, max_brackets=brackets)
     backend = FunctionBackend(fn, order_seed=order_seed, **(backend_options or {}))
     total = settings.pop("planned_env_steps", None)
     loop = SweepLoop(
-        opt, backend, make_conf(**settings), tmp_path, lambda o: None, total_env_steps=total
+        opt,
+        backend,
+        make_conf(**settings),
+        tmp_path,
+        lambda o: None,
+        total_env_steps=total,
+        clock=clock,
     )
     return loop, backend
 
@@ -525,6 +533,35 @@ def test_the_wall_time_limit_stops_new_trials_and_drains(tmp_path):
     trials = _trials(tmp_path)
     assert 1 <= len(trials) < 13  # it stopped asking before one bracket was done
     assert all(t["status"] == "ok" for t in trials) and not backend.running  # drained
+
+
+@pytest.mark.parametrize(("limit", "started"), [(49.999, 4), (50.0, 5), (50.001, 5)])
+def test_the_wall_time_look_ahead_starts_a_trial_only_if_it_should_end_in_time(
+    tmp_path, limit, started
+):
+    """One worker and seed, a clock the jobs advance one second per env step: the first
+    result (budget 10) sets the expectation to 1 s per step, so the budget-10 trial that
+    would start at t = 10 k is expected to end at 10 k + 10, and starts only if that is
+    within the limit (at it included)."""
+    now = [1000.0]  # the sweep starts here
+
+    def timed(p, job):
+        now[0] += p["budget"]
+        return ok(p, job)
+
+    loop, _ = _loop(
+        tmp_path,
+        timed,
+        brackets=None,
+        max_wall_s=limit,
+        n_workers=1,
+        seeds=[1],
+        clock=lambda: now[0],
+    )
+    loop.run()
+    trials = _trials(tmp_path)
+    assert len(trials) == started and {t["budget"] for t in trials} == {10}
+    assert now[0] == 1000 + 10 * started  # none started that it then had to wait for
 
 
 def test_finite_seed_values_whose_mean_overflows_are_a_failed_trial(tmp_path):

@@ -78,8 +78,10 @@ class SweepLoop:
         total_env_steps: int | None = None,
         capacity: int | None = None,
         lock: HeldLock | None = None,
+        clock: Callable[[], float] = time.time,
     ) -> None:
         self.opt, self.backend, self.conf = optimizer, backend, conf
+        self.clock = clock  # every event's time and every limit's reading (a test's own)
         self.fixed_overrides = list(fixed_overrides)
         self.max_trials = max_trials if max_trials is not None else conf.limits.n_trials
         self.total_env_steps = total_env_steps or conf.limits.env_steps
@@ -92,7 +94,7 @@ class SweepLoop:
         self.exhausted = False
         self.stop_requested: str | None = None  # set by `request_stop`: stop cleanly
         self._wake = threading.Event()  # ends the wait between polls at once on a stop
-        self._quiet_since = time.time()  # the last progress line (a hung job prints none)
+        self._quiet_since = self.clock()  # the last progress line (a hung job prints none)
         self._last_result = self._quiet_since
 
     def request_stop(self, reason: str) -> None:
@@ -148,13 +150,13 @@ class SweepLoop:
         """
         header = self.state.header
         if header is not None and self.state.header_due:  # none yet, or a changed task config
-            self._log(Header(header, time.time()))
+            self._log(Header(header, self.clock()))
         if not self.state.trials:
             self._rewrite()  # a fresh sweep: empty line files to append to
         with naming_a_full_disk(self.state.sweep_dir, "its files or a job's"):
             self._resume_pending()
             self._loop()
-        self._log(Stop(self.state.elapsed(time.time()), time.time()))
+        self._log(Stop(self.state.elapsed(self.clock()), self.clock()))
         self._rewrite()
 
     def _loop(self) -> None:
@@ -179,7 +181,7 @@ class SweepLoop:
         in_flight = [r for st in self.state.pending.values() for r in st.runs if r.in_flight]
         for run in [] if kept else in_flight:
             self.backend.cancel(run.job_id or "")
-        self._log(Stop(self.state.elapsed(time.time()), time.time(), self.stop_requested))
+        self._log(Stop(self.state.elapsed(self.clock()), self.clock(), self.stop_requested))
         self._rewrite()
         raise DriverStopped(
             f"stopped by {self.stop_requested} with {len(self.state.trials)} trials finished: "
@@ -196,7 +198,7 @@ class SweepLoop:
 
     def _wall_exceeded(self) -> bool:
         limit = self.conf.limits.wall_time_s
-        return limit is not None and self.state.elapsed(time.time()) >= limit
+        return limit is not None and self.state.elapsed(self.clock()) >= limit
 
     def _can_start(self, budget: int) -> bool:
         limits = self.conf.limits
@@ -207,7 +209,7 @@ class SweepLoop:
             return False
         expected = self.state.seconds_per_step * budget
         return limits.wall_time_s is None or (
-            self.state.elapsed(time.time()) + expected <= limits.wall_time_s
+            self.state.elapsed(self.clock()) + expected <= limits.wall_time_s
         )
 
     def _fill(self) -> None:
@@ -237,7 +239,7 @@ class SweepLoop:
             seeds = trial_seeds(self.conf)
             reserved = trial.budget * len(self.conf.seeds.values)
             overrides = tuple(trial_overrides(trial, self.conf))
-            self._log(Ask(trial, overrides, tuple(seeds), reserved, time.time()))
+            self._log(Ask(trial, overrides, tuple(seeds), reserved, self.clock()))
 
     def _submit(self, state: TrialState, index: int) -> None:
         run = state.runs[index]
@@ -245,9 +247,9 @@ class SweepLoop:
         overrides = [*self.fixed_overrides, *state.overrides, seed_override(self.conf, run.seed)]
         # the number is spent before the job exists: a crash between launch and the submit
         # event can never give one job number (and its dir) to two jobs
-        self._log(Intent(job_num, tuple(overrides), time.time()))
+        self._log(Intent(job_num, tuple(overrides), self.clock()))
         job_id = self.backend.submit(overrides, job_num)
-        self._log(Submit(state.trial.trial_id, index, job_id, job_num, run.attempt, time.time()))
+        self._log(Submit(state.trial.trial_id, index, job_id, job_num, run.attempt, self.clock()))
 
     def _collect(self) -> None:
         finished = self.backend.poll()
@@ -255,7 +257,7 @@ class SweepLoop:
             self._say_still_waiting()
             self._wake.wait(self.conf.poll_interval_s)  # a stop request ends it at once
         for job_id, outcome in finished:
-            self._quiet_since = self._last_result = time.time()
+            self._quiet_since = self._last_result = self.clock()
             if job_id in self.state.job_to_run:
                 self._record(*self.state.job_to_run[job_id], outcome)
 
@@ -265,7 +267,7 @@ class SweepLoop:
         The last progress line (its ETA) would otherwise stand while a job hangs until its
         timeout.
         """
-        now = time.time()
+        now = self.clock()
         if now - self._quiet_since < STILL_WAITING_S:
             return
         self._quiet_since = now
@@ -282,10 +284,10 @@ class SweepLoop:
             attempt = f"trial {trial_id} seed {run.seed} attempt {run.attempt + 1}"
             log.warning("%s failed: %s; retrying", attempt, error)
             steps = state.trial.budget * run.n_seeds  # a retry spends its budget again
-            self._log(Reserve(trial_id, steps, time.time(), index, error))
+            self._log(Reserve(trial_id, steps, self.clock(), index, error))
             return
         errors = (*run.errors, *(() if outcome.ok else (error,)))
-        self._log(Result(trial_id, index, outcome, errors, time.time()))
+        self._log(Result(trial_id, index, outcome, errors, self.clock()))
         if state.done:
             self._tell(state)
 
@@ -293,13 +295,13 @@ class SweepLoop:
         raw, fitness, status, values, errors = fold_seeds(
             state.runs, self.conf, self.state.worst_raw
         )
-        event = Tell(state.trial.trial_id, status, raw, fitness, values, errors, time.time())
+        event = Tell(state.trial.trial_id, status, raw, fitness, values, errors, self.clock())
         changed = self._log(event)
         trials, bests = self.state.trials, self.state.bests()
         self.outputs.append(
             trials[-1], self.state.incumbents[-1] if changed else None, bests, trials
         )
-        elapsed = self.state.elapsed(time.time())
+        elapsed = self.state.elapsed(self.clock())
         line = progress_line(
             trials, bests, self.conf.sign, self._n_in_flight(), self.total_env_steps, elapsed
         )
@@ -330,7 +332,7 @@ class SweepLoop:
             for run in state.runs:
                 if run.in_flight:
                     self.backend.cancel(run.job_id or "")
-            self._log(Cancel(state.trial.trial_id, time.time()))
+            self._log(Cancel(state.trial.trial_id, self.clock()))
 
     def _check_failure_rate(self) -> None:
         reason = too_many_failures(self.state.trials, self.conf.failure)
