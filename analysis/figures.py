@@ -28,6 +28,7 @@ from analysis.plots import (
     landscape_means,
     landscape_panel,
     sweep_panels,
+    sweep_title,
     unique_handles,
 )
 from analysis.schema import EXPERIMENT_ORDER, OBJECTIVES, display, environment_rank
@@ -343,14 +344,3 @@ def sweep_figures(
     sweep_panels(trials, axes)
     fig.suptitle(sweep_title(trials, folder))
     return _save(fig, out, name)
-
-
-def sweep_title(trials: pd.DataFrame, folder: str = "") -> str:
-    """`<folder>: minimize, 13 trials (1 failed or infeasible)`."""
-    per_trial = trials.drop_duplicates("trial_id")
-    failed = int((per_trial["status"] != "ok").sum())
-    head = f"{folder}: " if folder else ""
-    return (
-        f"{head}{per_trial['direction'].iloc[0]}, {len(per_trial)} trials "
-        f"({failed} failed or infeasible)"
-    )

@@ -259,3 +259,14 @@ def sweep_panels(trials: pd.DataFrame, axes: Sequence[Axes]) -> None:
     if len(shown) and shown.min() > 0 and shown.max() > 10 * shown.min():
         for ax in axes:
             ax.set_yscale("log")
+
+
+def sweep_title(trials: pd.DataFrame, folder: str = "") -> str:
+    """`<folder>: minimize, 13 trials (1 failed or infeasible)`."""
+    per_trial = trials.drop_duplicates("trial_id")
+    failed = int((per_trial["status"] != "ok").sum())
+    head = f"{folder}: " if folder else ""
+    return (
+        f"{head}{per_trial['direction'].iloc[0]}, {len(per_trial)} trials "
+        f"({failed} failed or infeasible)"
+    )

@@ -417,9 +417,8 @@ def test_the_figures_of_one_running_sweep(tmp_path):
 def test_the_sweep_figure_holds_its_incumbent_and_says_where_failures_count():
     """Unbroken incumbent lines, each failure at the value the optimiser was told, a log
     value axis for values that span more than 10x, and a title that counts the trials."""
-    from analysis.figures import sweep_title
     from analysis.io import read_sweep
-    from analysis.plots import sweep_panels
+    from analysis.plots import sweep_panels, sweep_title
 
     failed = {**_trial(1, 0, None, "failed"), "fitness": 500.0}  # told the worst seen
     lines = [_trial(0, 0, 500.0), failed, _trial(2, 0, 40.0), _trial(3, 1, 60.0)]
