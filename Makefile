@@ -139,8 +139,8 @@ bench-dehb: install  ## DEHB quality: ours vs dehb 0.1.2 vs random search, 8 pro
 check-upstream: install  ## Network check: has an upstream limit behind a forced pin lifted? (exit 1 if so)
 	$(PY) .ci/check_upstream.py
 
-mutation-check: install  ## Break the DE step, sign flip, failure value, seed mean, rung rounding, bold rule... one at a time; a test must fail for each
-	$(PY) tests/mutation_check.py
+mutation-check: install  ## mutmut over the core in a copy of the tree: baseline, score per module, survivors (hours; MUTATION_ARGS="--modules F" for part)
+	$(PY) tests/mutation_check.py $(MUTATION_ARGS)
 
 bench-paper-best: install  ## LunarLander PPO: the paper's best configuration vs the baseline, 3 seeds each, full budget, as run (~12 min)
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/paper_best.py $(BENCH_ARGS)

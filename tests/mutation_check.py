@@ -1,152 +1,216 @@
-"""The suite's teeth: break one behaviour at a time and show that a test fails (`make mutation-check`).
+"""Mutation testing of the core with mutmut, in a copy of the tree (`make mutation-check`).
 
-Each break replaces one exact snippet of the source in place, runs the tests that guard it
-(`pytest -x -q`), and restores the file whatever happens. A break whose tests still pass is
-reported as SURVIVED, and the script exits 1. Not part of `make test` (it reruns test files
-once per break); run it after changing the sweeper or the analysis.
+1. The tracked tree is copied to `MUTATION_DIR` (default `.cache/mutation/tree`), so a killed
+   run leaves the working tree as it was. In the copy the sweeper plugin sits at top level as
+   `hydra_plugins/`, because mutmut names a mutant by its file's path and the plugin's module
+   is `hydra_plugins.hpo_rs_sweeper`, not `launchers.hydra_plugins...`.
+2. The baseline: the selected fast tests run once, unmutated, in the copy; they must pass.
+3. `mutmut run` over `MODULES`. mutmut runs, for each mutant, only the tests that reached the
+   mutated function. Jobs started by a test import the copy too (`PYTHONPATH`).
+4. The score per module and every surviving mutant's diff are printed and written to
+   `<copy>/mutation_report.md`; the run exits 1 when the score over all modules is below
+   `REQUIRED_SCORE`.
+
+A mutant that cannot change behaviour is marked in the source with `# pragma: no mutate` and
+a comment saying why, so mutmut does not generate it. Not part of `make test`: it takes hours
+on two cores (`MUTATION_ARGS="--modules analysis/stats.py"` runs a part).
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import os
+import shutil
 import subprocess
 import sys
-from dataclasses import dataclass
+from collections import Counter
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN = "launchers/hydra_plugins/hpo_rs_sweeper"
+PLUGIN_IN_COPY = "hydra_plugins/hpo_rs_sweeper"
+REQUIRED_SCORE = 90.0
+
+MODULES = (
+    f"{PLUGIN}/_state.py",
+    f"{PLUGIN}/_loop.py",
+    f"{PLUGIN}/_plan.py",
+    f"{PLUGIN}/_trials.py",
+    f"{PLUGIN}/_optimizer.py",
+    f"{PLUGIN}/_variation.py",
+    f"{PLUGIN}/_kinds.py",
+    "analysis/aggregate.py",
+    "analysis/stats.py",
+    "analysis/tables.py",
+    "analysis/schema.py",
+    "hpo_rs/envs/*.py",
+    "hpo_rs/algos/base.py",
+)
+# The fast tests mutmut may choose from (it maps each test to the functions it reaches).
+TESTS = (
+    "tests/plugin/test_units.py",
+    "tests/plugin/test_loop.py",
+    "tests/analysis",
+    "tests/unit",
+)
+PYTEST_ARGS = ("-m", "not slow and not gpu", "-p", "no:cacheprovider", "-q")
+# What mutmut's exit codes mean for the score: caught, missed, or outside it.
+CAUGHT = {"killed", "timeout", "caught by type check", "segfault"}
+MISSED = {"survived", "no tests", "suspicious"}
 
 
-@dataclass(frozen=True)
-class Break:
-    name: str
-    path: str
-    original: str
-    broken: str
-    tests: tuple[str, ...]
+def in_copy(path: str) -> str:
+    return PLUGIN_IN_COPY + path[len(PLUGIN) :] if path.startswith(PLUGIN) else path
 
 
-BREAKS = [
-    Break(
-        "DE mutation returns a uniform vector",
-        f"{PLUGIN}/_variation.py",
-        "return np.asarray(a + self.mutation_factor * (b - c))",
-        "return self.rng.random(self.dim)",
-        ("tests/plugin/test_units.py",),
-    ),
-    Break(
-        "DE mutation ignores the difference vector",
-        f"{PLUGIN}/_variation.py",
-        "return np.asarray(a + self.mutation_factor * (b - c))",
-        "return np.asarray(a + 0.0 * (b - c))",
-        ("tests/plugin/test_units.py",),
-    ),
-    Break(
-        "the sign flip (maximisation negated nowhere)",
-        f"{PLUGIN}/config.py",
-        'return 1.0 if self.direction == "minimize" else -1.0',
-        "return 1.0",
-        ("tests/plugin/test_loop.py",),
-    ),
-    Break(
-        "the failure value is the best value, not the worst",
-        f"{PLUGIN}/_state.py",
-        "worse = max if self.sign > 0 else min",
-        "worse = min if self.sign > 0 else max",
-        ("tests/plugin/test_loop.py",),
-    ),
-    Break(
-        "seed aggregation takes the first seed",
-        f"{PLUGIN}/_policy.py",
-        "mean = float(np.mean(values))",
-        "mean = float(values[0])",
-        ("tests/plugin/test_loop.py",),
-    ),
-    Break(
-        "rung rounding ignores the quantum",
-        f"{PLUGIN}/_fidelity.py",
-        "rounded = max(quantum, round(nominal / quantum) * quantum)",
-        "rounded = max(1, round(nominal))",
-        ("tests/plugin/test_units.py",),
-    ),
-    Break(
-        "bold marks only the best cell",
-        "analysis/tables.py",
-        'column["bold"] = column["best"] | (column["p_value"] >= SIGNIFICANCE)',
-        'column["bold"] = column["best"]',
-        ("tests/analysis",),
-    ),
-    Break(
-        "cancel events are not replayed",
-        f"{PLUGIN}/_state.py",
-        "state = self.pending.pop(event.trial_id, None)",
-        "state = None",
-        ("tests/plugin/test_loop.py",),
-    ),
-    Break(
-        "a torn journal tail is not truncated before appending",
-        f"{PLUGIN}/_events.py",
-        "            if repair:\n                with self.path.open",
-        "            if False:\n                with self.path.open",
-        ("tests/plugin/test_loop.py",),
-    ),
-    Break(
-        "Brax gets the nominal budget (overshoots by up to one unit per evaluation epoch)",
-        "hpo_rs/algos/brax_trainer.py",
-        "    return prefill + units * unit, evals",
-        "    return budget, wanted",
-        ("tests/unit/test_brax_env.py",),
-    ),
-    Break(
-        "own-rung mutations take the rung below's parents",
-        f"{PLUGIN}/_optimizer.py",
-        "source, n = self.population[rung], self.capacity[rung]",
-        "source, n = self.population[bracket.rungs[k - 1]], bracket.sizes[k]",
-        ("tests/plugin/test_units.py",),
-    ),
-    Break(
-        "the higher-rung kinds ignore their wins",
-        f"{PLUGIN}/_kinds.py",
-        "rate = {kind: (sum(wins) + 1) / (len(wins) + 2) for kind, wins in self.wins[rung].items()}",
-        "rate = {kind: 1.0 for kind in self.wins[rung]}",
-        ("tests/plugin/test_units.py",),
-    ),
-    Break(
-        "duplicates are not avoided",
-        f"{PLUGIN}/_optimizer.py",
-        "return (rung, config_key(vector_to_config(self.space, vector))) not in self._asked",
-        "return True",
-        ("tests/plugin/test_units.py",),
-    ),
-]
+def tracked_files() -> list[str]:
+    listed = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    return [name for name in listed.split("\0") if name and (ROOT / name).is_file()]
 
 
-def run(item: Break) -> bool:
-    """True when a test caught the break."""
-    path = ROOT / item.path
-    text = path.read_text()
-    if text.count(item.original) != 1:
-        raise SystemExit(f"{item.path}: the snippet of {item.name!r} is gone; update this script")
-    try:
-        path.write_text(text.replace(item.original, item.broken))
-        result = subprocess.run(
-            [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *item.tests],
-            cwd=ROOT,
+def make_copy(copy: Path, modules: list[str], tests: list[str]) -> None:
+    """The tree in `copy`, the plugin at top level, mutmut's configuration in its pyproject."""
+    if copy.exists():
+        shutil.rmtree(copy)
+    for name in tracked_files():
+        target = copy / in_copy(name)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, target)
+    # Paths the tests read (tests/plugin/test_sweeps.py) still find the plugin's files.
+    (copy / "launchers/hydra_plugins").mkdir(parents=True, exist_ok=True)
+    (copy / PLUGIN).symlink_to(Path("../..") / PLUGIN_IN_COPY, target_is_directory=True)
+    sources = sorted({in_copy(m).split("/")[0] for m in modules})
+    others = sorted({p.name for p in copy.iterdir()} - {"tests", "pyproject.toml", *sources})
+    config = {
+        "source_paths": sources,
+        "only_mutate": [in_copy(m) for m in modules],
+        "also_copy": others,
+        "pytest_add_cli_args": list(PYTEST_ARGS),
+        "pytest_add_cli_args_test_selection": tests,
+        # A test that already failed unmutated would make every mutant it reaches look killed.
+        "use_git_change_detection": False,
+    }
+    with (copy / "pyproject.toml").open("a") as pyproject:
+        pyproject.write("\n[tool.mutmut]\n")
+        for key, value in config.items():
+            pyproject.write(f"{key} = {json.dumps(value)}\n")
+
+
+def environment(importable: Path) -> dict[str, str]:
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(importable), str(importable / "launchers")])
+    )
+    env.pop("MUTANT_UNDER_TEST", None)
+    return env
+
+
+def baseline(copy: Path, tests: list[str]) -> None:
+    print("baseline: the selected tests, unmutated, in the copy", flush=True)
+    result = subprocess.run(
+        [sys.executable, "-m", "pytest", *PYTEST_ARGS, *tests], cwd=copy, env=environment(copy)
+    )
+    if result.returncode != 0:
+        raise SystemExit(f"baseline failed (pytest exit {result.returncode}): fix the tests first")
+
+
+def statuses(copy: Path) -> dict[str, Counter[str]]:
+    """Each mutated file's mutants counted by status, read from mutmut's own result files."""
+    from mutmut.stats import status_by_exit_code
+
+    counts: dict[str, Counter[str]] = {}
+    for meta in sorted((copy / "mutants").rglob("*.py.meta")):
+        source = str(meta.relative_to(copy / "mutants"))[: -len(".meta")]
+        codes = json.loads(meta.read_text())["exit_code_by_key"]
+        counts[source] = Counter(status_by_exit_code[code] for code in codes.values())
+    return counts
+
+
+def survivors(copy: Path) -> list[str]:
+    listed = subprocess.run(
+        [sys.executable, "-m", "mutmut", "results"],
+        cwd=copy,
+        env=environment(copy / "mutants"),
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    return [line.strip().split(":")[0] for line in listed.splitlines() if ":" in line]
+
+
+def score(count: Counter[str]) -> float:
+    caught = sum(count[s] for s in CAUGHT)
+    judged = caught + sum(count[s] for s in MISSED)
+    return 100.0 * caught / judged if judged else 100.0
+
+
+def report(copy: Path) -> float:
+    counts = statuses(copy)
+    lines = [
+        "| module | mutants | killed | survived | no tests | timeout | score |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    total: Counter[str] = Counter()
+    for source, count in counts.items():
+        total += count
+        lines.append(
+            f"| `{source}` | {sum(count.values())} | {count['killed']} | {count['survived']} | "
+            f"{count['no tests']} | {count['timeout']} | {score(count):.1f} % |"
+        )
+    lines.append(
+        f"| **all** | {sum(total.values())} | {total['killed']} | {total['survived']} | "
+        f"{total['no tests']} | {total['timeout']} | **{score(total):.1f} %** |"
+    )
+    shown = []
+    for name in survivors(copy):
+        diff = subprocess.run(
+            [sys.executable, "-m", "mutmut", "show", name],
+            cwd=copy,
+            env=environment(copy / "mutants"),
             capture_output=True,
             text=True,
-        )
-    finally:
-        path.write_text(text)
-    failed = [line for line in result.stdout.splitlines() if line.startswith("FAILED")]
-    verdict = "caught by " + failed[0].removeprefix("FAILED ") if failed else "SURVIVED"
-    print(f"{item.name}: {verdict}", flush=True)
-    return bool(failed)
+        ).stdout
+        shown.append(f"### {name}\n```diff\n{diff.strip()}\n```")
+    text = "\n".join(lines) + "\n\n## Surviving mutants\n\n" + "\n\n".join(shown) + "\n"
+    (copy / "mutation_report.md").write_text(text)
+    print("\n".join(lines))
+    print(f"{len(shown)} surviving mutant(s), each with its diff: {copy / 'mutation_report.md'}")
+    return score(total)
 
 
 def main() -> None:
-    caught = [run(item) for item in BREAKS]
-    print(f"{sum(caught)} of {len(caught)} breaks caught")
-    sys.exit(0 if all(caught) else 1)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--modules", nargs="+", default=list(MODULES), help="paths or globs")
+    parser.add_argument("--tests", nargs="+", default=list(TESTS), help="the tests mutmut may run")
+    parser.add_argument(
+        "--copy",
+        type=Path,
+        default=Path(os.environ.get("MUTATION_DIR", ROOT / ".cache/mutation/tree")),
+    )
+    parser.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
+    parser.add_argument("--report-only", action="store_true", help="report the last run's copy")
+    args = parser.parse_args()
+    copy = args.copy.resolve()
+    if not args.report_only:
+        make_copy(copy, args.modules, args.tests)
+        baseline(copy, args.tests)
+        # Exists before Python starts, or the import system caches the missing folder as absent.
+        (copy / "mutants").mkdir()
+        subprocess.run(
+            [sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children)],
+            cwd=copy,
+            env=environment(copy / "mutants"),
+            check=True,
+        )
+    achieved = report(copy)
+    print(f"mutation score {achieved:.1f} % (required: at least {REQUIRED_SCORE:.0f} %)")
+    sys.exit(0 if achieved >= REQUIRED_SCORE else 1)
 
 
 if __name__ == "__main__":

@@ -112,6 +112,7 @@ _KEYS = {
     "random_weights": "random_weights",
     "max_batch_size": "max_batch_size",
     "incumbent": "incumbent",
+    "accept_changed_config": "accept_changed_config",
 }
 
 

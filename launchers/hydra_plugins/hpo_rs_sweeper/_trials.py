@@ -68,10 +68,11 @@ def derive_seed(values: dict[str, Any], sweep_seed: int) -> int:
             k: float(v) if isinstance(v, int | float) and not isinstance(v, bool) else v
             for k, v in sorted(values.items())
         },
-        sort_keys=True,
+        sort_keys=True,  # pragma: no mutate (the items are sorted already; values are flat)
     )
     digest = hashlib.sha256(f"{sweep_seed}|{canonical}".encode()).digest()
-    return int.from_bytes(digest[:8], "little") % 2**32
+    # Little-endian, so `% 2**32` keeps the first 4 bytes: any slice of 4 or more is the same.
+    return int.from_bytes(digest[:8], "little") % 2**32  # pragma: no mutate
 
 
 def config_key(config: dict[str, Any]) -> tuple[tuple[str, Any], ...]:

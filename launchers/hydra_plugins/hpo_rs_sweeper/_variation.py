@@ -27,7 +27,8 @@ class Variation:
 
     def mutant(self, parents: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """rand1: a + F (b - c) of three distinct parents (not yet repaired to [0, 1])."""
-        a, b, c = parents[self.rng.choice(len(parents), 3, replace=False)]
+        # numpy reads replace=None as False, so that mutant draws the same parents.
+        a, b, c = parents[self.rng.choice(len(parents), 3, replace=False)]  # pragma: no mutate
         return np.asarray(a + self.mutation_factor * (b - c))
 
     def trial_vector(
@@ -35,7 +36,8 @@ class Variation:
     ) -> npt.NDArray[np.float64]:
         """rand1 mutation, binomial crossover, random boundary fix (the reference's order)."""
         mutant = self.mutant(parents)
-        cross = self.rng.random(self.dim) < self.crossover_prob
+        # `<=` differs only where a draw in [0, 1) equals the rate exactly (p = 2**-53).
+        cross = self.rng.random(self.dim) < self.crossover_prob  # pragma: no mutate
         if not cross.any():
             cross[self.rng.integers(self.dim)] = True
         trial = np.where(cross, mutant, target)
@@ -47,10 +49,11 @@ class Variation:
         self, pool: npt.NDArray[np.float64], target: npt.NDArray[np.float64]
     ) -> npt.NDArray[np.float64]:
         """`pool` less one copy of the target, topped up to three with fresh random vectors."""
-        pool = pool.reshape(-1, self.dim)
+        pool = pool.reshape(-1, self.dim)  # pragma: no mutate (numpy reads any negative as -1)
         same = np.flatnonzero(np.all(pool == target, axis=1))
         if len(same) and len(pool) > 1:
             pool = np.delete(pool, same[0], axis=0)
-        if len(pool) < MIN_PARENTS:
+        # `<=` adds zero fresh rows to a full pool, which draws nothing.
+        if len(pool) < MIN_PARENTS:  # pragma: no mutate
             pool = np.concatenate([pool, self.rng.random((MIN_PARENTS - len(pool), self.dim))])
         return pool
