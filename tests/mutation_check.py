@@ -24,8 +24,11 @@ import os
 import shutil
 import subprocess
 import sys
+import tomllib
 from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN = "launchers/hydra_plugins/hpo_rs_sweeper"
@@ -48,13 +51,34 @@ MODULES = (
     "hpo_rs/algos/base.py",
 )
 # The fast tests mutmut may choose from (it maps each test to the functions it reaches).
-TESTS = (
-    "tests/plugin/test_units.py",
-    "tests/plugin/test_loop.py",
-    "tests/analysis",
-    "tests/unit",
+# Left out: tests whose work happens in job processes or a browser, which mutmut's map cannot
+# see (it records the functions reached in its own process), so they would only cost time.
+TESTS = ("tests/plugin", "tests/analysis", "tests/unit")
+PYTEST_ARGS = (
+    "-m",
+    "not slow and not gpu",
+    "-p",
+    "no:cacheprovider",
+    "-q",
+    "--ignore=tests/plugin/test_sweeps.py",
+    "--ignore=tests/analysis/test_optuna_export.py",
+    "--ignore=tests/unit/test_imports.py",
+    "--ignore=tests/unit/test_command_line.py",
+    "--ignore=tests/unit/test_check_upstream.py",
+    # Rendering (figures, pdflatex, a browser): 105 of the analysis tests' 136 s, and what they
+    # check (plots.py, render.py, report.py) is not mutated here.
+    *(
+        f"--deselect=tests/analysis/test_outputs.py::{name}"
+        for name in (
+            "test_the_best_configurations_read_as_the_papers_table",
+            "test_every_latex_table_compiles_and_fits_its_page",
+            "test_each_figure_says_what_it_draws_and_every_legend_colour_is_its_series",
+            "test_the_figures_of_one_running_sweep",
+            "test_the_html_report_renders_in_a_browser_with_every_image_decoded",
+            "test_a_campaign_folder_draws_its_incumbents_and_landscapes",
+        )
+    ),
 )
-PYTEST_ARGS = ("-m", "not slow and not gpu", "-p", "no:cacheprovider", "-q")
 # What mutmut's exit codes mean for the score: caught, missed, or outside it.
 CAUGHT = {"killed", "timeout", "caught by type check", "segfault"}
 MISSED = {"survived", "no tests", "suspicious"}
@@ -62,6 +86,10 @@ MISSED = {"survived", "no tests", "suspicious"}
 
 def in_copy(path: str) -> str:
     return PLUGIN_IN_COPY + path[len(PLUGIN) :] if path.startswith(PLUGIN) else path
+
+
+def in_tree(path: str) -> str:
+    return PLUGIN + path[len(PLUGIN_IN_COPY) :] if path.startswith(PLUGIN_IN_COPY) else path
 
 
 def tracked_files() -> list[str]:
@@ -75,17 +103,30 @@ def tracked_files() -> list[str]:
     return [name for name in listed.split("\0") if name and (ROOT / name).is_file()]
 
 
-def make_copy(copy: Path, modules: list[str], tests: list[str]) -> None:
-    """The tree in `copy`, the plugin at top level, mutmut's configuration in its pyproject."""
-    if copy.exists():
-        shutil.rmtree(copy)
+def sync_copy(copy: Path, keep: frozenset[str] = frozenset()) -> None:
+    """The tree's files in `copy` (the plugin at top level), rewriting only those that differ.
+
+    A rewritten source is newer than its mutants, so mutmut mutates it again and keeps the
+    verdicts of every function whose code did not change.
+    """
     for name in tracked_files():
         target = copy / in_copy(name)
+        if name in keep or (target.is_file() and target.read_bytes() == (ROOT / name).read_bytes()):
+            continue
         target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / name, target)
+        shutil.copy(ROOT / name, target)
     # Paths the tests read (tests/plugin/test_sweeps.py) still find the plugin's files.
-    (copy / "launchers/hydra_plugins").mkdir(parents=True, exist_ok=True)
-    (copy / PLUGIN).symlink_to(Path("../..") / PLUGIN_IN_COPY, target_is_directory=True)
+    link = copy / PLUGIN
+    if not link.is_symlink():
+        link.parent.mkdir(parents=True, exist_ok=True)
+        link.symlink_to(Path("../..") / PLUGIN_IN_COPY, target_is_directory=True)
+
+
+def make_copy(copy: Path, modules: list[str], tests: list[str]) -> None:
+    """A fresh copy of the tree with mutmut's configuration in its pyproject."""
+    if copy.exists():
+        shutil.rmtree(copy)
+    sync_copy(copy)
     sources = sorted({in_copy(m).split("/")[0] for m in modules})
     others = sorted({p.name for p in copy.iterdir()} - {"tests", "pyproject.toml", *sources})
     config = {
@@ -103,6 +144,12 @@ def make_copy(copy: Path, modules: list[str], tests: list[str]) -> None:
             pyproject.write(f"{key} = {json.dumps(value)}\n")
 
 
+def copy_config(copy: Path) -> dict[str, Any]:
+    with (copy / "pyproject.toml").open("rb") as pyproject:
+        config: dict[str, Any] = tomllib.load(pyproject)["tool"]["mutmut"]
+    return config
+
+
 def environment(importable: Path) -> dict[str, str]:
     env = dict(
         os.environ, PYTHONPATH=os.pathsep.join([str(importable), str(importable / "launchers")])
@@ -111,37 +158,46 @@ def environment(importable: Path) -> dict[str, str]:
     return env
 
 
-def baseline(copy: Path, tests: list[str]) -> None:
+def baseline(copy: Path) -> None:
+    """The copy's selected tests, unmutated: a failing test would make its mutants look killed."""
     print("baseline: the selected tests, unmutated, in the copy", flush=True)
+    config = copy_config(copy)
+    command = [*config["pytest_add_cli_args"], *config["pytest_add_cli_args_test_selection"]]
     result = subprocess.run(
-        [sys.executable, "-m", "pytest", *PYTEST_ARGS, *tests], cwd=copy, env=environment(copy)
+        [sys.executable, "-m", "pytest", *command], cwd=copy, env=environment(copy)
     )
     if result.returncode != 0:
         raise SystemExit(f"baseline failed (pytest exit {result.returncode}): fix the tests first")
 
 
-def statuses(copy: Path) -> dict[str, Counter[str]]:
-    """Each mutated file's mutants counted by status, read from mutmut's own result files."""
-    from mutmut.stats import status_by_exit_code
-
-    counts: dict[str, Counter[str]] = {}
-    for meta in sorted((copy / "mutants").rglob("*.py.meta")):
-        source = str(meta.relative_to(copy / "mutants"))[: -len(".meta")]
-        codes = json.loads(meta.read_text())["exit_code_by_key"]
-        counts[source] = Counter(status_by_exit_code[code] for code in codes.values())
-    return counts
-
-
-def survivors(copy: Path) -> list[str]:
-    listed = subprocess.run(
-        [sys.executable, "-m", "mutmut", "results"],
+def mutmut_run(copy: Path, max_children: int, names: Sequence[str] = ()) -> None:
+    subprocess.run(
+        [sys.executable, "-m", "mutmut", "run", "--max-children", str(max_children), *names],
         cwd=copy,
         env=environment(copy / "mutants"),
         check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
-    return [line.strip().split(":")[0] for line in listed.splitlines() if ":" in line]
+    )
+
+
+def verdicts(copy: Path) -> dict[str, dict[str, str]]:
+    """Each mutated file's mutants and their status, read from mutmut's own result files."""
+    from mutmut.stats import status_by_exit_code
+
+    found = {}
+    for meta in sorted((copy / "mutants").rglob("*.py.meta")):
+        source = str(meta.relative_to(copy / "mutants"))[: -len(".meta")]
+        codes = json.loads(meta.read_text())["exit_code_by_key"]
+        found[source] = {name: status_by_exit_code[code] for name, code in codes.items()}
+    return found
+
+
+def survivors(copy: Path) -> list[str]:
+    return [
+        name
+        for mutants in verdicts(copy).values()
+        for name, status in mutants.items()
+        if status in MISSED
+    ]
 
 
 def score(count: Counter[str]) -> float:
@@ -151,21 +207,23 @@ def score(count: Counter[str]) -> float:
 
 
 def report(copy: Path) -> float:
-    counts = statuses(copy)
+    counts = {source: Counter(m.values()) for source, m in verdicts(copy).items()}
     lines = [
-        "| module | mutants | killed | survived | no tests | timeout | score |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| module | mutants | killed | timeout | survived | no tests | not run | score |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     total: Counter[str] = Counter()
     for source, count in counts.items():
         total += count
         lines.append(
-            f"| `{source}` | {sum(count.values())} | {count['killed']} | {count['survived']} | "
-            f"{count['no tests']} | {count['timeout']} | {score(count):.1f} % |"
+            f"| `{in_tree(source)}` | {sum(count.values())} | {count['killed']} | "
+            f"{count['timeout']} | {count['survived']} | {count['no tests']} | "
+            f"{count['not checked']} | {score(count):.1f} % |"
         )
     lines.append(
-        f"| **all** | {sum(total.values())} | {total['killed']} | {total['survived']} | "
-        f"{total['no tests']} | {total['timeout']} | **{score(total):.1f} %** |"
+        f"| **all** | {sum(total.values())} | {total['killed']} | {total['timeout']} | "
+        f"{total['survived']} | {total['no tests']} | {total['not checked']} | "
+        f"**{score(total):.1f} %** |"
     )
     shown = []
     for name in survivors(copy):
@@ -195,19 +253,25 @@ def main() -> None:
     )
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
     parser.add_argument("--report-only", action="store_true", help="report the last run's copy")
+    parser.add_argument(
+        "--recheck",
+        action="store_true",
+        help="in the last run's copy: mutate changed functions again, rerun the survivors",
+    )
     args = parser.parse_args()
     copy = args.copy.resolve()
-    if not args.report_only:
+    if args.recheck:
+        # the copy's configuration stays: a changed test selection would void every verdict
+        sync_copy(copy, keep=frozenset({"pyproject.toml"}))
+        baseline(copy)
+        mutmut_run(copy, args.max_children)  # the mutants of functions that changed
+        mutmut_run(copy, args.max_children, survivors(copy))  # the survivors, with new tests
+    elif not args.report_only:
         make_copy(copy, args.modules, args.tests)
-        baseline(copy, args.tests)
+        baseline(copy)
         # Exists before Python starts, or the import system caches the missing folder as absent.
         (copy / "mutants").mkdir()
-        subprocess.run(
-            [sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children)],
-            cwd=copy,
-            env=environment(copy / "mutants"),
-            check=True,
-        )
+        mutmut_run(copy, args.max_children)
     achieved = report(copy)
     print(f"mutation score {achieved:.1f} % (required: at least {REQUIRED_SCORE:.0f} %)")
     sys.exit(0 if achieved >= REQUIRED_SCORE else 1)

@@ -381,8 +381,11 @@ def test_replay_refuses_a_changed_configuration(tmp_path):
         tmp_path,
         lambda o: None,
     )
-    with pytest.raises(ResumeMismatch, match="resume mismatch at trial 0"):
+    with pytest.raises(ResumeMismatch, match="resume mismatch at trial 0") as refused:
         other.replay()
+    assert str(refused.value).endswith(
+        "; the sweep configuration or code changed since the journal was written"
+    )
 
 
 @pytest.mark.parametrize("crash_after", [3, 10, 18])

@@ -10,8 +10,14 @@ import re
 from dataclasses import replace
 
 import pytest
-from hydra_plugins.hpo_rs_sweeper._plan import plan, split_arguments
+from hydra_plugins.hpo_rs_sweeper._plan import (
+    draw_random_weights,
+    plan,
+    split_arguments,
+    trial_overrides,
+)
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError
+from hydra_plugins.hpo_rs_sweeper._trials import Trial
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
 from omegaconf import OmegaConf
 
@@ -94,3 +100,74 @@ def test_an_env_step_limit_below_one_trial_is_refused_at_its_boundary(limit, ref
             plan("dehb", conf, [])
     else:
         assert plan("dehb", conf, []).total_env_steps == limit
+
+
+def test_a_value_holding_an_equals_sign_stays_whole():
+    fixed, sweeps = split_arguments(["x=choice('a=b=c',d)", "y='k=v'"])
+    assert sweeps == {"x": "choice('a=b=c',d)"} and fixed == ["y='k=v'"]
+    with pytest.raises(SearchSpaceError, match=r"^`x` is in the search space"):
+        plan("dehb", _conf(), ["x='a=b'"])
+
+
+def test_a_fixed_value_counts_as_derived_only_when_it_changes_the_space():
+    def without(override):  # the space as it would be without this override
+        return {**SPACE, "x": "interval(0.0, 2.0)"} if override == "x=2.0" else dict(SPACE)
+
+    plan("dehb", _conf(), ["x=2.0"], params_without=without)
+    with pytest.raises(SearchSpaceError, match="`x` is in the search space"):
+        plan("dehb", _conf(), ["x=3.0"], params_without=without)
+
+
+def test_a_path_check_goes_on_past_an_added_key_and_takes_a_null_value_as_present():
+    task = OmegaConf.create({"x": None, "n": 1})
+    names = {"+new": "choice(1, 2)", **SPACE, "m": "choice(1, 2)"}  # `+new` checked first
+    with pytest.raises(SearchSpaceError, match=r"^`m`: no such key"):
+        plan("dehb", replace(_conf(), params=names), [], task_config=task)
+    plan("dehb", _conf(), [], task_config=task)
+
+
+def test_a_space_of_one_configuration_is_refused_with_what_to_do_instead():
+    conf = replace(_conf(), params={"n": "choice(1)", "m": "choice(x)"})
+    expected = (
+        "every parameter of the search space has one value (['m', 'n']): the sweep would train "
+        "one configuration over and over; give a parameter a range, or run that configuration "
+        "once without -m"
+    )
+    with pytest.raises(SearchSpaceError, match=f"^{re.escape(expected)}$"):
+        plan("dehb", conf, [])
+
+
+def test_the_fidelitys_lowest_budget_shapes_the_schedule():
+    record = plan("dehb", _conf(fidelity={"max": 90, "min": 30}), []).record
+    assert record["budgets"] == [30, 90] and record["rungs"] == ["max/3", "max"]
+
+
+def test_random_search_runs_the_trials_the_brackets_would_pay_for():
+    base = {"fidelity": {"max": 90}, "limits": {"brackets": 3}, "seeds": {"values": [1, 2]}}
+    conf = replace(typed_conf("random", OmegaConf.create(base)), params=SPACE)
+    planned = plan("random", conf, [])
+    assert planned.n_trials == 8  # 3 brackets cost 1440 steps: 8 full-budget trials of 2 seeds
+    optimizer, asked = planned.new_optimizer(), 0
+    while optimizer.next_budget() is not None and asked < 20:
+        optimizer.tell(optimizer.ask().trial_id, 1.0)
+        asked += 1
+    assert asked == 8
+
+
+def test_a_resume_takes_its_warm_start_from_the_journal_not_the_sources():
+    journaled = [{"x": 0.25, "n": 2}]
+    conf = _conf(warm_start=["gone/optimization_results.yaml"])  # read again, it would fail
+    assert plan("dehb", conf, [], journaled_warm_start=journaled).warm_start == (
+        {"x": 0.25, "n": 2},
+    )
+
+
+def test_random_weights_depend_on_the_sweep_seed_and_may_be_fixed():
+    spec = {"w": [0.0, 1.0], "fixed": [0.5, 0.5]}
+    one, other = draw_random_weights(spec, {"x": 0.1}, 1), draw_random_weights(spec, {"x": 0.1}, 2)
+    assert one["w"] != other["w"] and one["fixed"] == other["fixed"] == 0.5
+    with pytest.raises(ValueError, match=r"^`hydra.sweeper.random_weights.w`: low 2.0 > high 1.0$"):
+        draw_random_weights({"w": [2, 1]}, {"x": 0.1}, 1)
+    trial = Trial(0, 0, 0, 10, (0.1,), {"x": 0.1}, "random")
+    seeded = [trial_overrides(trial, _conf(random_weights={"w": [0, 1]}, seed=s)) for s in (1, 2)]
+    assert seeded[0][1] != seeded[1][1] and seeded[0][1].startswith("w=")

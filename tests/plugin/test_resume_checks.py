@@ -151,3 +151,44 @@ def test_a_replay_given_the_events_applies_those_not_the_files(tmp_path):
     resumed = _loop(tmp_path, {"n": 1})
     resumed.replay(events[: tells[1] + 1])  # the journal as the caller read it: two tells
     assert len(resumed.state.trials) == 2
+
+
+def test_a_task_config_change_is_judged_only_where_both_sides_hold_one(tmp_path):
+    for logged, now in (
+        (HEADER, HEADER | {"task_config": {"n": 1}}),
+        (HEADER | {"task_config": {"n": 1}}, HEADER),
+    ):
+        state = _state(tmp_path, now)
+        state.apply(Header(sweep=logged | {"fixed_overrides": now["fixed_overrides"]}))
+        assert state.changed_task_config() is None
+
+
+@pytest.mark.parametrize(
+    ("was", "now", "said"),
+    [
+        (
+            {"a": 1, "b": 2},
+            {"a": 3, "b": 4},
+            "`a` was 1 when the sweep started, now 3 (and 1 more)",
+        ),
+        (
+            {"env": {"w": 1, "v": 2}},
+            {"env": {"w": 1}},
+            "`env.v` was 2 when the sweep started, now '<absent>'",
+        ),
+        ({"env": {"w": 1}}, {"env": 3}, "`env` was {'w': 1} when the sweep started, now 3"),
+        ({"env": 3}, {"env": {"w": 1}}, "`env` was 3 when the sweep started, now {'w': 1}"),
+    ],
+)
+def test_a_changed_task_config_is_told_leaf_by_leaf(tmp_path, was, now, said):
+    state = _state(tmp_path, HEADER | {"task_config": now})
+    state.apply(Header(sweep=HEADER | {"task_config": was}))
+    assert state.changed_task_config() == said
+
+
+def test_a_resume_says_what_it_found(tmp_path, caplog):
+    _loop(tmp_path, {"n": 1}).run()
+    resumed = _loop(tmp_path, {"n": 1})
+    with caplog.at_level("INFO", logger="hydra_plugins.hpo_rs_sweeper._loop"):
+        resumed.replay()
+    assert f"resumed {tmp_path}: 4 trials finished, 0 pending, next job #4" in caplog.messages

@@ -178,9 +178,11 @@ class SweepLoop:
     def _stop(self) -> NoReturn:
         """Stop on request: cancel the jobs that would die with us, journal, say so, raise."""
         kept = self.backend.jobs_outlive_driver
-        in_flight = [r for st in self.state.pending.values() for r in st.runs if r.in_flight]
-        for run in [] if kept else in_flight:
-            self.backend.cancel(run.job_id or "")
+        in_flight = [
+            job for st in self.state.pending.values() for r in st.runs if (job := r.running_job)
+        ]
+        for job in [] if kept else in_flight:
+            self.backend.cancel(job)
         self._log(Stop(self.state.elapsed(self.clock()), self.clock(), self.stop_requested))
         self._rewrite()
         raise DriverStopped(
@@ -194,7 +196,7 @@ class SweepLoop:
         )
 
     def _n_in_flight(self) -> int:
-        return sum(r.in_flight for st in self.state.pending.values() for r in st.runs)
+        return sum(r.running_job is not None for st in self.state.pending.values() for r in st.runs)
 
     def _wall_exceeded(self) -> bool:
         limit = self.conf.limits.wall_time_s
@@ -314,7 +316,10 @@ class SweepLoop:
         """
         pending = self.state.pending.values()
         runs = [
-            (r.job_num or 0, st, i) for st in pending for i, r in enumerate(st.runs) if r.in_flight
+            (r.job_num or 0, st, i)
+            for st in pending
+            for i, r in enumerate(st.runs)
+            if r.running_job is not None
         ]
         for _, state, index in sorted(runs, key=lambda item: item[0]):
             run = state.runs[index]
@@ -330,8 +335,8 @@ class SweepLoop:
     def _cancel_all(self) -> None:
         for state in list(self.state.pending.values()):
             for run in state.runs:
-                if run.in_flight:
-                    self.backend.cancel(run.job_id or "")
+                if (job := run.running_job) is not None:
+                    self.backend.cancel(job)
             self._log(Cancel(state.trial.trial_id, self.clock()))
 
     def _check_failure_rate(self) -> None:

@@ -116,7 +116,8 @@ class DEHB:
         Each is asked, in order, where a bracket's first rung would otherwise sample
         uniformly (the first Hyperband round, or an empty slot), once per rung it is new at.
         """
-        self._warm = [np.asarray(v, dtype=np.float64) for v in vectors]
+        # the vectors come from `to_vector` as floats, so the dtype changes nothing
+        self._warm = [np.asarray(v, dtype=np.float64) for v in vectors]  # pragma: no mutate
 
     # ---- public API ------------------------------------------------------------------------
 

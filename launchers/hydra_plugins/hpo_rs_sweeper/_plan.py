@@ -30,10 +30,10 @@ def split_arguments(arguments: list[str]) -> tuple[list[str], dict[str, str]]:
     for override in parser.parse_overrides(arguments):
         if override.is_sweep_override():
             # the value as typed (Hydra cannot print a sweep back); the space parses it again
-            line = override.input_line or ""
-            sweeps[override.key_or_group] = line.split("=", 1)[1]
+            line = override.input_line or ""  # pragma: no mutate (the parser always sets it)
+            sweeps[override.key_or_group] = line.partition("=")[2]
         else:
-            fixed.append(override.input_line or "")
+            fixed.append(override.input_line or "")  # pragma: no mutate (as above)
     return fixed, sweeps
 
 
@@ -43,7 +43,7 @@ def check_paths(config: DictConfig, names: list[str]) -> None:
     for name in names:
         if name.startswith("+"):
             continue
-        if OmegaConf.select(config, name, default=missing, throw_on_missing=False) is missing:
+        if OmegaConf.select(config, name, default=missing) is missing:
             raise SearchSpaceError(
                 f"`{name}`: no such key in the composed config; check the parameter path"
             )
@@ -176,11 +176,12 @@ class SweepPlan:
 
     def new_optimizer(self) -> Optimizer:
         """A fresh optimizer of this plan (same seed: the same trials in the same order)."""
-        space = to_configspace(self.params, seed=self.conf.seed)
+        # The optimisers draw from their own generators; the space's seed is never used.
+        space = to_configspace(self.params, seed=self.conf.seed)  # pragma: no mutate
         entry = optimizer_entry(self.algorithm)
         optimizer = entry.make(space, self.schedule, self.conf, self.n_trials)
         if self.warm_start:
-            assert entry.warm_start is not None, "refused by plan()"
+            assert entry.warm_start is not None, "refused by plan()"  # pragma: no mutate
             entry.warm_start(optimizer, [to_vector(c, space) for c in self.warm_start])
         return optimizer
 
@@ -204,7 +205,7 @@ def plan(
     fixed, cli_sweeps = split_arguments(arguments)
     params = {**conf.params, **cli_sweeps}
     for override in fixed:
-        key = override.split("=", 1)[0].lstrip("+~")
+        key = override.partition("=")[0].lstrip("+~")
         # a fixed value the space derives from (the baseline of a relative choice) matters;
         # one the space ignores would be overridden in every job without a word
         if key in params and (params_without is None or params_without(override) == params):
@@ -212,7 +213,8 @@ def plan(
                 f"`{key}` is in the search space, so its fixed value {override!r} would be "
                 f"ignored: drop the override, or take `{key}` out of hydra.sweeper.params"
             )
-    space = to_configspace(params, seed=conf.seed)  # the space's own errors, before all else
+    # the space's own errors, before all else (its seed: as in `new_optimizer`)
+    space = to_configspace(params, seed=conf.seed)  # pragma: no mutate
     if all(hp.size == 1 for hp in space.values()) and not conf.random_weights:
         raise SearchSpaceError(
             f"every parameter of the search space has one value ({sorted(params)}): the sweep "

@@ -215,7 +215,7 @@ def waiting_line(pending: Iterable[TrialState], now: float, last_result: float) 
         (r.started, st.trial.trial_id, r)
         for st in pending
         for r in st.runs
-        if r.in_flight and r.started is not None
+        if r.running_job is not None and r.started is not None
     ]
     if not running:
         return None

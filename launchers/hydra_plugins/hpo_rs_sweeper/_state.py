@@ -61,9 +61,9 @@ class SeedRun:
         return len(self.seed) if isinstance(self.seed, tuple) else 1
 
     @property
-    def in_flight(self) -> bool:
-        """Submitted and not finished."""
-        return self.outcome is None and self.job_id is not None
+    def running_job(self) -> str | None:
+        """The job id while the run is in flight (submitted, not finished), else None."""
+        return self.job_id if self.outcome is None else None
 
 
 @dataclass
@@ -131,7 +131,7 @@ class SweepState:
             case Cancel():
                 state = self.pending.pop(event.trial_id, None)
                 for run in state.runs if state else []:
-                    self.job_to_run.pop(run.job_id or "", None)
+                    self._forget_job(run)
             case Stop():
                 self.elapsed_before, self.session_start = event.elapsed_s, None
             case _:
@@ -212,19 +212,24 @@ class SweepState:
         self.job_to_run[event.job_id] = (event.trial_id, event.run)
         self.next_job_num = max(self.next_job_num, event.job_num + 1)
 
+    def _forget_job(self, run: SeedRun) -> None:
+        """The run's job no longer maps to it (finished, retried or cancelled)."""
+        if run.job_id is not None:
+            self.job_to_run.pop(run.job_id, None)
+
     def _reserve(self, event: Reserve) -> None:
         self.reserved_steps += event.steps
         if event.run is not None:  # the retry: the run waits to be submitted again
             run = self.pending[event.trial_id].runs[event.run]
             run.errors.append(event.error or "unknown error")
             run.attempt += 1
-            self.job_to_run.pop(run.job_id or "", None)
+            self._forget_job(run)
             run.job_id = None
 
     def _result(self, event: Result) -> None:
         run = self.pending[event.trial_id].runs[event.run]
         run.outcome, run.finished, run.errors = event.outcome, event.time, list(event.errors)
-        self.job_to_run.pop(run.job_id or "", None)
+        self._forget_job(run)
         budget = self.pending[event.trial_id].trial.budget
         self.reserved_steps += _cost(budget, run) - budget * run.n_seeds  # trained, not asked
         if event.outcome.ok and run.started is not None and budget > 0:
@@ -243,7 +248,7 @@ class SweepState:
         event = self._finite(event)
         state = self.pending.pop(event.trial_id)
         for run in state.runs:
-            self.job_to_run.pop(run.job_id or "", None)
+            self._forget_job(run)
         self.opt.tell(state.trial.trial_id, event.fitness)
         if event.status == "ok" and event.value is not None:
             raw = event.value
@@ -328,8 +333,8 @@ def _differences(was: Any, now: Any, prefix: str = "") -> list[tuple[str, Any, A
     """(dotted key, old, new) of every leaf that differs between two config trees."""
     if isinstance(was, dict) and isinstance(now, dict):
         found = []
-        for key in sorted(set(was) | set(now), key=str):
-            path = f"{prefix}.{key}" if prefix else str(key)
+        for key in sorted(set(was) | set(now)):  # JSON's keys: strings
+            path = f"{prefix}.{key}" if prefix else key
             found += _differences(was.get(key, "<absent>"), now.get(key, "<absent>"), path)
         return found
     return [] if was == now else [(prefix or "<the whole config>", was, now)]
