@@ -97,8 +97,13 @@ def mixed_effects_test(
 
 def interquartile_mean(values: npt.ArrayLike, axis: int = -1) -> npt.NDArray[np.float64] | float:
     """Mean of the middle 50% of the values along `axis` (rliable's IQM; a 25% trimmed mean)."""
-    result = stats.trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)
-    return float(result) if np.ndim(result) == 0 else np.asarray(result, dtype=float)
+    # dtype=float below and in the two functions after it: the values are numbers, whose means,
+    # comparisons and draws are the same as floats (a mutant dropping it is not a bug)
+    values = np.asarray(values, dtype=float)  # pragma: no mutate
+    result = stats.trim_mean(values, 0.25, axis=axis)
+    if np.ndim(result) == 0:
+        return float(result)
+    return np.asarray(result, dtype=float)  # pragma: no mutate
 
 
 def stratified_resamples(
@@ -108,7 +113,7 @@ def stratified_resamples(
 
     Every replicate keeps each optimisation run's share of trainings.
     """
-    arrays = [np.asarray(s, dtype=float) for s in strata]
+    arrays = [np.asarray(s, dtype=float) for s in strata]  # pragma: no mutate
     return np.concatenate([s[rng.integers(0, s.size, (reps, s.size))] for s in arrays], axis=1)
 
 
@@ -120,11 +125,13 @@ def probability_of_improvement(
     `x` and `y` may carry leading batch dimensions (bootstrap replicates); the last axis holds
     the values.
     """
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)  # pragma: no mutate
     diff = x[..., :, None] - y[..., None, :]
     if not maximize:
         diff = -diff
     result = ((diff > 0).sum(axis=(-2, -1)) + 0.5 * (diff == 0).sum(axis=(-2, -1))) / (
         x.shape[-1] * y.shape[-1]
     )
-    return float(result) if np.ndim(result) == 0 else np.asarray(result, dtype=float)
+    if np.ndim(result) == 0:
+        return float(result)
+    return np.asarray(result, dtype=float)  # pragma: no mutate

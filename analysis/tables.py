@@ -123,8 +123,9 @@ def column_tests(
             test = mixed_effects_test(
                 best_rows[mean_col],
                 other[mean_col],
-                _groups(best_rows, grouping, "best"),
-                _groups(other, grouping, "other"),
+                # the two labels need only differ (runs of two cells are not one group)
+                _groups(best_rows, grouping, "best"),  # pragma: no mutate
+                _groups(other, grouping, "other"),  # pragma: no mutate
             )
             column.loc[index, "p_value"] = test.p_value
             lme_rows.append(

@@ -135,8 +135,10 @@ def make_copy(copy: Path, modules: list[str], tests: list[str]) -> None:
         "also_copy": others,
         "pytest_add_cli_args": list(PYTEST_ARGS),
         "pytest_add_cli_args_test_selection": tests,
-        # A test that already failed unmutated would make every mutant it reaches look killed.
         "use_git_change_detection": False,
+        # A mutant that loops forever is stopped after 6x its tests' own time (mutmut's 30x
+        # would let each such mutant of the loop hold a core for minutes); it counts as caught.
+        "timeout_multiplier": 3.0,
     }
     with (copy / "pyproject.toml").open("a") as pyproject:
         pyproject.write("\n[tool.mutmut]\n")

@@ -252,3 +252,17 @@ def test_a_cell_the_papers_grouping_marks_the_other_way_is_marked(tmp_path):
         assert rs.endswith(")**+ | - |") is marked and ("+: bold the other way" in md) is marked
         assert ("$^{+}$" in tex) is marked
         assert "| dehb/dehb | **" in md and ")**+" not in md.split("| dehb/dehb |")[1][:12]
+
+
+def test_the_iqm_and_improvement_of_one_sample_are_floats_and_batches_go_by_row():
+    rows = np.array(
+        [[1.0, 2.0, 3.0, 4.0, 100.0, 6.0, 7.0, 8.0], [8.0, 7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0]]
+    )
+    assert type(interquartile_mean(rows[0])) is float
+    np.testing.assert_allclose(interquartile_mean(rows), [np.mean([3, 4, 6, 7]), 4.5])  # by row
+    assert type(probability_of_improvement([3.0, 4.0], [1.0, 3.0], maximize=True)) is float
+
+
+def test_a_bootstrap_draws_every_member_of_a_stratum():
+    draws = stratified_resamples([np.array([1.0, 2.0, 3.0])], 200, np.random.default_rng(0))
+    assert set(np.unique(draws)) == {1.0, 2.0, 3.0}
