@@ -23,7 +23,8 @@ def with_baselines_per_objective(df: pd.DataFrame) -> pd.DataFrame:
     """Rows of every cell, with the baseline repeated into objective columns that lack one."""
     is_base = (df["hpo"] == "base") & (df["rpo"] == "base")
     parts = [df]
-    for _, group in df.groupby(["environment", "algorithm"], sort=False):
+    # (sort: the rows' order; every reader sorts or works by value)
+    for _, group in df.groupby(["environment", "algorithm"], sort=False):  # pragma: no mutate
         present = set(group.loc[is_base.loc[group.index], "objective"])
         if not present:
             continue
@@ -35,7 +36,10 @@ def with_baselines_per_objective(df: pd.DataFrame) -> pd.DataFrame:
 
 def run_label(df: pd.DataFrame) -> pd.Series:
     """One label per optimisation run within a cell (the baseline is one run of trainings)."""
-    return df["optimisation_seed"].map(lambda seed: "baseline" if pd.isna(seed) else str(int(seed)))
+    # the baseline's label need only differ from every run number
+    return df["optimisation_seed"].map(
+        lambda seed: "baseline" if pd.isna(seed) else str(int(seed))  # pragma: no mutate
+    )
 
 
 def experiment_rank(hpo: str, rpo: str) -> int:
@@ -61,13 +65,14 @@ def summarise_cells(df: pd.DataFrame, metric: str) -> pd.DataFrame:
         run=lambda d: run_label(d),
         cv=lambda d: cv_percent(d[mean_col], d[std_col]),
     )
-    per_run = data.groupby([*CELL_KEYS, "run"], sort=False).agg(
+    # sort=False here and below: the cells are sorted at the end (speed only)
+    per_run = data.groupby([*CELL_KEYS, "run"], sort=False).agg(  # pragma: no mutate
         mean=(mean_col, "median"),
         std=(std_col, "median"),
         cv=("cv", "median"),
         n=(mean_col, "size"),
     )
-    cells = per_run.groupby(level=CELL_KEYS, sort=False).agg(
+    cells = per_run.groupby(level=CELL_KEYS, sort=False).agg(  # pragma: no mutate
         n_runs=("mean", "size"),
         n_evaluations=("n", "sum"),
         median=("mean", "median"),

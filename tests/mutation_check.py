@@ -13,7 +13,10 @@
 
 A mutant that cannot change behaviour is marked in the source with `# pragma: no mutate` and
 a comment saying why, so mutmut does not generate it. Not part of `make test`: it takes hours
-on two cores (`MUTATION_ARGS="--modules analysis/stats.py"` runs a part).
+on two cores (`MUTATION_ARGS="--modules analysis/stats.py"` runs a part). In the copy of a
+run, `--resume` runs what has no verdict yet (an interrupted run, changed code) and
+`--recheck` reruns the survivors against the tests as they are now; mutmut keeps every other
+verdict of a function whose code did not change.
 """
 
 from __future__ import annotations
@@ -256,18 +259,23 @@ def main() -> None:
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
     parser.add_argument("--report-only", action="store_true", help="report the last run's copy")
     parser.add_argument(
-        "--recheck",
+        "--resume",
         action="store_true",
-        help="in the last run's copy: mutate changed functions again, rerun the survivors",
+        help="in the last run's copy: run every mutant without a verdict (new or changed code)",
+    )
+    parser.add_argument(
+        "--recheck", action="store_true", help="in the last run's copy: rerun the survivors"
     )
     args = parser.parse_args()
     copy = args.copy.resolve()
-    if args.recheck:
+    if args.resume or args.recheck:
         # the copy's configuration stays: a changed test selection would void every verdict
         sync_copy(copy, keep=frozenset({"pyproject.toml"}))
         baseline(copy)
-        mutmut_run(copy, args.max_children)  # the mutants of functions that changed
-        mutmut_run(copy, args.max_children, survivors(copy))  # the survivors, with new tests
+        if args.recheck:  # the survivors, with the tests as they are now
+            mutmut_run(copy, args.max_children, survivors(copy))
+        else:  # every mutant without a verdict: not yet run, or of a function that changed
+            mutmut_run(copy, args.max_children)
     elif not args.report_only:
         make_copy(copy, args.modules, args.tests)
         baseline(copy)

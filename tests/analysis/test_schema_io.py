@@ -108,8 +108,14 @@ def test_a_bad_value_in_a_required_numeric_column_is_refused_naming_it(
 def test_a_repeated_evaluation_training_is_refused_naming_its_lines(tmp_path):
     table = _table()
     repeated = pd.concat([table, table.iloc[[3]]], ignore_index=True)  # line 5 again, line 8
-    with pytest.raises(InputTableError, match=r"lines 5, 8 are the same evaluation training"):
+    with pytest.raises(InputTableError) as refused:
         read_evaluations(_write(tmp_path, repeated))
+    assert str(refused.value).endswith(
+        "evaluations.csv, column `evaluation_seed`: lines 5, 8 are the same evaluation training "
+        "(environment=lunar, algorithm=ppo, objective=single, hpo=dehb, rpo=dehb, "
+        "optimisation_seed=1, evaluation_seed=12): one row per (cell, optimisation seed, "
+        "evaluation seed); drop the duplicates"
+    )
     baseline = pd.concat([table, table.iloc[[0]]], ignore_index=True)  # no optimisation seed
     with pytest.raises(InputTableError, match=r"lines 2, 8 are the same evaluation training"):
         read_evaluations(_write(tmp_path, baseline))

@@ -266,3 +266,65 @@ def test_the_iqm_and_improvement_of_one_sample_are_floats_and_batches_go_by_row(
 def test_a_bootstrap_draws_every_member_of_a_stratum():
     draws = stratified_resamples([np.array([1.0, 2.0, 3.0])], 200, np.random.default_rng(0))
     assert set(np.unique(draws)) == {1.0, 2.0, 3.0}
+
+
+def test_an_lme_test_needs_values_and_one_label_each_but_one_value_is_enough():
+    for a, b, ga, gb in (
+        ([], [1.0], [], ["x"]),
+        ([1.0], [], ["x"], []),
+        ([1.0, 2.0], [3.0], ["x"], ["y"]),
+        ([1.0], [3.0, 4.0], ["x"], ["y"]),
+    ):
+        with pytest.raises(ValueError, match="^both cells need values, one group label per value$"):
+            mixed_effects_test(a, b, ga, gb)
+    one = mixed_effects_test([5.0], [1.0, 2.0, 3.0, 2.5], ["x"], list("yyzz"))
+    assert 0.0 <= one.p_value <= 1.0
+
+
+def test_identical_constant_cells_have_no_diagnostics():
+    result = mixed_effects_test([7.0] * 4, [7.0] * 3, list("abcd"), list("abc"))
+    assert (result.p_value, result.n_outliers) == (1.0, 0)
+    assert np.isnan(result.p_white) and np.isnan(result.p_shapiro)
+
+
+def test_the_baseline_is_copied_into_the_objectives_of_its_own_environment_only():
+    parts = [
+        tidy_rows({("base", "base"): [[1.0, 2.0]], ("base", "dehb"): [[3.0]]}, environment="ant"),
+        tidy_rows({("dehb", "base"): [[4.0]]}, environment="ant", objective="multi"),
+        tidy_rows({("dehb", "dehb"): [[5.0]]}, environment="lunar"),  # no baseline at all
+        tidy_rows({("dehb", "dehb"): [[6.0]]}, environment="wipe", objective="multi"),
+        tidy_rows({("base", "base"): [[7.0, 8.0, 9.0]]}, environment="wipe"),
+    ]
+    rows = with_baselines_per_objective(_cells(pd.concat(parts, ignore_index=True)))
+    base = rows[(rows["hpo"] == "base") & (rows["rpo"] == "base")]
+    copies = base.groupby(["environment", "objective"])["o_goal_mean"].apply(sorted).to_dict()
+    assert copies == {
+        ("ant", "single"): [1.0, 2.0],
+        ("ant", "multi"): [1.0, 2.0],
+        ("wipe", "single"): [7.0, 8.0, 9.0],
+        ("wipe", "multi"): [7.0, 8.0, 9.0],
+    }
+    assert len(rows) == 2 + 1 + 1 + 1 + 1 + 3 + 2 + 3 and list(rows.index) == list(range(len(rows)))
+
+
+def test_a_cell_summary_has_its_columns_ranks_and_no_old_index():
+    df = _cells(tidy_rows({("dehb", "rs"): [[2.0, 4.0]], ("base", "base"): [[0.0, 1.0, 3.0]]}))
+    cells = summarise_cells(df, "o_goal")
+    assert list(cells.columns) == [
+        "environment",
+        "algorithm",
+        "objective",
+        "hpo",
+        "rpo",
+        "n_runs",
+        "n_evaluations",
+        "median",
+        "median_std",
+        "median_cv_percent",
+        "direction",
+        "rank",
+    ]
+    assert cells[["hpo", "rpo", "rank"]].values.tolist() == [["base", "base", 0], ["dehb", "rs", 3]]
+    assert list(cells.index) == [0, 1]
+    # a training whose mean is 0 has no CV: left out of the cell's median, not infinite
+    assert cells.loc[0, "median_cv_percent"] == pytest.approx(np.median([500.0, 5 / 3 * 100]))
