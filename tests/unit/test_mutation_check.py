@@ -27,7 +27,7 @@ pytestmark = [
 
 def _digest() -> str:
     listed = subprocess.run(
-        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        ["git", "ls-files", "-z", "--cached"],  # tracked: other suites may write beside
         cwd=ROOT,
         check=True,
         capture_output=True,
