@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -206,9 +207,14 @@ def survivors(copy: Path) -> list[str]:
 
 
 def score(count: Counter[str]) -> float:
+    """Caught over judged, in percent (NaN when none was judged)."""
     caught = sum(count[s] for s in CAUGHT)
     judged = caught + sum(count[s] for s in MISSED)
-    return 100.0 * caught / judged if judged else 100.0
+    return 100.0 * caught / judged if judged else math.nan
+
+
+def percent(value: float) -> str:
+    return "—" if math.isnan(value) else f"{value:.1f} %"
 
 
 def report(copy: Path) -> float:
@@ -223,12 +229,12 @@ def report(copy: Path) -> float:
         lines.append(
             f"| `{in_tree(source)}` | {sum(count.values())} | {count['killed']} | "
             f"{count['timeout']} | {count['survived']} | {count['no tests']} | "
-            f"{count['not checked']} | {score(count):.1f} % |"
+            f"{count['not checked']} | {percent(score(count))} |"
         )
     lines.append(
         f"| **all** | {sum(total.values())} | {total['killed']} | {total['timeout']} | "
         f"{total['survived']} | {total['no tests']} | {total['not checked']} | "
-        f"**{score(total):.1f} %** |"
+        f"**{percent(score(total))}** |"
     )
     shown = []
     for name in survivors(copy):
@@ -242,6 +248,11 @@ def report(copy: Path) -> float:
         shown.append(f"### {name}\n```diff\n{diff.strip()}\n```")
     text = "\n".join(lines) + "\n\n## Surviving mutants\n\n" + "\n\n".join(shown) + "\n"
     (copy / "mutation_report.md").write_text(text)
+    if total["not checked"]:
+        lines.append(
+            f"\n{total['not checked']} mutants not run yet (`--resume` runs them): the scores "
+            "are over the mutants run."
+        )
     print("\n".join(lines))
     print(f"{len(shown)} surviving mutant(s), each with its diff: {copy / 'mutation_report.md'}")
     return score(total)
@@ -283,8 +294,8 @@ def main() -> None:
         (copy / "mutants").mkdir()
         mutmut_run(copy, args.max_children)
     achieved = report(copy)
-    print(f"mutation score {achieved:.1f} % (required: at least {REQUIRED_SCORE:.0f} %)")
-    sys.exit(0 if achieved >= REQUIRED_SCORE else 1)
+    print(f"mutation score {percent(achieved)} (required: at least {REQUIRED_SCORE:.0f} %)")
+    sys.exit(0 if achieved >= REQUIRED_SCORE else 1)  # NaN: nothing judged, a failure
 
 
 if __name__ == "__main__":
