@@ -16,7 +16,9 @@ a comment saying why, so mutmut does not generate it. Not part of `make test`: i
 on two cores (`MUTATION_ARGS="--modules analysis/stats.py"` runs a part). In the copy of a
 run, `--resume` runs what has no verdict yet (an interrupted run, changed code) and
 `--recheck` reruns the survivors against the tests as they are now; mutmut keeps every other
-verdict of a function whose code did not change.
+verdict of a function whose code did not change. mutmut maps only the tests new since the
+copy's first run to a function new since then, so such a function's survivors are a lower
+bound until a fresh run (the default) maps every test again.
 """
 
 from __future__ import annotations

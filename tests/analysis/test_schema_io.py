@@ -349,3 +349,29 @@ def test_environments_the_paper_does_not_know_sort_after_its_own_by_name():
     names.name = "environment"
     ordered = names.iloc[environment_order(names).argsort(kind="stable")].tolist()
     assert ordered == ["lunar", "ant", "humanoid", "wipe", "hopper", "hopper", "walker2d_v5"]
+
+
+@pytest.mark.parametrize("column", ["environment", "hpo", "direction"])
+def test_an_empty_label_is_refused_naming_its_line_and_column(tmp_path, column):
+    table = _table()
+    table[column] = table[column].astype(object)
+    table.loc[[2, 3], column] = None
+    with pytest.raises(InputTableError) as refused:
+        read_evaluations(_write(tmp_path, table))
+    assert str(refused.value).endswith(f"evaluations.csv, line 4, column `{column}`: empty value")
+
+
+def test_an_unknown_experiment_names_the_first_line_that_has_it(tmp_path):
+    table = _table()
+    table.loc[3, ["hpo", "rpo"]] = ["base", "rs"]  # each value allowed, the pair is not
+    with pytest.raises(InputTableError) as refused:
+        read_evaluations(_write(tmp_path, table))
+    assert "line 5, column `rpo`: unknown experiment base/rs; allowed: base/base, " in str(
+        refused.value
+    )
+
+
+def test_the_seeds_read_back_as_integers_with_the_baselines_empty(tmp_path):
+    df = read_evaluations(_write(tmp_path, _table()))
+    assert str(df["optimisation_seed"].dtype) == "Int64" == str(df["evaluation_seed"].dtype)
+    assert df["optimisation_seed"].isna().tolist() == [True, True, False, False, False, False]

@@ -275,7 +275,9 @@ def test_an_lme_test_needs_values_and_one_label_each_but_one_value_is_enough():
         ([1.0, 2.0], [3.0], ["x"], ["y"]),
         ([1.0], [3.0, 4.0], ["x"], ["y"]),
     ):
-        with pytest.raises(ValueError, match="^both cells need values, one group label per value$"):
+        with pytest.raises(
+            ValueError, match=r"^both cells need values, one group label per value$"
+        ):
             mixed_effects_test(a, b, ga, gb)
     one = mixed_effects_test([5.0], [1.0, 2.0, 3.0, 2.5], ["x"], list("yyzz"))
     assert 0.0 <= one.p_value <= 1.0
