@@ -94,6 +94,21 @@ def test_the_baseline_competes_only_when_asked_or_when_it_is_alone():
     alone = validate(tidy_rows({("base", "base"): [[10.0, 11.0, 12.0]]}), SRC)
     perf, lme = column_tests(alone, "o_goal", "run")
     assert perf["best"].tolist() == [True] and lme.empty
+    assert list(lme.columns) == list(LME_COLUMNS)  # an empty table still has its columns
+
+
+def test_the_performance_rows_come_single_objective_first():
+    cells = {("base", "base"): [[10.0, 11.0, 12.0]], ("dehb", "dehb"): _runs(5.0, 1.0)}
+    df = validate(
+        pd.concat(
+            [tidy_rows(cells, objective="multi"), tidy_rows(cells, objective="single")],
+            ignore_index=True,
+        ),
+        SRC,
+    )
+    perf, _ = column_tests(df, "o_goal", "run")
+    assert perf["objective"].tolist() == ["single", "single", "multi", "multi"]
+    assert not isinstance(perf["objective"].dtype, pd.CategoricalDtype)  # plain labels again
 
 
 def test_the_best_cell_is_chosen_on_whole_numbers_by_default():
@@ -123,7 +138,8 @@ def _scaled(cells, scaling, **kwargs):
 @pytest.mark.parametrize("grouping", ["run", "paper"])
 def test_table_4_holds_each_cell_that_ran_both_scalings_with_its_own_test(grouping):
     explicit = {("dehb", "dehb"): _runs(100.0, 3.0), ("base", "base"): [[50.0, 52.0, 57.0]]}
-    implicit = {("dehb", "dehb"): _runs(90.0, 4.0), ("base", "base"): [[60.0, 61.0, 66.0]]}
+    # the implicit baseline has one training more: each side's labels come from its own rows
+    implicit = {("dehb", "dehb"): _runs(90.0, 4.0), ("base", "base"): [[60.0, 61.0, 66.0, 63.0]]}
     parts = [
         _scaled({("dehb", "rs"): _runs(10.0, 1.0)}, "explicit", environment="lunar"),  # one only
         _scaled(explicit, "explicit", environment="ant"),
