@@ -375,3 +375,35 @@ def test_the_seeds_read_back_as_integers_with_the_baselines_empty(tmp_path):
     df = read_evaluations(_write(tmp_path, _table()))
     assert str(df["optimisation_seed"].dtype) == "Int64" == str(df["evaluation_seed"].dtype)
     assert df["optimisation_seed"].isna().tolist() == [True, True, False, False, False, False]
+
+
+def test_a_zero_or_small_std_is_a_valid_spread(tmp_path):
+    table = _table()
+    table.loc[[0, 1], "o_goal_std"] = [0.0, 0.5]
+    df = read_evaluations(_write(tmp_path, table))
+    assert df["o_goal_std"].tolist()[:2] == [0.0, 0.5]
+
+
+def test_a_fractional_optimisation_seed_is_refused(tmp_path):
+    table = _table()
+    table["optimisation_seed"] = table["optimisation_seed"].astype(object)
+    table.loc[3, "optimisation_seed"] = 1.5
+    with pytest.raises(InputTableError, match=r"line 5, column `optimisation_seed`"):
+        read_evaluations(_write(tmp_path, table))
+
+
+def test_an_environment_with_two_directions_is_named(tmp_path):
+    other = tidy_rows({("dehb", "dehb"): [[1.0], [2.0]]}, environment="wipe")  # after lunar
+    other.loc[1, "direction"] = "maximize"
+    with pytest.raises(InputTableError, match=r"environment 'wipe' has more than one direction"):
+        read_evaluations(_write(tmp_path, pd.concat([_table(), other], ignore_index=True)))
+
+
+def test_a_read_table_has_its_columns_and_a_fresh_index(tmp_path):
+    from analysis.schema import ALL_COLUMNS
+
+    table = _table().assign(scaling=["explicit", "", None, "implicit", "explicit", "implicit"])
+    df = read_evaluations(_write(tmp_path, table))
+    assert list(df.columns) == [*ALL_COLUMNS, "scaling"] and list(df.index) == list(range(6))
+    assert df["scaling"].isna().tolist() == [False, True, True, False, False, False]
+    assert (df["config_json"] == "").all() and (df["policy"] == "").all()
