@@ -84,3 +84,36 @@ def test_the_incumbent_lines_appended_live_survive_a_crash(tmp_path):
             trial["fitness"],
             trial["value"],
         )
+
+
+@pytest.mark.parametrize("failed_value", ["worst", "123.0"])
+def test_an_old_journals_non_finite_tell_replays_as_a_failure_told_the_failure_value(
+    tmp_path, caplog, failed_value
+):
+    def loop():
+        space = to_configspace({"x": "interval(0.0, 1.0)"}, seed=0)
+        opt = DEHB(space, make_schedule(9, None, 3, 1), 0, max_brackets=1)
+        backend = FunctionBackend(lambda p, j: Outcome(True, values=(p["x"],)), order_seed=None)
+        conf = make_conf(seeds=[1], n_workers=1, failed_value=failed_value)
+        return SweepLoop(opt, backend, conf, tmp_path, lambda o: None)
+
+    loop().run()
+    journal = tmp_path / "sweeper_events.jsonl"
+    lines = [json.loads(x) for x in journal.read_text().splitlines()]
+    tells = [i for i, e in enumerate(lines) if e["type"] == "tell"]
+    told = lines[tells[3]]
+    told["value"] = float("nan")  # as an older version journaled an overflowed mean
+    # the journal ends at that tell (later asks would differ once it replays as a failure)
+    journal.write_text("".join(json.dumps(e) + "\n" for e in lines[: tells[3] + 1]))
+    worst = max(lines[i]["value"] for i in tells[:3])  # the worst ok value before it
+    resumed = loop()
+    with caplog.at_level("WARNING", logger="hydra_plugins.hpo_rs_sweeper._state"):
+        resumed.replay()
+    trial = next(t for t in resumed.state.trials if t.trial_id == told["trial_id"])
+    expected = worst if failed_value == "worst" else 123.0
+    assert (trial.status, trial.value, trial.fitness) == ("failed", expected, expected)
+    assert caplog.messages == [
+        f"the journal tells trial {told['trial_id']} the non-finite value nan (journaled by an "
+        f"older version); replayed as a failed trial with the value {expected} "
+        "(hydra.sweeper.failure.failed_value)"
+    ]
