@@ -117,3 +117,12 @@ def test_an_old_journals_non_finite_tell_replays_as_a_failure_told_the_failure_v
         f"older version); replayed as a failed trial with the value {expected} "
         "(hydra.sweeper.failure.failed_value)"
     ]
+
+
+def test_a_fresh_sweep_starts_its_line_files_empty(tmp_path):
+    (tmp_path / "trials.jsonl").write_text('{"stale": "line of another sweep"}\n')
+    loop = _sweep(tmp_path, crash_after_polls=6)
+    with pytest.raises(KeyboardInterrupt):
+        loop.run()
+    trials = _lines(tmp_path / "trials.jsonl")  # as appended before the crash
+    assert trials and all("stale" not in t for t in trials)
