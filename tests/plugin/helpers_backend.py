@@ -89,6 +89,17 @@ class FunctionBackend:
         return False
 
 
+class StepClock:
+    """A clock for the loop's `clock`: 1000 s at the start, one second more at each reading."""
+
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def __call__(self) -> float:
+        self.now += 1.0
+        return self.now
+
+
 # flat test names -> the sweeper config's keys
 _KEYS = {
     "direction": "direction",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from helpers_backend import FunctionBackend, make_conf
+from helpers_backend import FunctionBackend, StepClock, make_conf
 from hydra_plugins.hpo_rs_sweeper._backends import Outcome
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
 from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
@@ -14,15 +14,6 @@ from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 
 LOGGER = "hydra_plugins.hpo_rs_sweeper._loop"
-
-
-class Clock:
-    def __init__(self) -> None:
-        self.now = 1000.0
-
-    def __call__(self) -> float:
-        self.now += 1.0
-        return self.now
 
 
 def _loop(tmp_path, clock=None, max_trials=None, **conf):
@@ -38,7 +29,7 @@ def _loop(tmp_path, clock=None, max_trials=None, **conf):
         lambda o: None,
         header={"algorithm": "dehb"},
         max_trials=max_trials,
-        clock=clock or Clock(),
+        clock=clock or StepClock(),
     ), backend
 
 

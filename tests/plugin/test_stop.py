@@ -10,23 +10,12 @@ import json
 from dataclasses import replace
 
 import pytest
-from helpers_backend import FunctionBackend, make_conf
+from helpers_backend import FunctionBackend, StepClock, make_conf
 from hydra_plugins.hpo_rs_sweeper._backends import Outcome
 from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
 from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, SweepLoop
 from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
-
-
-class Clock:
-    """Reads 1000 s at the start and one second more at each reading."""
-
-    def __init__(self) -> None:
-        self.now = 1000.0
-
-    def __call__(self) -> float:
-        self.now += 1.0
-        return self.now
 
 
 def _stopping_loop(tmp_path, outlive: bool, stop_at_job: int = 4):
@@ -42,7 +31,7 @@ def _stopping_loop(tmp_path, outlive: bool, stop_at_job: int = 4):
     backend = FunctionBackend(job, order_seed=None)
     backend.jobs_outlive_driver = outlive  # type: ignore[misc]
     loop = SweepLoop(
-        opt, backend, make_conf(n_workers=3, seeds=[1]), tmp_path, lambda o: None, clock=Clock()
+        opt, backend, make_conf(n_workers=3, seeds=[1]), tmp_path, lambda o: None, clock=StepClock()
     )
     return loop, backend
 
@@ -111,7 +100,7 @@ def test_an_abort_cancels_each_job_in_flight_and_journals_when(tmp_path):
     backend = FunctionBackend(lambda p, job: Outcome(False, error="boom"), order_seed=None)
     conf = make_conf(n_workers=3, seeds=[1], max_retries=0, max_failure_rate=0.0)
     conf = replace(conf, failure=replace(conf.failure, min_trials=1))
-    loop = SweepLoop(opt, backend, conf, tmp_path, lambda o: None, clock=Clock())
+    loop = SweepLoop(opt, backend, conf, tmp_path, lambda o: None, clock=StepClock())
     with pytest.raises(SweepAborted):
         loop.run()
     events = _events(tmp_path)
