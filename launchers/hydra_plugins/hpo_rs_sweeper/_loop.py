@@ -178,9 +178,8 @@ class SweepLoop:
     def _stop(self) -> NoReturn:
         """Stop on request: cancel the jobs that would die with us, journal, say so, raise."""
         kept = self.backend.jobs_outlive_driver
-        in_flight = [
-            job for st in self.state.pending.values() for r in st.runs if (job := r.running_job)
-        ]
+        jobs = (r.running_job for st in self.state.pending.values() for r in st.runs)
+        in_flight = [job for job in jobs if job is not None]
         for job in [] if kept else in_flight:
             self.backend.cancel(job)
         self._log(Stop(self.state.elapsed(self.clock()), self.clock(), self.stop_requested))
