@@ -77,11 +77,17 @@ test-sweeper-alone: $(SWEEPER_STAMP)  ## The sweeper plugin's tests in a bare ve
 # cores busy, so the main suite runs niced and the sweeper's timing-bound fault tests get the
 # CPU when they ask. The sweeper's output is printed whole once both suites have ended; either
 # failing fails the target, and an interrupt stops both.
+# The main suite runs on TEST_WORKERS pytest-xdist workers: most of its time is one process
+# compiling XLA or waiting on a training's subprocess, so one worker left a core idle for the
+# half hour after the sweeper's suite ends. The `slurm` tests share one worker (their
+# xdist_group): the one-node cluster runs one test's jobs at a time.
+TEST_WORKERS ?= 2
 test: install lint type $(SWEEPER_STAMP)  ## Lint, type-check and run every CPU test (the sweeper's in its bare venv, alongside)
 	@log=$$(mktemp); \
 	(cd tests && exec $(SWEEPER_PYTEST)) >"$$log" 2>&1 & sweeper=$$!; \
 	trap 'kill $$sweeper 2>/dev/null; rm -f "$$log"; exit 130' INT TERM HUP; \
-	nice -n 10 $(PY) -m pytest -m "not gpu" -rs --ignore=tests/plugin $(PYTEST_ARGS); main=$$?; \
+	nice -n 10 $(PY) -m pytest -m "not gpu" -rs --ignore=tests/plugin \
+		-n $(TEST_WORKERS) --dist loadgroup $(PYTEST_ARGS); main=$$?; \
 	wait $$sweeper; alone=$$?; \
 	echo "==== the sweeper's tests in its bare venv (make test-sweeper-alone), run alongside ===="; \
 	cat "$$log"; rm -f "$$log"; \

@@ -652,7 +652,12 @@ def test_an_event_of_a_trial_never_asked_is_named_with_its_line(tmp_path):
     lines.insert(3, json.dumps({**submit, "trial_id": 99}) + "\n")  # a second driver's line
     events.write_text("".join(lines))
     fresh, _ = _loop(tmp_path, brackets=1)
-    with pytest.raises(JournalError, match=rf"{events} line 4: a submit event for trial/run 99"):
+    said = (
+        rf"^{events} line 4: a submit event for trial/run 99 that no earlier line asked for; two "
+        "drivers wrote this journal at once, or it was edited: restore it from a copy, or start "
+        "a new sweep dir$"
+    )
+    with pytest.raises(JournalError, match=said):
         fresh.replay()
 
 

@@ -138,7 +138,10 @@ def test_a_resume_refuses_a_changed_task_config_unless_told_to_accept_it(tmp_pat
     accepted = _loop(tmp_path, {"maximize": True}, accept_changed_config=True)
     with caplog.at_level("WARNING"):
         accepted.replay()
-    assert "continuing with a changed task config (accepted): `maximize` was False" in caplog.text
+    assert caplog.messages == [
+        "continuing with a changed task config (accepted): `maximize` was False when the sweep "
+        "started, now True"
+    ]
     assert len(accepted.state.trials) == 4
 
 

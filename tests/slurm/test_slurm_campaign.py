@@ -17,7 +17,8 @@ from analysis.io import read_evaluations
 from tests.slurm.conftest import sacct_states, sacct_windows
 from tests.smoke.helpers_campaign import TINY
 
-pytestmark = [pytest.mark.slurm, pytest.mark.slow]
+# one worker for every slurm test (make test: xdist --dist loadgroup); the cluster is one node
+pytestmark = [pytest.mark.slurm, pytest.mark.slow, pytest.mark.xdist_group("slurm")]
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -16,7 +16,8 @@ import pytest
 
 from tests.slurm.conftest import sacct_states
 
-pytestmark = [pytest.mark.slurm, pytest.mark.slow]
+# one worker for every slurm test (make test: xdist --dist loadgroup); the cluster is one node
+pytestmark = [pytest.mark.slurm, pytest.mark.slow, pytest.mark.xdist_group("slurm")]
 
 APP = Path(__file__).resolve().parents[1] / "plugin" / "app" / "app.py"
 ONE_BRACKET = ("hydra.sweeper.limits.brackets=1", "hydra.sweeper.seeds.values=[1]")

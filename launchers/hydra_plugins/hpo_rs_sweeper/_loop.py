@@ -9,7 +9,6 @@ finished. The derived outputs follow every tell.
 from __future__ import annotations
 
 import logging
-import os
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -85,7 +84,7 @@ class SweepLoop:
         self.fixed_overrides = list(fixed_overrides)
         self.max_trials = max_trials if max_trials is not None else conf.limits.n_trials
         self.total_env_steps = total_env_steps or conf.limits.env_steps
-        self.capacity = capacity or conf.n_workers or os.cpu_count() or 1
+        self.capacity = capacity or conf.workers
         self.state = SweepState(optimizer, sweep_dir, conf, header)
         self.journal = Journal(sweep_dir / EVENTS, guard=lock.verify if lock else None)
         self.outputs = Outputs(
@@ -170,10 +169,10 @@ class SweepLoop:
                 self._check_failure_rate()
                 if self._wall_exceeded() and self.conf.limits.on_exhaustion == "cancel":
                     self._cancel_all()
-                    break
+                    return
                 continue
             if self.exhausted or self.opt.next_budget() is None:
-                break
+                return
 
     def _stop(self) -> NoReturn:
         """Stop on request: cancel the jobs that would die with us, journal, say so, raise."""

@@ -10,7 +10,6 @@ import contextlib
 import importlib
 import json
 import logging
-import os
 import re
 import shlex
 import signal
@@ -220,7 +219,7 @@ def _holds_results(sweep_dir: Path) -> bool:
 def _backend(sweep: SweepPlan, launcher: Any) -> tuple[Backend, int]:
     """The backend for the launcher and the mode, and how many jobs it may hold at once."""
     conf = sweep.conf
-    workers = conf.n_workers or os.cpu_count() or 1
+    workers = conf.workers
     if conf.mode == "async" and not is_submitit_launcher(launcher):
         raise ValueError(
             "`hydra.sweeper.mode=async` needs hydra/launcher=submitit_local or submitit_slurm "

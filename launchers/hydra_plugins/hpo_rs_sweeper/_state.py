@@ -96,7 +96,7 @@ class SweepState:
         self.direction, self.sign, self.incumbent_rule = conf.direction, conf.sign, conf.incumbent
         self.failed_value = conf.failure.failed_value
         # everything that decides the trials, as JSON would give it back
-        self.header = json.loads(json.dumps(header)) if header is not None else None
+        self.header = json.loads(json.dumps(header))  # None stays None
         self.logged_header: dict[str, Any] | None = None  # the journal's last header
         self.pending: dict[int, TrialState] = {}
         self.job_to_run: dict[str, tuple[int, int]] = {}
@@ -129,13 +129,12 @@ class SweepState:
             case Tell():
                 return self._tell(event)
             case Cancel():
-                state = self.pending.pop(event.trial_id, None)
-                for run in state.runs if state else []:
+                for run in self.pending.pop(event.trial_id).runs:
                     self._forget_job(run)
             case Stop():
                 self.elapsed_before, self.session_start = event.elapsed_s, None
-            case _:
-                assert_never(event)
+            case _:  # pragma: no mutate - the type checker's exhaustiveness check, no behaviour
+                assert_never(event)  # pragma: no mutate
         return False
 
     def elapsed(self, now: float) -> float:
@@ -160,18 +159,16 @@ class SweepState:
                 continue
             if was != now:
                 raise ResumeMismatch(
-                    f"resume refused: `{key}` was {was!r} in the journal of "
-                    f"{self.sweep_dir}, now {now!r}. A resume continues the "
-                    "same sweep (only limits may change); start a new hydra.sweep.dir for "
-                    "different settings"
+                    f"resume refused: `{key}` was {was!r} in the journal of {self.sweep_dir}, "
+                    f"now {now!r}. A resume continues the same sweep (only limits may change); "
+                    "start a new hydra.sweep.dir for different settings"
                 )
 
     def changed_task_config(self) -> str | None:
         """How the task's composed config differs from the journal's last one (None: same).
 
         A config file edited between a crash and its resume (`maximize: true` in the task's
-        own file, a preset) changes no command line, yet would make one sweep optimise two
-        tasks.
+        own file, a preset) changes no command line, yet makes one sweep optimise two tasks.
         """
         was = (self.logged_header or {}).get("task_config")
         now = (self.header or {}).get("task_config")
@@ -232,7 +229,7 @@ class SweepState:
         self._forget_job(run)
         budget = self.pending[event.trial_id].trial.budget
         self.reserved_steps += _cost(budget, run) - budget * run.n_seeds  # trained, not asked
-        if event.outcome.ok and run.started is not None and budget > 0:
+        if event.outcome.ok and run.started is not None:  # budgets are whole quanta: >= 1
             per_step = (event.time - run.started) / budget
             self.seconds_per_step = max(self.seconds_per_step, per_step)
 
@@ -252,7 +249,7 @@ class SweepState:
         self.opt.tell(state.trial.trial_id, event.fitness)
         if event.status == "ok" and event.value is not None:
             raw = event.value
-            worse = max if self.sign > 0 else min
+            worse = max if self.direction == "minimize" else min
             self.worst_raw = raw if self.worst_raw is None else worse(self.worst_raw, raw)
         trial = state.trial
         self.trials.append(
@@ -263,7 +260,7 @@ class SweepState:
                 rung=trial.rung,
                 budget=trial.budget,
                 origin=trial.origin,
-                seeds=[list(r.seed) if isinstance(r.seed, tuple) else r.seed for r in state.runs],
+                seeds=[_record_seed(r.seed) for r in state.runs],
                 seed_values=list(event.seed_values),
                 value=event.value,
                 fitness=event.fitness,
@@ -275,7 +272,9 @@ class SweepState:
                 job_ids=[r.job_id for r in state.runs],
                 job_nums=[r.job_num for r in state.runs],
                 job_dirs=[
-                    self._relative(r.outcome.job_dir if r.outcome else None) for r in state.runs
+                    # every run of a told trial has its outcome: the test is for the type checker
+                    self._relative(r.outcome.job_dir if r.outcome else None)  # pragma: no mutate
+                    for r in state.runs
                 ],
                 asked_at=state.asked_at,
                 told_at=event.time,
@@ -307,7 +306,7 @@ class SweepState:
         A NaN failed_value, or a mean that overflowed, was once journaled as it was; every
         resume then died at that line. Replayed as a failed trial told the failure value.
         """
-        if not (math.isnan(event.fitness) or not math.isfinite(event.value or 0.0)):
+        if not math.isnan(event.fitness) and (event.value is None or math.isfinite(event.value)):
             return event
         given = self.failed_value
         raw = self.worst_raw if given == "worst" else float(given)
@@ -340,7 +339,12 @@ def _differences(was: Any, now: Any, prefix: str = "") -> list[tuple[str, Any, A
     return [] if was == now else [(prefix or "<the whole config>", was, now)]
 
 
+def _record_seed(seed: Seed) -> int | list[int]:
+    """A run's seed in its record: a job's seeds (mode all) as a list, as JSON writes them."""
+    return list(seed) if isinstance(seed, tuple) else seed  # pragma: no mutate (same JSON)
+
+
 def _cost(budget: int, run: SeedRun) -> int:
-    """Env steps a run cost: what the task reported it trained, else its nominal budget."""
-    steps = run.outcome.env_steps if run.outcome is not None else None
+    """Steps a run cost, once it has its outcome (None: typing): trained, else its budget."""
+    steps = run.outcome.env_steps if run.outcome is not None else None  # pragma: no mutate
     return budget * run.n_seeds if steps is None else steps

@@ -12,6 +12,7 @@ dataclasses would fail to resolve).
 """
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -203,6 +204,11 @@ class SweeperConf:
     def sign(self) -> float:
         """Internal fitness = sign * raw value (DEHB minimises)."""
         return 1.0 if self.direction == "minimize" else -1.0
+
+    @property
+    def workers(self) -> int:
+        """Jobs in flight at once: `n_workers`, else every core of the driver's machine."""
+        return self.n_workers or os.cpu_count() or 1
 
 
 @dataclass
