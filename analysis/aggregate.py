@@ -7,7 +7,6 @@ lack PPO-Ant and SAC-Humanoid multi-objective baselines).
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 
 from analysis.schema import CELL_KEYS, EXPERIMENT_ORDER
@@ -49,7 +48,7 @@ def experiment_rank(hpo: str, rpo: str) -> int:
 
 def cv_percent(mean: pd.Series, std: pd.Series) -> pd.Series:
     """Each training's coefficient of variation over its episodes, 100 * std / |mean|."""
-    return 100.0 * std / mean.abs().replace(0.0, np.nan)
+    return 100.0 * std / mean.abs().mask(mean == 0)  # a zero mean: no CV (NaN), not inf
 
 
 def summarise_cells(df: pd.DataFrame, metric: str) -> pd.DataFrame:

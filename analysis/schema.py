@@ -108,7 +108,7 @@ def _coerce_numeric(out: pd.DataFrame, source: Source, as_published: bool) -> No
     """Make numeric columns numeric in place; required ones may not be empty."""
     for column in (*NUMERIC_COLUMNS, "evaluation_seed", *OPTIONAL_NUMERIC):
         if column not in out.columns:
-            out[column] = pd.NA
+            out[column] = pd.NA  # pragma: no mutate (None is as missing, also of dtype object)
             continue
         numeric = pd.to_numeric(out[column], errors="coerce")
         bad = numeric.isna() & out[column].notna()
@@ -117,19 +117,20 @@ def _coerce_numeric(out: pd.DataFrame, source: Source, as_published: bool) -> No
         if bad.any():
             row = int(bad.to_numpy().nonzero()[0][0])
             raise _fail(source, row, column, f"not a number: {out[column].iloc[row]!r}")
-        infinite = numeric.notna() & ~np.isfinite(numeric.astype(float))
+        as_float = numeric.astype(float)  # pragma: no mutate (astype(None) is float64 too)
+        infinite = numeric.notna() & ~np.isfinite(as_float)
         if infinite.any():
             row = int(infinite.to_numpy().nonzero()[0][0])
             raise _fail(source, row, column, f"not a finite number: {out[column].iloc[row]}")
         if column.endswith("_std") and not as_published:
-            negative = numeric.notna() & (numeric.astype(float) < 0)
+            negative = numeric.notna() & (as_float < 0)
             if negative.any():
                 row = int(negative.to_numpy().nonzero()[0][0])
                 raise _fail(
                     source, row, column, f"a negative standard deviation: {out[column].iloc[row]}"
                 )
         if column in ("evaluation_seed", "optimisation_seed"):
-            fractional = numeric.notna() & (numeric.astype(float) % 1 != 0)
+            fractional = numeric.notna() & (as_float % 1 != 0)
             if fractional.any():
                 row = int(fractional.to_numpy().nonzero()[0][0])
                 raise _fail(source, row, column, f"not an integer: {out[column].iloc[row]}")
@@ -169,7 +170,8 @@ def validate(df: pd.DataFrame, source: Source, as_published: bool = False) -> pd
     _check_allowed(out, "rpo", RPO_VALUES, source)
     _check_allowed(out, "objective", OBJECTIVES, source)
     _check_allowed(out, "direction", DIRECTIONS, source)
-    cells = set(zip(out["hpo"], out["rpo"], strict=True)) - set(EXPERIMENT_ORDER)
+    pairs = zip(out["hpo"], out["rpo"], strict=True)  # pragma: no mutate (one frame's columns)
+    cells = set(pairs) - set(EXPERIMENT_ORDER)
     if cells:
         bad_cell = sorted(cells)[0]
         row = int(
@@ -205,13 +207,13 @@ def validate(df: pd.DataFrame, source: Source, as_published: bool = False) -> pd
     columns = list(ALL_COLUMNS)
     if "scaling" in out.columns:  # declared optional: kept, its labels checked
         given = out["scaling"].notna() & (out["scaling"].astype(str) != "")
-        _check_allowed(
-            out.assign(scaling=out["scaling"].where(given, SCALINGS[0])),
+        _check_allowed(  # on the whole table (its line numbers); an empty cell as a valid label
+            out.assign(scaling=out["scaling"].where(given, SCALINGS[0])),  # pragma: no mutate
             "scaling",
             SCALINGS,
             source,
-        )  # line numbers of the whole table
-        out["scaling"] = out["scaling"].where(given, pd.NA)
+        )
+        out["scaling"] = out["scaling"].mask(~given)  # an empty cell: no scaling given
         columns.append("scaling")
     if not as_published:
         _check_unique(

@@ -91,7 +91,7 @@ def mixed_effects_test(
         }
     )
     _, residuals, _ = _fit(frame)
-    keep = np.abs(residuals - residuals.mean()) <= OUTLIER_SD * residuals.std()
+    keep = within_outlier_bound(residuals)
     cleaned = frame[keep]
     p_value, residuals, exog = _fit(cleaned)
     with warnings.catch_warnings():
@@ -99,8 +99,20 @@ def mixed_effects_test(
         # by construction, as in the paper's computation (whose p-values this reproduces).
         warnings.filterwarnings("ignore", message=".*rank-deficient.*")  # pragma: no mutate
         p_white = float(het_white(residuals, exog)[1])
-    p_shapiro = float(stats.shapiro(residuals).pvalue) if residuals.size >= 3 else math.nan
-    return PairTest(p_value, p_white, p_shapiro, int((~keep).sum()))
+    return PairTest(p_value, p_white, normality_p(residuals), int((~keep).sum()))
+
+
+def within_outlier_bound(residuals: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+    """The residuals kept: at most OUTLIER_SD sd from the mean residual (the paper's rule)."""
+    kept: npt.NDArray[np.bool_] = (
+        np.abs(residuals - residuals.mean()) <= OUTLIER_SD * residuals.std()
+    )
+    return kept
+
+
+def normality_p(residuals: npt.NDArray[np.float64]) -> float:
+    """Shapiro-Wilk's p-value of the residuals; NaN below the three values it needs."""
+    return float(stats.shapiro(residuals).pvalue) if residuals.size >= 3 else math.nan
 
 
 def interquartile_mean(values: npt.ArrayLike, axis: int = -1) -> npt.NDArray[np.float64] | float:

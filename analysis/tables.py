@@ -72,6 +72,11 @@ def best_cell(cells: pd.DataFrame, direction: str, decimals: int) -> int:
     return int(tied.sort_values("rank").index[0])
 
 
+def _check_grouping(grouping: str) -> None:
+    if grouping not in GROUPINGS:
+        raise ValueError(f"unknown grouping {grouping!r}; allowed: {', '.join(GROUPINGS)}")
+
+
 def _groups(rows: pd.DataFrame, grouping: str, cell_label: str) -> list[str]:
     runs = run_label(rows)
     if grouping == "paper":  # the paper shares run labels 1..5 across the two experiments
@@ -95,8 +100,7 @@ def column_tests(
     Raises:
         ValueError: for an unknown grouping.
     """
-    if grouping not in GROUPINGS:
-        raise ValueError(f"unknown grouping {grouping!r}; allowed: {', '.join(GROUPINGS)}")
+    _check_grouping(grouping)
     mean_col = METRICS[metric][0]
     rows = with_baselines_per_objective(df)
     cells = summarise_cells(rows, metric)  # idempotent on rows that already have their baselines
@@ -178,11 +182,16 @@ def scaling_table(df: pd.DataFrame, grouping: str = "run") -> pd.DataFrame | Non
     Per scaling, the median of the runs' median o_goal and of their std; the p-value is the
     same pairwise mixed-effects test as the main table's (explicit against implicit).
     None when the input has no `scaling` column or no cell ran both.
+
+    Raises:
+        ValueError: for an unknown grouping.
     """
+    _check_grouping(grouping)
     if "scaling" not in df.columns:
         return None
     rows = []
-    for keys, cell in df.dropna(subset=["scaling"]).groupby(CELL_KEYS, sort=False):
+    cells = df.dropna(subset=["scaling"]).groupby(CELL_KEYS, sort=False)  # pragma: no mutate
+    for keys, cell in cells:  # (the pragma: pandas reads sort=None as False, the input order)
         parts = {name: cell[cell["scaling"] == name] for name in SCALINGS}
         if any(part.empty for part in parts.values()):
             continue

@@ -178,3 +178,25 @@ def test_table_4_holds_each_cell_that_ran_both_scalings_with_its_own_test(groupi
         )
         assert row.significant == (expected.p_value < 0.05)
     assert scaling_table(validate(parts[0], SRC)) is None  # no cell ran both
+
+
+def test_the_performance_rows_follow_the_papers_environment_order_not_the_alphabet():
+    perf, _ = column_tests(_table(), "o_goal", "run")  # the input holds ant before lunar
+    assert list(dict.fromkeys(perf["environment"])) == ["lunar", "ant"]  # the paper's order
+
+
+def test_o_goal_follows_the_tasks_direction_and_a_return_is_always_maximised():
+    from analysis.tables import metric_direction
+
+    assert metric_direction("o_goal", "minimize") == "minimize"
+    assert metric_direction("o_goal", "maximize") == "maximize"
+    assert metric_direction("default_return", "minimize") == "maximize"
+
+
+def test_table_4_refuses_an_unknown_grouping_and_groups_by_run_by_default():
+    explicit = tidy_rows({("dehb", "dehb"): _runs(10.0, 1.0)}).assign(scaling="explicit")
+    implicit = tidy_rows({("dehb", "dehb"): _runs(14.0, 1.0)}).assign(scaling="implicit")
+    df = validate(pd.concat([explicit, implicit], ignore_index=True), SRC)
+    with pytest.raises(ValueError, match=r"^unknown grouping 'runs'; allowed: run, paper$"):
+        scaling_table(df, "runs")
+    pd.testing.assert_frame_equal(scaling_table(df), scaling_table(df, "run"))

@@ -407,3 +407,31 @@ def test_a_read_table_has_its_columns_and_a_fresh_index(tmp_path):
     assert list(df.columns) == [*ALL_COLUMNS, "scaling"] and list(df.index) == list(range(6))
     assert df["scaling"].isna().tolist() == [False, True, True, False, False, False]
     assert (df["config_json"] == "").all() and (df["policy"] == "").all()
+
+
+def test_of_two_repeated_trainings_the_first_is_named_even_where_other_columns_differ(tmp_path):
+    table = _table()
+    again = table.iloc[[3, 5]].assign(o_goal_mean=[1.0, 2.0])  # same keys, other values
+    repeated = pd.concat([table, again], ignore_index=True)  # lines 5 and 7 again: 8 and 9
+    with pytest.raises(InputTableError, match=r"lines 5, 8 are the same evaluation training"):
+        read_evaluations(_write(tmp_path, repeated))
+
+
+@pytest.mark.parametrize(("column", "bad"), [("hpo", "bohb"), ("direction", "up")])
+def test_an_unknown_label_names_the_file_and_line(tmp_path, column, bad):
+    table = _table().astype({column: object})
+    table.loc[2, column] = bad
+    path = _write(tmp_path, table)
+    with pytest.raises(InputTableError, match=rf"^{path}, line 4, column `{column}`: unknown"):
+        read_evaluations(path)
+
+
+def test_an_empty_scaling_cell_is_no_scaling_and_a_bad_one_is_named(tmp_path):
+    from analysis.schema import Source, validate
+
+    table = _table().assign(scaling=["", "explicit", "", "implicit", "", "explicit"])
+    assert validate(table, Source("literal"))["scaling"].isna().tolist() == [
+        True, False, True, False, True, False
+    ]  # fmt: skip
+    with pytest.raises(InputTableError, match=r"line 3, column `scaling`: unknown value 'scaled'"):
+        validate(table.assign(scaling=["", "scaled", *[""] * 4]), Source("literal"))

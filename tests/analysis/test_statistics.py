@@ -330,3 +330,27 @@ def test_a_cell_summary_has_its_columns_ranks_and_no_old_index():
     assert list(cells.index) == [0, 1]
     # a training whose mean is 0 has no CV: left out of the cell's median, not infinite
     assert cells.loc[0, "median_cv_percent"] == pytest.approx(np.median([500.0, 5 / 3 * 100]))
+
+
+def test_the_outlier_rule_keeps_a_residual_at_two_sd_and_measures_from_the_mean():
+    import numpy as np
+
+    from analysis.stats import within_outlier_bound
+
+    at_bound = np.array([2.0, -2.0, 0, 0, 0, 0, 0, 0])  # mean 0, sd 1: two at exactly 2 sd
+    assert within_outlier_bound(at_bound).all()  # "more than 2 sd" drops, 2 sd keeps
+    shifted = np.array([10.0] * 9 + [14.0])  # mean 10.4, sd 1.2: 14 is 3 sd off, 10 is 0.33
+    assert within_outlier_bound(shifted).tolist() == [True] * 9 + [False]
+    spread = np.array([0.0] * 9 + [30.0])  # sd 9: 30 lies 3 sd from the mean 3 (not 2/9 sd)
+    assert within_outlier_bound(spread).tolist() == [True] * 9 + [False]
+
+
+def test_normality_is_tested_from_three_residuals():
+    import math
+
+    import numpy as np
+
+    from analysis.stats import normality_p
+
+    assert math.isnan(normality_p(np.array([0.5, -0.5])))  # Shapiro-Wilk needs three
+    assert 0.0 < normality_p(np.array([0.5, -0.2, -0.3])) <= 1.0

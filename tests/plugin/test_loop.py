@@ -909,7 +909,11 @@ def test_a_warm_start_is_refused_at_the_plan_for_an_optimiser_that_declares_none
     def conf(name):
         return replace(typed_conf(name, OmegaConf.create(raw)), params=space)
 
-    with pytest.raises(SearchSpaceError, match=r"third optimiser takes no warm start.*: dehb, random$"):  # fmt: skip
+    said = (
+        r"^`hydra.sweeper.warm_start`: the third optimiser takes no warm start \(its registry "
+        r"entry declares none\); those that do: dehb, random$"
+    )
+    with pytest.raises(SearchSpaceError, match=said):
         plan("third", conf("third"), [])
     # the same configuration warm-starts the built-ins: their first trial
     for name in ("dehb", "random"):

@@ -171,3 +171,42 @@ def test_random_weights_depend_on_the_sweep_seed_and_may_be_fixed():
     trial = Trial(0, 0, 0, 10, (0.1,), {"x": 0.1}, "random")
     seeded = [trial_overrides(trial, _conf(random_weights={"w": [0, 1]}, seed=s)) for s in (1, 2)]
     assert seeded[0][1] != seeded[1][1] and seeded[0][1].startswith("w=")
+
+
+@pytest.mark.parametrize(
+    ("value", "written"),
+    [
+        (False, "false"),
+        (True, "true"),
+        ("snake_case", "snake_case"),
+        ("v1.5", "v1.5"),
+        ("two words", "'two words'"),
+        ("it's", "'it\\'s'"),
+        ("a-b", "'a-b'"),
+        ("12", "'12'"),  # a string choice that Hydra would read as a number
+        ("true", "'true'"),
+        ("1e3", "'1e3'"),
+    ],
+)
+def test_a_value_is_written_bare_where_hydra_reads_it_so_else_quoted(value, written):
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra_plugins.hpo_rs_sweeper._plan import format_value
+
+    assert format_value(value) == written
+    parsed = OverridesParser.create().parse_override(f"key={written}").value()
+    assert parsed == value  # what the job reads back is the value asked
+
+
+@pytest.mark.parametrize("override", ["++x=0.5", "Xgain=0.5", "+Xgain=0.5"])
+def test_a_fixed_value_is_refused_whatever_its_prefix_and_name(override):
+    conf = replace(_conf(), params={**SPACE, "Xgain": "interval(0.0, 1.0)"})
+    key = override.lstrip("+").partition("=")[0]
+    with pytest.raises(SearchSpaceError, match=rf"^`{key}` is in the search space"):
+        plan("dehb", conf, [override])
+
+
+def test_a_warm_start_through_the_plan_leaves_the_drawn_weights_to_this_sweep(tmp_path):
+    source = tmp_path / "earlier.yaml"
+    source.write_text("- {x: 0.25, n: 2, w: 0.7}\n")  # an earlier sweep's trial with its weight
+    conf = _conf(random_weights={"w": [0, 1]}, warm_start=[str(source)])
+    assert plan("dehb", conf, []).warm_start == ({"x": 0.25, "n": 2},)

@@ -54,6 +54,7 @@ from hydra_plugins.hpo_rs_sweeper._trials import (
     vector_to_config,
 )
 from hydra_plugins.hpo_rs_sweeper._variation import MIN_PARENTS, Variation
+from hydra_plugins.hpo_rs_sweeper.config import DEConf
 
 RANDOM_FRACTION = 0.1  # of the lowest rung's evolved trials, drawn uniformly instead
 
@@ -61,7 +62,6 @@ RANDOM_FRACTION = 0.1  # of the lowest rung's evolved trials, drawn uniformly in
 @dataclass
 class _Bracket:
     index: int
-    s: int
     rungs: tuple[int, ...]
     sizes: tuple[int, ...]
     asked: list[list[int]] = field(default_factory=list)  # trial ids per bracket rung
@@ -80,8 +80,8 @@ class DEHB:
         schedule: Schedule,
         seed: int,
         *,
-        mutation_factor: float = 0.2,
-        crossover_prob: float = 0.5,
+        mutation_factor: float = DEConf.mutation_factor,
+        crossover_prob: float = DEConf.crossover_prob,
         max_brackets: int | None = None,
     ) -> None:
         self.space = space
@@ -91,13 +91,12 @@ class DEHB:
         self.variation = Variation(self.rng, self.dim, mutation_factor, crossover_prob)
         self.max_brackets = max_brackets
         n_rungs = schedule.s_max + 1
-        capacity = [0] * n_rungs
-        for s in range(schedule.s_max + 1):
-            for size, rung in zip(
-                schedule.bracket_sizes(s), schedule.bracket_rungs(s), strict=True
-            ):
-                capacity[rung] = max(capacity[rung], size)
-        self.capacity = capacity
+        sizes: list[tuple[int, int]] = []  # (rung, size) of every bracket
+        for s in range(n_rungs):
+            rungs = schedule.bracket_rungs(s)
+            sizes += zip(rungs, schedule.bracket_sizes(s), strict=True)  # pragma: no mutate (equal)
+        # a rung's population: its largest bracket size
+        self.capacity = capacity = [max(n for r, n in sizes if r == k) for k in range(n_rungs)]
         # one slot per population member, empty until a trial aimed at it is told
         self.slots: list[list[tuple[tuple[float, ...], float] | None]] = [
             [None] * n for n in capacity
@@ -108,7 +107,8 @@ class DEHB:
         self.trials: dict[int, Trial] = {}
         self.fitness: dict[int, float] = {}
         self._asked: set[tuple[int, tuple[tuple[str, Any], ...]]] = set()  # (rung, config)
-        self._warm: list[npt.NDArray[np.float64]] = []  # asked first, into first rungs
+        # asked first, into first rungs (the pragma: None would read as empty as [] does)
+        self._warm: list[npt.NDArray[np.float64]] = []  # pragma: no mutate
 
     def warm_start(self, vectors: list[npt.NDArray[np.float64]]) -> None:
         """Configurations (as vectors, best first) that the first populations start from.
@@ -130,13 +130,13 @@ class DEHB:
         if self.max_brackets is not None and len(self.brackets) >= self.max_brackets:
             return None
         s = self.schedule.bracket_s(len(self.brackets))
+        rungs = self.schedule.bracket_rungs(s)
         bracket = _Bracket(
             len(self.brackets),
-            s,
-            self.schedule.bracket_rungs(s),
+            rungs,
             self.schedule.bracket_sizes(s),
-            asked=[[] for _ in range(s + 1)],
-            candidates=[None] * (s + 1),
+            asked=[[] for _ in rungs],
+            candidates=[None for _ in rungs],
         )
         self.brackets.append(bracket)
         return self._ask_in(bracket)
@@ -200,7 +200,7 @@ class DEHB:
     def _ready_rung(self, bracket: _Bracket) -> int | None:
         for k in range(len(bracket.rungs)):
             if len(bracket.asked[k]) < bracket.sizes[k]:
-                return k if k == 0 or self._rung_complete(bracket, k - 1) else None
+                return k  # every rung below is complete: checked on the way up
             if not self._rung_complete(bracket, k):
                 return None
         return None
@@ -254,12 +254,12 @@ class DEHB:
             vector, origin = self._promotion(bracket, k, rung), "promotion"
         if vector is None:
             if member is None or (k == 0 and bracket.index <= self.schedule.s_max):
-                vector, origin = self._warm_vector(rung) if k == 0 else (None, "")
+                vector, origin = (self._warm_vector(rung) if k == 0 else None), "warm_start"
                 if vector is None:
                     vector, origin = self._fresh_random(
                         rung, "random" if k == 0 else "random_fallback"
                     )
-            elif rung == 0 and self.rng.random() < RANDOM_FRACTION:
+            elif rung == 0 and self._uniform_instead():
                 vector, origin = self._fresh_random(rung, "random")
             else:
                 same_rung = kind == "mutation_same_rung"
@@ -283,13 +283,17 @@ class DEHB:
         bracket.asked[k].append(trial.trial_id)
         return trial
 
-    def _warm_vector(self, rung: int) -> tuple[npt.NDArray[np.float64] | None, str]:
+    def _warm_vector(self, rung: int) -> npt.NDArray[np.float64] | None:
         """The next warm-start vector new at this rung (origin `warm_start`), if any is left."""
         while self._warm:
             vector = self._warm.pop(0)
             if self._is_new(rung, vector):
-                return vector, "warm_start"
-        return None, ""
+                return vector
+        return None
+
+    def _uniform_instead(self) -> bool:
+        """One draw: this evolved lowest-rung trial is sampled uniformly instead."""
+        return self.rng.random() < RANDOM_FRACTION  # pragma: no mutate (`<=`: P(equal) = 0)
 
     def _fresh_random(self, rung: int, origin: str) -> tuple[npt.NDArray[np.float64], str]:
         """A uniform vector whose configuration is new at this rung (`exhausted` if none is)."""
@@ -333,7 +337,7 @@ class DEHB:
         else:
             source, n = self.population[bracket.rungs[k - 1]], bracket.sizes[k]
         best = [v for v, _ in sorted(source, key=lambda vf: vf[1])[:n]]
-        pool = np.asarray(best, dtype=float).reshape(-1, self.dim)
+        pool = np.asarray(best, dtype=float).reshape(-1, self.dim)  # pragma: no mutate (floats)
         if len(pool) < MIN_PARENTS:
             everyone = self.variation.without_target(
                 np.asarray([v for pop in self.population for v, _ in pop], dtype=float), target

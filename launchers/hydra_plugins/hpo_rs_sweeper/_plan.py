@@ -7,6 +7,7 @@ match. The dry run prints it; the run executes it. Also here: how a trial become
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -22,12 +23,13 @@ from hydra_plugins.hpo_rs_sweeper._warm_start import load_configurations, to_vec
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf
 from omegaconf import DictConfig, OmegaConf
 
+_PARSER = OverridesParser.create()  # Hydra's override grammar
+
 
 def split_arguments(arguments: list[str]) -> tuple[list[str], dict[str, str]]:
     """Command-line overrides: fixed ones (passed to every job) and sweeps (added to the space)."""
-    parser = OverridesParser.create()
     fixed, sweeps = [], {}
-    for override in parser.parse_overrides(arguments):
+    for override in _PARSER.parse_overrides(arguments):
         if override.is_sweep_override():
             # the value as typed (Hydra cannot print a sweep back); the space parses it again
             line = override.input_line or ""  # pragma: no mutate (the parser always sets it)
@@ -58,11 +60,10 @@ def format_value(value: Any) -> str:
     if isinstance(value, int):
         return str(value)
     text = str(value)
-    return (
-        text
-        if text.replace("_", "").replace(".", "").isalnum()
-        else "'" + text.replace("'", "\\'") + "'"
-    )
+    # bare where Hydra reads the text back as this string (`12` or `true` it reads as others)
+    if re.fullmatch(r"[\w.]+", text) and _PARSER.parse_override(f"k={text}").value() == text:
+        return text
+    return "'" + text.replace("'", "\\'") + "'"
 
 
 def draw_random_weights(

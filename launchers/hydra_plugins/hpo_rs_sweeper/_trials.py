@@ -43,7 +43,8 @@ def vector_to_config(space: ConfigurationSpace, vector: npt.NDArray[np.float64])
     there are the same configuration.
     """
     config: dict[str, Any] = {}
-    for u, hp in zip(vector, sorted(space.values(), key=lambda h: h.name), strict=True):
+    names = sorted(space.values(), key=lambda h: h.name)
+    for u, hp in zip(vector, names, strict=True):  # pragma: no mutate (one u per parameter)
         if isinstance(hp, CategoricalHyperparameter):
             index = min(int(u * len(hp.choices)), len(hp.choices) - 1)
             value = hp.choices[index]
