@@ -11,6 +11,10 @@ import random
 from collections.abc import Callable
 
 from hydra_plugins.hpo_rs_sweeper._backends import Outcome
+from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
+from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
+from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
+from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper.config import SweeperConf, typed_conf
 from omegaconf import OmegaConf
 
@@ -144,3 +148,24 @@ def make_conf(**changes) -> SweeperConf:
     for key, value in base.items():
         OmegaConf.update(conf, _KEYS[key], list(value) if isinstance(value, tuple) else value)
     return typed_conf("dehb", conf)
+
+
+def unit_interval_loop(
+    tmp_path, backend, *, max_brackets=1, max_trials=None, clock=None, lock=None, capacity=None,
+    **conf,
+) -> SweepLoop:  # fmt: skip
+    """A loop over x in [0, 1], DEHB with budgets 1/3/9, on the StepClock unless given one."""
+    space = to_configspace({"x": "interval(0.0, 1.0)"}, seed=0)
+    opt = DEHB(space, make_schedule(9, None, 3, 1), 0, max_brackets=max_brackets)
+    return SweepLoop(
+        opt,
+        backend,
+        make_conf(**conf),
+        tmp_path,
+        lambda o: None,
+        header={"algorithm": "dehb"},
+        max_trials=max_trials,
+        capacity=capacity,
+        lock=lock,
+        clock=clock or StepClock(),
+    )

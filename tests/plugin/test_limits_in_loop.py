@@ -6,31 +6,19 @@ from __future__ import annotations
 import json
 
 import pytest
-from helpers_backend import FunctionBackend, StepClock, make_conf
+from helpers_backend import FunctionBackend, unit_interval_loop
 from hydra_plugins.hpo_rs_sweeper._backends import Outcome
-from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
-from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
-from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 
 LOGGER = "hydra_plugins.hpo_rs_sweeper._loop"
 
 
 def _loop(tmp_path, clock=None, max_trials=None, **conf):
-    space = to_configspace({"x": "interval(0.0, 1.0)"}, seed=0)
-    opt = DEHB(space, make_schedule(9, None, 3, 1), 0, max_brackets=2)
     backend = FunctionBackend(lambda p, job: Outcome(True, values=(p["x"],)), order_seed=None)
     settings = {"seeds": [1], "n_workers": 2} | conf
-    return SweepLoop(
-        opt,
-        backend,
-        make_conf(**settings),
-        tmp_path,
-        lambda o: None,
-        header={"algorithm": "dehb"},
-        max_trials=max_trials,
-        clock=clock or StepClock(),
-    ), backend
+    loop = unit_interval_loop(
+        tmp_path, backend, max_brackets=2, max_trials=max_trials, clock=clock, **settings
+    )
+    return loop, backend
 
 
 def _events(tmp_path):

@@ -11,13 +11,9 @@ import json
 import os
 
 import pytest
-from helpers_backend import FunctionBackend, StepClock, make_conf
+from helpers_backend import FunctionBackend, make_conf, unit_interval_loop
 from hydra_plugins.hpo_rs_sweeper._backends import Outcome
-from hydra_plugins.hpo_rs_sweeper._fidelity import make_schedule
 from hydra_plugins.hpo_rs_sweeper._files import DiskFullError, HeldLock, LockLostError
-from hydra_plugins.hpo_rs_sweeper._loop import SweepLoop
-from hydra_plugins.hpo_rs_sweeper._optimizer import DEHB
-from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 
 LOGGER = "hydra_plugins.hpo_rs_sweeper._loop"
 
@@ -26,22 +22,8 @@ def ok(p, job):
     return Outcome(True, values=(p["x"] + 0.01 * p["seed"],))
 
 
-def _loop(tmp_path, backend, *, max_trials=None, lock=None, capacity=None, **conf):
-    space = to_configspace({"x": "interval(0.0, 1.0)"}, seed=0)
-    opt = DEHB(space, make_schedule(9, None, 3, 1), 0, max_brackets=1)
-    settings = {"seeds": [1, 2], "n_workers": 3} | conf
-    return SweepLoop(
-        opt,
-        backend,
-        make_conf(**settings),
-        tmp_path,
-        lambda o: None,
-        header={"algorithm": "dehb"},
-        max_trials=max_trials,
-        capacity=capacity,
-        lock=lock,
-        clock=StepClock(),
-    )
+def _loop(tmp_path, backend, **options):
+    return unit_interval_loop(tmp_path, backend, **({"seeds": [1, 2], "n_workers": 3} | options))
 
 
 def _events(tmp_path):
