@@ -219,3 +219,18 @@ def test_a_driver_waiting_after_a_result_counts_from_that_result(tmp_path, caplo
     # the clock reads 1 s more each time: the result a few readings ago, the job long before
     assert "1 job(s) in flight, no result for 0:00:0" in waiting[0]
     assert "the oldest, job j1 (trial 0, seed 2), running for 0:00:" in waiting[0]
+
+
+def test_a_retried_job_of_all_seeds_reserves_every_seeds_budget_again(tmp_path):
+    def first_fails(p, job):  # one job trains both seeds (seeds.mode=all): two values
+        return Outcome(False, error="boom") if job == 0 else Outcome(True, (p["x"], p["x"]))
+
+    backend = FunctionBackend(first_fails, order_seed=None)
+    loop = _loop(tmp_path, backend, seed_mode="all", max_trials=1)
+    loop.run()
+    (trial,) = loop.state.trials
+    assert trial.budget == 1 and trial.retries == 1 and trial.status == "ok"
+    # asked: 1 step x 2 seeds; the retry spends both again; the task reported no steps
+    assert loop.state.reserved_steps == 2 * 2 * trial.budget
+    reserve = next(e for e in _events(tmp_path) if e["type"] == "reserve")
+    assert reserve["steps"] == 2 * trial.budget and reserve["error"] == "boom"

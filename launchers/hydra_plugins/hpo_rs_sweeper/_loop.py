@@ -90,7 +90,7 @@ class SweepLoop:
         self.outputs = Outputs(
             sweep_dir, optimizer.name, conf.incumbent, conf.sign, write_final_config
         )
-        self.exhausted = False
+        self.exhausted = False  # pragma: no mutate (read for its truth: None reads as False)
         self.stop_requested: str | None = None  # set by `request_stop`: stop cleanly
         self._wake = threading.Event()  # ends the wait between polls at once on a stop
         self._quiet_since = self.clock()  # the last progress line (a hung job prints none)
@@ -160,7 +160,7 @@ class SweepLoop:
 
     def _loop(self) -> None:
         while True:
-            if self.stop_requested:
+            if self.stop_requested is not None:
                 self._stop()
             self._fill()
             self._check_failure_rate()
@@ -280,7 +280,7 @@ class SweepLoop:
         state = self.state.pending[trial_id]
         run = state.runs[index]
         error = outcome.error or "unknown error"
-        if should_retry(outcome, run.attempt, self.conf, self.exhausted):
+        if should_retry(outcome, run.attempt, self.conf):
             attempt = f"trial {trial_id} seed {run.seed} attempt {run.attempt + 1}"
             log.warning("%s failed: %s; retrying", attempt, error)
             steps = state.trial.budget * run.n_seeds  # a retry spends its budget again
@@ -312,17 +312,17 @@ class SweepLoop:
 
         Runs that were never submitted wait for `_fill`, as they did before the crash.
         """
-        pending = self.state.pending.values()
-        runs = [
-            (r.job_num or 0, st, i)
-            for st in pending
+        in_flight = [  # (the pragmas: a job in flight has its number, unique: `or 0` types it)
+            (r.job_num or 0, job_id, st, i)  # pragma: no mutate
+            for st in self.state.pending.values()
             for i, r in enumerate(st.runs)
-            if r.running_job is not None
+            if (job_id := r.running_job) is not None
         ]
-        for _, state, index in sorted(runs, key=lambda item: item[0]):
+        ordered = sorted(in_flight, key=lambda item: item[0])  # pragma: no mutate
+        for _, job_id, state, index in ordered:
             run = state.runs[index]
-            job = f"job {run.job_id} (trial {state.trial.trial_id}, seed {run.seed})"
-            if self.backend.attach(run.job_id or ""):
+            job = f"job {job_id} (trial {state.trial.trial_id}, seed {run.seed})"
+            if self.backend.attach(job_id):
                 log.info("%s, in flight when the last driver ended: re-attached", job)
             else:
                 log.info("%s, in flight when the last driver ended: run again", job)

@@ -16,14 +16,12 @@ from hydra_plugins.hpo_rs_sweeper._state import SeedRun
 from hydra_plugins.hpo_rs_sweeper.config import FailureConf, SweeperConf
 
 
-def should_retry(outcome: Outcome, attempt: int, conf: SweeperConf, exhausted: bool) -> bool:
-    """A retryable failure within `failure.max_retries`, unless the limits cancel all work."""
-    return (
-        not outcome.ok
-        and outcome.retryable
-        and attempt < conf.failure.max_retries
-        and not (exhausted and conf.limits.on_exhaustion == "cancel")
-    )
+def should_retry(outcome: Outcome, attempt: int, conf: SweeperConf) -> bool:
+    """A retryable failure within `failure.max_retries`.
+
+    (A limit that cancels all work leaves no trial whose outcome could still come in.)
+    """
+    return not outcome.ok and outcome.retryable and attempt < conf.failure.max_retries
 
 
 def fold_seeds(

@@ -64,7 +64,7 @@ def _signals_stop(loop: SweepLoop) -> Iterator[None]:
 
     def request_stop(signum: int, frame: Any) -> None:
         name = signal.Signals(signum).name
-        if loop.stop_requested:
+        if loop.stop_requested is not None:
             raise StopNow(
                 f"stopped at once by a second {name}: the journal holds everything up to "
                 "here; jobs in flight may run again on resume (hydra.sweeper.resume=true)"
