@@ -15,10 +15,11 @@ A mutant that cannot change behaviour is marked in the source with `# pragma: no
 a comment saying why, so mutmut does not generate it. Not part of `make test`: it takes hours
 on two cores (`MUTATION_ARGS="--modules analysis/stats.py"` runs a part). In the copy of a
 run, `--resume` runs what has no verdict yet (an interrupted run, changed code) and
-`--recheck` reruns the survivors against the tests as they are now; mutmut keeps every other
-verdict of a function whose code did not change. mutmut maps only the tests new since the
-copy's first run to a function new since then, so such a function's survivors are a lower
-bound until a fresh run (the default) maps every test again.
+`--recheck` reruns the survivors (and the timeouts, which a loaded machine can cause) against
+the tests as they are now; mutmut keeps every other verdict of a function whose code did not
+change. mutmut maps only the tests new since the copy's first run to a function new since
+then, so such a function's survivors are a lower bound until a fresh run (the default) maps
+every test again.
 """
 
 from __future__ import annotations
@@ -199,12 +200,13 @@ def verdicts(copy: Path) -> dict[str, dict[str, str]]:
     return found
 
 
-def survivors(copy: Path) -> list[str]:
+def survivors(copy: Path, also: Sequence[str] = ()) -> list[str]:
+    """The mutants no test caught (and those of the statuses `also`)."""
     return [
         name
         for mutants in verdicts(copy).values()
         for name, status in mutants.items()
-        if status in MISSED
+        if status in MISSED or status in also
     ]
 
 
@@ -277,7 +279,9 @@ def main() -> None:
         help="in the last run's copy: run every mutant without a verdict (new or changed code)",
     )
     parser.add_argument(
-        "--recheck", action="store_true", help="in the last run's copy: rerun the survivors"
+        "--recheck",
+        action="store_true",
+        help="in the last run's copy: rerun the survivors and the timeouts",
     )
     args = parser.parse_args()
     copy = args.copy.resolve()
@@ -285,8 +289,8 @@ def main() -> None:
         # the copy's configuration stays: a changed test selection would void every verdict
         sync_copy(copy, keep=frozenset({"pyproject.toml"}))
         baseline(copy)
-        if args.recheck:  # the survivors, with the tests as they are now
-            mutmut_run(copy, args.max_children, survivors(copy))
+        if args.recheck:  # the survivors and timeouts, with the tests as they are now
+            mutmut_run(copy, args.max_children, survivors(copy, also=("timeout",)))
         else:  # every mutant without a verdict: not yet run, or of a function that changed
             mutmut_run(copy, args.max_children)
     elif not args.report_only:
