@@ -198,13 +198,15 @@ def scaling_table(df: pd.DataFrame, grouping: str = "run") -> pd.DataFrame | Non
         # `zip` gets one key per name: `strict` cannot matter
         row: dict[str, Any] = dict(zip(CELL_KEYS, keys, strict=True))  # pragma: no mutate
         for name, part in parts.items():
-            per_run = part.groupby("optimisation_seed", dropna=False)
+            # (the pragma: pandas reads dropna=None as False)
+            per_run = part.groupby("optimisation_seed", dropna=False)  # pragma: no mutate
             row[f"{name}_median"] = float(per_run["o_goal_mean"].median().median())
             row[f"{name}_median_std"] = float(per_run["o_goal_std"].median().median())
         test = mixed_effects_test(
             parts[SCALINGS[0]]["o_goal_mean"],
             parts[SCALINGS[1]]["o_goal_mean"],
-            _groups(parts[SCALINGS[0]], grouping, SCALINGS[0]),
+            # (the pragma: a run's label need only differ from the other scaling's)
+            _groups(parts[SCALINGS[0]], grouping, SCALINGS[0]),  # pragma: no mutate
             _groups(parts[SCALINGS[1]], grouping, SCALINGS[1]),
         )
         row.update(
