@@ -151,9 +151,16 @@ def make_conf(**changes) -> SweeperConf:
 
 
 def unit_interval_loop(
-    tmp_path, backend, *, max_brackets=1, max_trials=None, clock=None, lock=None, capacity=None,
+    tmp_path,
+    backend,
+    *,
+    max_brackets=1,
+    max_trials=None,
+    clock=None,
+    lock=None,
+    capacity=None,
     **conf,
-) -> SweepLoop:  # fmt: skip
+) -> SweepLoop:
     """A loop over x in [0, 1], DEHB with budgets 1/3/9, on the StepClock unless given one."""
     space = to_configspace({"x": "interval(0.0, 1.0)"}, seed=0)
     opt = DEHB(space, make_schedule(9, None, 3, 1), 0, max_brackets=max_brackets)
