@@ -182,7 +182,8 @@ class _Hanging(FunctionBackend):
 @pytest.mark.parametrize("mode", ["cancel", "drain"])
 def test_a_job_running_past_the_wall_time_is_cancelled_or_drained_as_configured(tmp_path, mode):
     backend = _Hanging(ok, polls=200)  # StepClock: a second per reading, 200+ readings
-    loop = _loop(tmp_path, backend, seeds=[1], max_trials=1, max_wall_s=30.0, on_exhaustion=mode)
+    # one worker: while j0 runs no other trial is asked, so only the wall time can end it
+    loop = _loop(tmp_path, backend, seeds=[1], n_workers=1, max_wall_s=30.0, on_exhaustion=mode)
     loop.run()
     if mode == "cancel":
         assert backend.cancelled == ["j0"] and loop.state.trials == []
