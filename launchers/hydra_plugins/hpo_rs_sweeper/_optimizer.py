@@ -91,15 +91,15 @@ class DEHB:
         self.variation = Variation(self.rng, self.dim, mutation_factor, crossover_prob)
         self.max_brackets = max_brackets
         n_rungs = schedule.s_max + 1
-        sizes: list[tuple[int, int]] = []  # (rung, size) of every bracket
+        rung_sizes: list[tuple[int, int]] = []  # (rung, size) of every bracket
         for s in range(n_rungs):
             rungs = schedule.bracket_rungs(s)
-            sizes += zip(rungs, schedule.bracket_sizes(s), strict=True)  # pragma: no mutate (equal)
-        # a rung's population: its largest bracket size
-        self.capacity = capacity = [max(n for r, n in sizes if r == k) for k in range(n_rungs)]
+            rung_sizes += zip(rungs, schedule.bracket_sizes(s), strict=True)  # pragma: no mutate
+        # a rung's population: its largest bracket size (the zip's lengths are equal by design)
+        self.capacity = [max(n for r, n in rung_sizes if r == k) for k in range(n_rungs)]
         # one slot per population member, empty until a trial aimed at it is told
         self.slots: list[list[tuple[tuple[float, ...], float] | None]] = [
-            [None] * n for n in capacity
+            [None] * n for n in self.capacity
         ]
         self._next_slot = [0] * n_rungs
         self.kinds = KindShares(n_rungs)
