@@ -29,7 +29,7 @@ def incumbent_overrides(sweep_dir: Path) -> list[str]:
     """The final incumbent's overrides (its searched and random values), at the full budget."""
     results = OmegaConf.to_container(OmegaConf.load(sweep_dir / "optimization_results.yaml"))
     assert isinstance(results, dict)
-    fidelity = OmegaConf.load(sweep_dir / "multirun.yaml").hydra.sweeper.fidelity.key
+    fidelity = OmegaConf.load(sweep_dir / "fidelity_schedule.yaml").fidelity_key  # resolved
     return [o for o in results["overrides"] if o.split("=", 1)[0] not in (fidelity, "seed")]
 
 

@@ -95,7 +95,14 @@ def verdict(incumbent: Estimate, baseline: Estimate, direction: str) -> str:
 
 def _incumbent(sweep: Path) -> tuple[list[dict[str, Any]], str]:
     """The run records of the sweep's full-budget incumbent (one per seed), and the direction."""
-    results: Any = OmegaConf.to_container(OmegaConf.load(sweep / "optimization_results.yaml"))
+    path = sweep / "optimization_results.yaml"
+    if not path.is_file():  # no trial reached the incumbent rule's budget (or none succeeded)
+        raise SystemExit(
+            f"demo: the sweep in {sweep} ended without an incumbent (no {path.name}): no "
+            "trial finished at the budget its incumbent rule needs; its trials are in "
+            "trials.jsonl (a larger `hydra.sweeper.limits.n_trials` or more brackets give one)"
+        )
+    results: Any = OmegaConf.to_container(OmegaConf.load(path))
     records = [
         {**json.loads((sweep / d / RECORD).read_text()), "_dir": str(sweep / d)}
         for d in results["job_dirs"]  # the incumbent's job folders
@@ -111,33 +118,42 @@ class DemoResult:
     baseline: Estimate
     direction: str
     verdict: str
+    seeds: tuple[int, ...]  # the sweep's training seeds, which the baseline trains on too
     sweep: Path
     incumbent_dirs: tuple[Path, ...]
     baseline_dirs: tuple[Path, ...]
     seconds: float
 
 
-def run_demo(demo: str, seed: int, out: Path, quiet: bool = False) -> DemoResult:
-    """Sweep (DEHB seeded with `seed`, trainings on seed `seed`), baseline, verdict."""
+def run_demo(
+    demo: str, seed: int, out: Path, quiet: bool = False, overrides: tuple[str, ...] = ()
+) -> DemoResult:
+    """Sweep (DEHB seeded with `seed`, trainings on seed `seed`), baseline, verdict.
+
+    `overrides` reach the sweep and the baseline alike (a smaller budget, say), after the
+    demo's task, so both are still judged under one setting.
+    """
     start = time.perf_counter()
-    task = DEMOS[demo]
+    task = [*DEMOS[demo], *overrides]
     sweep = out / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_seed{seed}"
     seeding = [f"sweep_budget.seeds=[{seed}]", f"hydra.sweeper.seed={seed}"]
     _run([*task, *seeding, f"hydra.sweep.dir={sweep}", "-m"], quiet)
-    seeds = OmegaConf.load(sweep / "multirun.yaml").hydra.sweeper.seeds["values"]
+    records, direction = _incumbent(sweep)  # before the baseline: no incumbent, no baseline
+    # the sweep's resolved seeds (multirun.yaml holds `${hpo_rs.sweep_seeds:}`, unresolved)
+    seeds = OmegaConf.load(sweep / "fidelity_schedule.yaml").seeds
     baseline, baseline_dirs = [], []
     for training_seed in seeds:  # the baseline at the full budget, on the sweep's own seeds
         run_dir = sweep / "baseline" / f"seed_{training_seed}"
         _run([*task, f"seed={training_seed}", f"hydra.run.dir={run_dir}"], quiet)
         baseline.append(json.loads((run_dir / RECORD).read_text()))
         baseline_dirs.append(run_dir)
-    records, direction = _incumbent(sweep)
     ours, base = estimate(records), estimate(baseline)
     return DemoResult(
         incumbent=ours,
         baseline=base,
         direction=direction,
         verdict=verdict(ours, base, direction),
+        seeds=tuple(int(s) for s in seeds),
         sweep=sweep,
         incumbent_dirs=tuple(Path(r["_dir"]) for r in records),
         baseline_dirs=tuple(baseline_dirs),
@@ -153,11 +169,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--seed", type=int, default=5, help="the trainings' seed and DEHB's (default 5)"
     )
+    parser.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="KEY=VALUE",
+        help="Hydra overrides for the sweep and the baseline alike, after the demo's task "
+        "(e.g. budget.step_scale.default=0.01 for a shorter demo)",
+    )
     args = parser.parse_args(argv)
     out = (ROOT / args.out).resolve() if not args.out.is_absolute() else args.out
-    result = run_demo(args.env, args.seed, out)
+    result = run_demo(args.env, args.seed, out, overrides=tuple(args.overrides))
     sweep, ours, base, direction = result.sweep, result.incumbent, result.baseline, result.direction
-    seeds = [args.seed]
+    seeds = list(result.seeds)
     drawn = subprocess.run(
         [sys.executable, "-m", "analysis", "sweep", str(sweep)], cwd=ROOT, capture_output=True
     )

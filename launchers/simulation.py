@@ -117,19 +117,26 @@ def cell_plan(cell: Cell, preset: Preset, folder: Path) -> Plan:
         raise CampaignError(f"the dry run of {cell.label} failed: {done.stderr[-2000:]}")
     record = OmegaConf.to_container(OmegaConf.load(sweep_dir / "fidelity_schedule.yaml"))
     assert isinstance(record, dict)
-    composed = OmegaConf.load(sweep_dir / "multirun.yaml")  # what the sweep's jobs get
-    sweeper, resources = composed.hydra.sweeper, composed.job_resources
+    # the sweeper's inputs as it resolved them: multirun.yaml keeps the config's
+    # interpolations (`${hpo_rs.sweep_seeds:}`), which this process cannot resolve; its
+    # `job_resources` rates and cores are plain values
+    resources = OmegaConf.load(sweep_dir / "multirun.yaml").job_resources
     return Plan(
         str(record["algorithm"]),
         tuple(int(b) for b in record["budgets"]),
         int(record["eta"]),
         record.get("n_brackets"),
         record.get("n_trials"),
-        tuple(int(s) for s in sweeper.seeds["values"]),
-        str(sweeper.fidelity.key),
+        tuple(int(s) for s in record["seeds"]),
+        str(record["fidelity_key"]),
         float(per_pair(resources.steps_per_s, cell)),
         int(per_pair(resources.cpus, cell)),
     )
+
+
+def _hours(hours: float) -> str:
+    """Whole hours for a campaign of days; tenths for one of minutes (a smoke preset)."""
+    return f"{hours:.0f}" if hours >= 10 else f"{hours:.1f}"
 
 
 def _plans(preset: Preset, optimised: list[Cell]) -> dict[tuple[str, str, str], Plan]:
@@ -250,8 +257,8 @@ def simulate(
     makespan = _run(tasks, capacity, preset.max_sweeps, totals.durations)
     bound = max(totals.longest, *(totals.busy[p] / capacity[p] for p in capacity))
     rows.append(
-        f"makespan {makespan:.0f} h (lower bound {bound:.0f} h), "
-        f"sequential {totals.sequential:.0f} h"
+        f"makespan {_hours(makespan)} h (lower bound {_hours(bound)} h), "
+        f"sequential {_hours(totals.sequential)} h"
     )
     return "\n".join(rows), {"makespan": makespan, "bound": bound, "sequential": totals.sequential}
 

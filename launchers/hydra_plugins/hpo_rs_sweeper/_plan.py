@@ -105,8 +105,14 @@ def seed_override(conf: SweeperConf, seed: Seed) -> str:
     return f"{conf.seeds.key}={text}"
 
 
-def schedule_record(schedule: Schedule, algorithm: str, n_seeds: int) -> dict[str, Any]:
-    """What `fidelity_schedule.yaml` records (the optimiser adds its total cost)."""
+def schedule_record(schedule: Schedule, algorithm: str, conf: SweeperConf) -> dict[str, Any]:
+    """What `fidelity_schedule.yaml` records (the optimiser adds its total cost).
+
+    The sweeper's inputs it resolved (seeds, fidelity key, direction) are written as values:
+    `multirun.yaml` keeps the config's interpolations (`${hpo_rs.sweep_seeds:}`), which only
+    a process with the resolvers registered can read, so readers of a sweep (the demo, the
+    campaign) take these from here.
+    """
     return {
         "algorithm": algorithm,
         "eta": schedule.eta,
@@ -118,7 +124,11 @@ def schedule_record(schedule: Schedule, algorithm: str, n_seeds: int) -> dict[st
         "bracket_sizes": {
             f"s={s}": list(schedule.bracket_sizes(s)) for s in range(schedule.s_max, -1, -1)
         },
-        "n_seeds": n_seeds,
+        "n_seeds": len(conf.seeds.values),
+        "seeds": list(conf.seeds.values),
+        "seed_key": conf.seeds.key,
+        "fidelity_key": conf.fidelity.key,
+        "direction": conf.direction,
     }
 
 
@@ -241,7 +251,7 @@ def plan(
         )
     entry = optimizer_entry(algorithm)
     n_trials = entry.trial_limit(schedule, conf)
-    record = schedule_record(schedule, algorithm, n_seeds) | entry.cost(
+    record = schedule_record(schedule, algorithm, conf) | entry.cost(
         schedule, conf, n_trials, n_seeds
     )
     if conf.warm_start and entry.warm_start is None:
