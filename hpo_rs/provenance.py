@@ -28,6 +28,8 @@ VERSIONED_PACKAGES = (
     "hydra-core",
     "omegaconf",
     "brax",
+    "rejax",
+    "gymnax",
     "mujoco",
     "robosuite",
 )

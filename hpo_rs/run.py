@@ -15,6 +15,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from hpo_rs import resolvers
+from hpo_rs.algos.base import ScalarSink
 from hpo_rs.algos.registry import make_trainer, trainer_entry
 from hpo_rs.envs import complete_env, env_adapter
 from hpo_rs.execution import (
@@ -92,38 +93,94 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> RunRe
         ConfigError: before anything is trained or written, for invalid configuration.
         InfeasibleConfig: before anything is trained, after writing an `infeasible` record.
     """
+    return run_seeds([config], [output_dir], overrides)[0]
+
+
+def run_seeds(
+    configs: list[dict[str, Any]], output_dirs: list[Path], overrides: list[str]
+) -> list[RunRecord]:
+    """`run` for configs that differ only in their seed, each into its own folder.
+
+    A trainer that trains seeds together (`train_seeds`: one vmapped program) gets them all
+    at once; any other trains them one after the other. Either way each seed gets its own
+    record, policy and tracking run, alike.
+
+    Raises:
+        ConfigError, InfeasibleConfig: as `run`, before anything is trained.
+    """
     start = time.perf_counter()
-    execution = build_execution_spec(config)
+    execution = build_execution_spec(configs[0])
+    records: dict[int, RunRecord] = {}
     if execution.reuse_records:
-        done = _finished_record(output_dir / RECORD_NAME, config)
-        if done is not None:
-            log.info("reusing the finished record of this exact configuration in %s", output_dir)
-            return done
+        for i, (config, output_dir) in enumerate(zip(configs, output_dirs, strict=True)):
+            done = _finished_record(output_dir / RECORD_NAME, config)
+            if done is not None:
+                log.info(
+                    "reusing the finished record of this exact configuration in %s", output_dir
+                )
+                records[i] = done
+    todo = [i for i in range(len(configs)) if i not in records]
+    if not todo:
+        return [records[i] for i in range(len(configs))]
     # before anything starts JAX: a generic Brax env's probe (in `prepare`) compiles already
     cap_cpu_isa(execution.xla_cpu_max_isa)
     use_compilation_cache(execution.compilation_cache_dir)
-    try:
-        spec = _task_spec(config)
-    except InfeasibleConfig as err:
-        write_record(
-            output_dir / RECORD_NAME, build_infeasible_record(config, str(err), overrides).to_json()
-        )
-        raise
-    objective = make_objective(spec)
-    trainer = make_trainer(spec.env.trainer)
-    tracker = make_tracker(execution.logger, output_dir, config)
-    try:
-        result = trainer.train(spec, objective, tracker)
-        facts = env_adapter(spec.env).reward_facts(spec.env)
-        policy = save_policy(result, output_dir) if execution.save_policy else None
-        record = build_record(
-            config, spec, objective, result, overrides, time.perf_counter() - start, facts, policy
-        )
-        write_record(output_dir / RECORD_NAME, record.to_json())  # before tracking
-        tracker.summary(record.env_steps, _final_scalars(record), _trial(spec))
-    finally:
-        tracker.close()
-    return record
+    specs = []
+    for i in todo:
+        try:
+            specs.append(_task_spec(configs[i]))
+        except InfeasibleConfig as err:
+            infeasible = build_infeasible_record(configs[i], str(err), overrides)
+            write_record(output_dirs[i] / RECORD_NAME, infeasible.to_json())
+            raise
+    objective = make_objective(specs[0])
+    trainer = make_trainer(specs[0].env.trainer)
+    together = getattr(trainer, "train_seeds", None)
+    if together is not None and len(specs) > 1:
+        recorded = [RecordedScalars() for _ in specs]
+        results = together(specs, objective, recorded)
+    else:
+        recorded, results = [], []
+    for n, (i, spec) in enumerate(zip(todo, specs, strict=True)):
+        tracker = make_tracker(execution.logger, output_dirs[i], configs[i])
+        try:
+            if recorded:
+                recorded[n].replay(tracker)
+                result = results[n]
+            else:
+                result = trainer.train(spec, objective, tracker)
+            facts = env_adapter(spec.env).reward_facts(spec.env)
+            policy = save_policy(result, output_dirs[i]) if execution.save_policy else None
+            wall_s = time.perf_counter() - start
+            record = build_record(
+                configs[i], spec, objective, result, overrides, wall_s, facts, policy
+            )
+            write_record(output_dirs[i] / RECORD_NAME, record.to_json())  # before tracking
+            tracker.summary(record.env_steps, _final_scalars(record), _trial(spec))
+        finally:
+            tracker.close()
+        records[i] = record
+    return [records[i] for i in range(len(configs))]
+
+
+class RecordedScalars:
+    """A trainer's scalars kept while seeds train together, replayed into each seed's tracker.
+
+    The tracking runs then open one after the other, as they do for a trainer that trains
+    one seed at a time (W&B keeps one run open per process).
+    """
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[int, dict[str, Any]]] = []
+
+    def scalars(self, step: int, values: Mapping[str, Any]) -> None:
+        """Keep `values` at env step `step`."""
+        self.calls.append((step, dict(values)))
+
+    def replay(self, tracker: ScalarSink) -> None:
+        """Every kept call, in order."""
+        for step, values in self.calls:
+            tracker.scalars(step, values)
 
 
 def _final_scalars(record: RunRecord) -> dict[str, float]:
@@ -202,8 +259,9 @@ def main(cfg: DictConfig) -> dict[str, Any]:
     The value is the sweeper's raw value; the env steps trained (at most the budget, less by
     under one unit) are what the sweeper counts as the job's cost. With `seed=[a,b,...]` (the
     sweeper's one-job-for-all-seeds mode) the seeds train one after the other in this
-    process, sharing its compiled programs; each writes its record under `seed_<n>/`, and the
-    job returns their values in seed order and their steps summed.
+    process, sharing its compiled programs (a trainer that can, rejax's, trains them in one
+    vmapped program); each writes its record under `seed_<n>/`, and the job returns their
+    values in seed order and their steps summed.
     """
     config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     hydra_cfg = HydraConfig.get()
@@ -216,11 +274,9 @@ def main(cfg: DictConfig) -> dict[str, Any]:
         return {"values": float(record.objective_value), "env_steps": record.env_steps}
     for seed in seeds[1:]:  # validate every seed's spec before training any (the first: in run)
         prepare({**config, "seed": seed})
-    values, steps = [], 0
-    for seed in seeds:
-        seed_dir = output_dir / f"seed_{seed}"
-        record = run({**config, "seed": seed}, seed_dir, overrides)
+    seed_dirs = [output_dir / f"seed_{seed}" for seed in seeds]
+    records = run_seeds([{**config, "seed": seed} for seed in seeds], seed_dirs, overrides)
+    for record, seed_dir in zip(records, seed_dirs, strict=True):
         log.info(summary(record, seed_dir / RECORD_NAME))
-        values.append(float(record.objective_value))
-        steps += record.env_steps
-    return {"values": values, "env_steps": steps}
+    values = [float(record.objective_value) for record in records]
+    return {"values": values, "env_steps": sum(record.env_steps for record in records)}

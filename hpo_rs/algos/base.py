@@ -101,6 +101,15 @@ def whole_units(budget: int, unit: int) -> int:
     return max(1, budget // unit)
 
 
+def evaluation_epochs(units: int, wanted: int) -> int:
+    """Equal evaluation epochs of whole units: the most, up to `wanted`, that divide `units`.
+
+    The JAX trainers (Brax, rejax) train in equal epochs between evaluations, so `units` is
+    split exactly (never rounded up past the budget) and never into more epochs than units.
+    """
+    return max(d for d in range(1, min(wanted, units) + 1) if units % d == 0)
+
+
 def select_checkpoint(points: tuple[EvalPoint, ...], objective: Objective, rule: str) -> int:
     """Index of the selected evaluation: the first best by `objective`, or the last.
 

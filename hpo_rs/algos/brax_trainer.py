@@ -25,7 +25,13 @@ from brax.training.agents.sac import checkpoint as sac_checkpoint
 from brax.training.agents.sac import networks as sac_networks
 from brax.training.agents.sac import train as sac
 
-from hpo_rs.algos.base import Checkpoints, ScalarSink, TrainResult, whole_units
+from hpo_rs.algos.base import (
+    Checkpoints,
+    ScalarSink,
+    TrainResult,
+    evaluation_epochs,
+    whole_units,
+)
 from hpo_rs.algos.brax_policy import network_config, save_checkpoint
 from hpo_rs.algos.brax_rollout import BraxRollouts
 from hpo_rs.envs import make_env
@@ -127,8 +133,7 @@ def brax_schedule(budget: int, algo: str, kwargs: dict[str, Any], wanted: int) -
         envs = int(kwargs["num_envs"])
         prefill, unit = -(-int(kwargs["min_replay_size"]) // envs) * envs, envs
     units = whole_units(budget - prefill, unit)
-    evals = max(d for d in range(1, min(wanted, units) + 1) if units % d == 0)
-    return prefill + units * unit, evals
+    return prefill + units * unit, evaluation_epochs(units, wanted)
 
 
 class _Evaluations(BraxRollouts):

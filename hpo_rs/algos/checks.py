@@ -44,3 +44,36 @@ def check_brax(hp: Hyperparameters) -> None:
             f"`algo.train_freq` ({hp.train_freq}) must be 1 for Brax SAC: it updates "
             "`algo.gradient_steps` times after every step of all envs",
         )
+
+
+def check_rejax(hp: Hyperparameters) -> None:
+    """rejax: vectorised in JAX, SB3's minibatching, advantages always normalised.
+
+    SAC: its entropy coefficient always tuned, one collection step of every env per round.
+    """
+    require(hp.vec_env == "dummy", "`algo.vec_env` is an SBX option; rejax vectorises in JAX")
+    if isinstance(hp, PpoHyperparameters):
+        require(
+            hp.n_minibatches is None,
+            "`algo.n_minibatches` is a Brax option; rejax PPO derives minibatches from "
+            "`algo.batch_size`",
+        )
+        require(
+            hp.n_envs * hp.n_steps % hp.batch_size == 0,
+            f"`algo.n_envs * algo.n_steps` ({hp.n_envs} * {hp.n_steps}) must be a multiple of "
+            f"`algo.batch_size` ({hp.batch_size}) for rejax PPO",
+        )
+        require(
+            hp.normalize_advantage,
+            "`algo.normalize_advantage` must be true for rejax PPO (it always normalises)",
+        )
+    else:
+        require(
+            hp.train_freq == 1,
+            f"`algo.train_freq` ({hp.train_freq}) must be 1 for rejax SAC: it updates "
+            "`algo.gradient_steps` times after every step of all envs",
+        )
+        require(
+            hp.ent_coef == "auto",
+            f"`algo.ent_coef` is {hp.ent_coef!r}; rejax SAC always tunes it (auto)",
+        )

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from hpo_rs.algos.base import SavedPolicy, Trainer
-from hpo_rs.algos.checks import check_brax, check_sbx
+from hpo_rs.algos.checks import check_brax, check_rejax, check_sbx
 from hpo_rs.spec import Hyperparameters, RunSpec
 from hpo_rs.typed import ConfigError
 
@@ -23,6 +23,12 @@ def _brax() -> Trainer:
     return BraxTrainer()
 
 
+def _rejax() -> Trainer:
+    from hpo_rs.algos.rejax_trainer import RejaxTrainer  # heavy (JAX, rejax); import on demand
+
+    return RejaxTrainer()
+
+
 def _sbx_policy(data: bytes, spec: RunSpec) -> SavedPolicy:
     from hpo_rs.algos.sbx_policy import SbxPolicy
 
@@ -33,6 +39,12 @@ def _brax_policy(data: bytes, spec: RunSpec) -> SavedPolicy:
     from hpo_rs.algos.brax_policy import BraxPolicy
 
     return BraxPolicy(data, spec)
+
+
+def _rejax_policy(data: bytes, spec: RunSpec) -> SavedPolicy:
+    from hpo_rs.algos.rejax_policy import RejaxPolicy
+
+    return RejaxPolicy(data, spec)
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,7 @@ class TrainerEntry:
 TRAINERS: dict[str, TrainerEntry] = {
     "sbx": TrainerEntry(_sbx, check_sbx, _sbx_policy),
     "brax": TrainerEntry(_brax, check_brax, _brax_policy),
+    "rejax": TrainerEntry(_rejax, check_rejax, _rejax_policy),
 }
 
 

@@ -9,7 +9,7 @@ from typing import Any, Literal
 import gymnasium as gym
 from gymnasium.wrappers import TransformReward
 
-from hpo_rs.envs import brax_envs, gymnasium_env, wipe
+from hpo_rs.envs import brax_envs, gymnasium_env, gymnax_env, wipe
 from hpo_rs.envs.lunarlander import make_lunarlander
 from hpo_rs.spec import EnvSpec
 from hpo_rs.typed import ConfigError
@@ -17,7 +17,8 @@ from hpo_rs.typed import ConfigError
 EnvFactory = Callable[[EnvSpec, Mapping[str, float] | None], Any]
 """(spec, reward weights or None for the upstream reward) -> env reporting o_goal.
 
-A Gymnasium env for the SBX trainer; a Brax env (o_goal from its metrics) for the Brax one.
+A Gymnasium env for the SBX trainer; a Brax env (o_goal from its metrics) for the Brax one; a
+`GymnaxTask` (a shaped gymnax env and its parameters) for the rejax one.
 alpha is not the factory's business: `make_env` applies it, through the adapter's
 `scale_reward`.
 """
@@ -82,6 +83,14 @@ ENVS: dict[str, EnvAdapter] = {
         reward_facts=brax_envs.reward_facts,
         scale_reward=brax_envs.scale_reward,
     ),
+    # any gymnax env (env=gymnax env.id=...), its reward and a terms function's terms in JAX
+    "gymnax": EnvAdapter(
+        gymnax_env.make_gymnax,
+        complete=gymnax_env.complete,
+        validate=gymnax_env.validate,
+        reward_facts=gymnax_env.reward_facts,
+        scale_reward=gymnax_env.scale_reward,
+    ),
 }
 
 
@@ -89,7 +98,8 @@ def _adapter(key: str, name: str) -> EnvAdapter:
     if key not in ENVS:
         raise ConfigError(
             f"`env.adapter` of env `{name}` is {key!r}; known: {', '.join(ENVS)} (your own "
-            "environment: env=gymnasium env.id=<id> or env=brax env.name=<name>)"
+            "environment: env=gymnasium env.id=<id>, env=brax env.name=<name> or env=gymnax "
+            "env.id=<id>)"
         )
     return ENVS[key]
 

@@ -1,0 +1,257 @@
+"""rejax's PPO and SAC (pure JAX, upstream, unmodified) on a shaped gymnax env, seeds vmapped.
+
+A training is one jitted program: rejax's own loop, with its evaluation callback replaced by
+one that hands out the actor's parameters at every evaluation step. Our evaluation protocol
+(`Checkpoints`: deterministic episodes on fixed reset seeds, selection, re-evaluation on
+fresh ones) then runs on those parameters in a jitted rollout of the canonical env. Every
+hyperparameter that changes no shape (learning rate, gamma, GAE lambda, clip, entropy and
+value coefficients, tau) is a leaf of rejax's agent and so a traced input, like the reward
+weights and alpha (leaves of the env's parameters): the seeds of a configuration train in
+one program (`train_seeds`), and configurations that differ only in those share it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import rejax
+from flax import serialization
+from rejax import networks
+
+from hpo_rs.algos.base import Checkpoints, ScalarSink, TrainResult, evaluation_epochs, whole_units
+from hpo_rs.envs import make_env
+from hpo_rs.envs.gymnax_env import GymnaxTask
+from hpo_rs.evaluation import EpisodeBatch
+from hpo_rs.hyperparameters import PpoHyperparameters
+from hpo_rs.objectives import Objective
+from hpo_rs.spec import AlgoSpec, RunSpec
+
+POLICY_FORMAT = "rejax-actor"
+"""The record's `policy.format` of a rejax actor's parameters (flax's msgpack)."""
+
+REJAX_NAMES: dict[str, dict[str, str]] = {
+    "ppo": {
+        "learning_rate": "learning_rate",
+        "gae_lambda": "gae_lambda",
+        "clip_range": "clip_eps",
+        "ent_coef": "ent_coef",
+        "vf_coef": "vf_coef",
+        "n_envs": "num_envs",
+        "n_steps": "num_steps",
+        "n_epochs": "num_epochs",
+        "normalize_observations": "normalize_observations",
+    },
+    "sac": {
+        "learning_rate": "learning_rate",
+        "batch_size": "batch_size",
+        "n_envs": "num_envs",
+        "gradient_steps": "num_epochs",
+        "learning_starts": "fill_buffer",
+        "buffer_size": "buffer_size",
+        "normalize_observations": "normalize_observations",
+    },
+}
+"""Our (SB3) hyperparameter names -> rejax's config fields: the only place names are mapped.
+The rest are derived in `to_rejax_config`: gamma, PPO's minibatches from `batch_size`, its
+gradient clip, SAC's polyak from `tau`, the network."""
+
+ACTIVATIONS = {"ppo": "tanh", "sac": "relu"}
+"""SB3's activations (rejax's own defaults differ: swish for PPO)."""
+
+ALGORITHMS: dict[str, Any] = {"ppo": rejax.PPO, "sac": rejax.SAC}
+
+
+def to_rejax_config(algo: AlgoSpec) -> dict[str, Any]:
+    """The keyword arguments of rejax `create` for `algo` (without env, steps and evaluation)."""
+    hp = algo.hyperparameters
+    names = REJAX_NAMES[algo.name]
+    values = dataclasses.asdict(hp)
+    config: dict[str, Any] = {names[k]: v for k, v in values.items() if k in names}
+    config["gamma"] = algo.gamma
+    hidden = tuple(int(n) for n in hp.net_arch)
+    agent = {"activation": ACTIVATIONS[algo.name]}
+    if isinstance(hp, PpoHyperparameters):
+        config["num_minibatches"] = hp.n_envs * hp.n_steps // hp.batch_size
+        config["max_grad_norm"] = math.inf if hp.max_grad_norm is None else hp.max_grad_norm
+        agent["hidden_layer_sizes"] = hidden  # type: ignore[assignment]
+    else:
+        config["polyak"] = 1.0 - hp.tau
+        config["hidden_layer_sizes"] = hidden  # rejax's SAC reads it at the top level
+    config["agent_kwargs"] = agent
+    return config
+
+
+def rejax_schedule(budget: int, unit: int, wanted: int) -> tuple[int, int]:
+    """Env steps to train and evaluation epochs: whole units within the budget, equal epochs.
+
+    rejax trains `ceil(total / eval_freq)` epochs of `ceil(eval_freq / unit)` units; both are
+    exact here (see `evaluation_epochs`).
+    """
+    units = whole_units(budget, unit)
+    return units * unit, evaluation_epochs(units, wanted)
+
+
+def _unit(spec: RunSpec) -> int:
+    hp = spec.algo.hyperparameters
+    return hp.n_envs * hp.n_steps if isinstance(hp, PpoHyperparameters) else hp.n_envs
+
+
+def _checkpoint(algo: Any, ts: Any, rng: Any) -> Any:
+    """The evaluation callback given to rejax: the actor's parameters and observation statistics."""
+    return ts.actor_ts.params, ts.obs_rms_state
+
+
+def deterministic_action(module: Any, obs: Any) -> Any:
+    """The deterministic action of a rejax actor: its distribution's mode, as it acts."""
+    dist = module._action_dist(obs)  # rejax's policies sample from it; we take its mode
+    action = dist.mode()
+    if isinstance(module, networks.SquashedGaussianPolicy):
+        return module.action_loc + jnp.tanh(action) * module.action_scale
+    if isinstance(module, networks.GaussianPolicy):
+        return jnp.clip(action, *module.action_range)
+    return action
+
+
+def make_agent(spec: RunSpec, task: GymnaxTask) -> Any:
+    """The rejax agent of `spec` on the shaped `task` (its evaluation: our callback)."""
+    steps, n_evals = rejax_schedule(spec.budget_steps, _unit(spec), evaluation_count(spec))
+    agent = ALGORITHMS[spec.algo.name].create(
+        env=task.env,
+        env_params=task.params,
+        total_timesteps=steps,
+        eval_freq=steps // n_evals,
+        skip_initial_evaluation=True,
+        **to_rejax_config(spec.algo),
+    )
+    return agent.replace(eval_callback=_checkpoint)
+
+
+def evaluation_count(spec: RunSpec) -> int:
+    """Evaluations wanted: one per `every_steps` of the budget, at least one (the end)."""
+    return max(1, spec.budget_steps // spec.evaluation.every_steps)
+
+
+@functools.partial(jax.jit, static_argnums=(0,))
+def _train(agent_class: Any, agent: Any, keys: Any) -> Any:
+    """Every seed's training in one program: the checkpoints, (seeds, evaluations, ...)."""
+    return jax.vmap(lambda key: agent_class.train(agent, key)[1], in_axes=0)(keys)
+
+
+def reset_keys(seeds: Sequence[int]) -> Any:
+    """One PRNG key per episode, from its reset seed."""
+    return jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])
+
+
+def make_rollout(
+    agent: Any, task: GymnaxTask, keep_states: bool = False
+) -> Callable[[Any, Any], Any]:
+    """A jitted (checkpoint, keys) -> per-episode (own return, default return, length).
+
+    Episode i resets from `keys[i]` and runs the deterministic policy on the canonical
+    `task` without auto-reset until it ends (all episodes in parallel, at most the episode
+    limit); o_goal is the own, unshaped return. `keep_states` also returns the env's states,
+    (episodes, steps, ...), the first before any step (what a renderer draws).
+    """
+    env, params, horizon = task.env, task.params, task.episode_steps
+    actor, normalize = agent.actor, bool(agent.normalize_observations)
+
+    def episode(checkpoint: Any, key: Any) -> Any:
+        actor_params, rms = checkpoint
+        reset_key, run_key = jax.random.split(key)
+        obs, state = env.reset(reset_key, params)
+
+        def step(carry: Any, step_key: Any) -> Any:
+            obs, state, done, own, shaped, length = carry
+            seen = agent.normalize_obs(rms, obs) if normalize else obs
+            action = actor.apply(actor_params, seen[None], method=deterministic_action)[0]
+            obs, next_state, reward, own_reward, ends, _ = env.transition(
+                step_key, state, action, params
+            )
+            live = jnp.logical_not(done)
+            carry = (
+                obs,
+                next_state,
+                done | ends,
+                own + jnp.where(live, own_reward, 0.0),
+                shaped + jnp.where(live, reward, 0.0),
+                length + live,
+            )
+            return carry, (state.inner if keep_states else None)
+
+        zero = jnp.float32(0.0)
+        start = (obs, state, jnp.bool_(False), zero, zero, jnp.int32(0))
+        final, states = jax.lax.scan(step, start, jax.random.split(run_key, horizon))
+        scores = final[3], final[4], final[5]
+        return (scores, states) if keep_states else scores
+
+    return jax.jit(jax.vmap(episode, in_axes=(None, 0)))
+
+
+def episode_batch(scores: Any) -> EpisodeBatch:
+    """The rollout's (own return, default return, length) as the evaluation's batch."""
+    own, shaped, length = (np.asarray(x) for x in scores)
+    return EpisodeBatch(
+        o_goal=own.astype(np.float64),
+        default_return=shaped.astype(np.float64),
+        length=length.astype(np.int64),
+    )
+
+
+class RejaxTrainer:
+    """Trains rejax PPO or SAC on the shaped gymnax env; evaluates on the canonical env."""
+
+    def train(self, spec: RunSpec, objective: Objective, tracker: ScalarSink) -> TrainResult:
+        """One seed: `train_seeds` of one."""
+        return self.train_seeds([spec], objective, [tracker])[0]
+
+    def train_seeds(
+        self, specs: Sequence[RunSpec], objective: Objective, trackers: Sequence[ScalarSink]
+    ) -> list[TrainResult]:
+        """Train the seeds of one configuration in one program; each seed's result.
+
+        The specs differ only in their seeds (the caller's contract: one trial's runs).
+        """
+        start = time.perf_counter()
+        first = specs[0]
+        shaped: GymnaxTask = make_env(first.env, reward="shaped")
+        canonical: GymnaxTask = make_env(first.env, reward="canonical")
+        agent = make_agent(first, shaped)
+        keys = jnp.stack([jax.random.PRNGKey(spec.seed) for spec in specs])
+        checkpoints = _train(type(agent), agent, keys)
+        rollout = make_rollout(agent, canonical)
+
+        def evaluate(checkpoint: Any, seeds: tuple[int, ...]) -> EpisodeBatch:
+            return episode_batch(rollout(checkpoint, reset_keys(seeds)))
+
+        steps = agent.total_timesteps
+        every = agent.eval_freq
+        results = []
+        for i, (spec, tracker) in enumerate(zip(specs, trackers, strict=True)):
+            own = Checkpoints(spec, objective, tracker, evaluate, started=start)
+            mine = jax.tree.map(lambda x, i=i: x[i], checkpoints)
+            for k in range(steps // every):
+                own.record((k + 1) * every, jax.tree.map(lambda x, k=k: x[k], mine))
+            result = own.result(steps)
+            save = functools.partial(_save_actor, result.selected_params)
+            results.append(dataclasses.replace(result, save_policy=save))
+        return results
+
+
+def checkpoint_template(agent: Any) -> Any:
+    """A checkpoint of `agent`'s shapes (what flax reads a saved one into)."""
+    return _checkpoint(agent, agent.init_state(jax.random.PRNGKey(0)), None)
+
+
+def _save_actor(checkpoint: Any, path: Path) -> str:
+    """The selected actor's parameters and observation statistics, flax's msgpack."""
+    path.write_bytes(serialization.to_bytes(checkpoint))
+    return POLICY_FORMAT
