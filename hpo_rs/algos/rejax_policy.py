@@ -94,11 +94,11 @@ class RejaxPolicy:
         rollout = make_rollout(self._agent, self._task, keep_states=True)
         scores, states = rollout(self._checkpoint, reset_keys(seeds[:episodes]))
         batch = episode_batch(scores)
-        drawer = gym.make(env_id, render_mode="rgb_array")
+        drawer: Any = gym.make(env_id, render_mode="rgb_array")
         drawer.reset(seed=0)
-        inner = drawer.unwrapped
+        inner: Any = drawer.unwrapped
         vis_gym.set_gym_params(SimpleNamespace(env=inner), env_id, self._task.params.inner)
-        frames = []
+        frames: list[Any] = []
         try:
             for i in range(episodes):
                 # the reset state, then the state after each step (the last one's kept where

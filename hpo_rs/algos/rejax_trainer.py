@@ -159,12 +159,21 @@ def make_rollout(
     Episode i resets from `keys[i]` and runs the deterministic policy on the canonical
     `task` without auto-reset until it ends (all episodes in parallel, at most the episode
     limit); o_goal is the own, unshaped return. `keep_states` also returns the env's states,
-    (episodes, steps, ...), the first before any step (what a renderer draws).
+    (episodes, steps, ...), the first before any step (what a renderer draws). One program
+    per agent structure and env: the agent, the weights and the checkpoint are its inputs.
     """
-    env, params, horizon = task.env, task.params, task.episode_steps
+    return functools.partial(
+        _episodes, agent, task.env, task.params, horizon=task.episode_steps, keep_states=keep_states
+    )
+
+
+@functools.partial(jax.jit, static_argnames=("env", "horizon", "keep_states"))
+def _episodes(
+    agent: Any, env: Any, params: Any, checkpoint: Any, keys: Any, horizon: int, keep_states: bool
+) -> Any:
     actor, normalize = agent.actor, bool(agent.normalize_observations)
 
-    def episode(checkpoint: Any, key: Any) -> Any:
+    def episode(key: Any) -> Any:
         actor_params, rms = checkpoint
         reset_key, run_key = jax.random.split(key)
         obs, state = env.reset(reset_key, params)
@@ -193,7 +202,7 @@ def make_rollout(
         scores = final[3], final[4], final[5]
         return (scores, states) if keep_states else scores
 
-    return jax.jit(jax.vmap(episode, in_axes=(None, 0)))
+    return jax.vmap(episode)(keys)
 
 
 def episode_batch(scores: Any) -> EpisodeBatch:

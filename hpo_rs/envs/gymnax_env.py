@@ -80,7 +80,9 @@ def shaped_env(env_id: str, kwargs: str, terms_fn: str | None) -> Any:
     inner, params = _make_inner(env_id, json.loads(kwargs))
     function = _terms_function(terms_fn)
     names = _probe_names(inner, params, function, terms_fn)
-    return _shaped_env_class()(inner, params, function, names)
+    from hpo_rs.envs.gymnax_shaped import ShapedEnv  # JAX and flax: on first use
+
+    return ShapedEnv(inner, params, function, names)
 
 
 def _probe_names(inner: Any, params: Any, function: Any, path: str | None) -> tuple[str, ...]:
@@ -140,92 +142,6 @@ def _probe_names(inner: Any, params: Any, function: Any, path: str | None) -> tu
                 f"{PROBE_STEPS} random steps"
             )
     return tuple(str(n) for n in terms)
-
-
-@functools.cache
-def _shaped_env_class() -> type:
-    """`ShapedEnv`, defined on first use: its parameters are a flax struct (JAX imports)."""
-    import jax
-    import jax.numpy as jnp
-    from flax import struct
-
-    @struct.dataclass
-    class ShapedParams:
-        """The inner env's parameters, the term weights (in the env's order) and alpha."""
-
-        inner: Any
-        weights: Any  # (n_terms,) float32: the own reward's weight first
-        scale: Any = 1.0
-
-        @property
-        def max_steps_in_episode(self) -> Any:
-            return self.inner.max_steps_in_episode
-
-    @struct.dataclass
-    class ShapedState:
-        inner: Any
-        obs: Any  # the observation of `inner`: what the terms function sees as `obs`
-
-    class ShapedEnv:
-        """A gymnax-API env (reset, step with auto-reset, spaces) with the shaped reward."""
-
-        def __init__(self, inner: Any, params: Any, function: Any, names: tuple[str, ...]):
-            self.inner = inner
-            self.inner_params = params
-            self.function = function
-            self.terms = (OWN_REWARD_TERM, *names)
-            self.base = jnp.asarray([1.0] + [0.0] * len(names), dtype=jnp.float32)
-
-        def params(self, weights: Mapping[str, float], scale: float = 1.0) -> Any:
-            """Parameters with these weights (every term named) and alpha."""
-            vector = jnp.asarray([float(weights[t]) for t in self.terms], dtype=jnp.float32)
-            return ShapedParams(self.inner_params, vector, jnp.float32(scale))
-
-        @property
-        def default_params(self) -> Any:
-            return self.params(dict(zip(self.terms, self.base.tolist(), strict=True)))
-
-        @property
-        def name(self) -> str:
-            return str(self.inner.name)
-
-        def action_space(self, params: Any = None) -> Any:
-            return self.inner.action_space(self.inner_params if params is None else params.inner)
-
-        def observation_space(self, params: Any = None) -> Any:
-            inner = self.inner_params if params is None else params.inner
-            return self.inner.observation_space(inner)
-
-        def reset(self, key: Any, params: Any) -> tuple[Any, Any]:
-            obs, state = self.inner.reset_env(key, params.inner)
-            return obs, ShapedState(state, obs)
-
-        def transition(self, key: Any, state: Any, action: Any, params: Any) -> Any:
-            """One step without reset: next obs, state, shaped reward, own reward, done, info."""
-            next_obs, inner, reward, done, info = self.inner.step_env(
-                key, state.inner, action, params.inner
-            )
-            terms = [reward]
-            if self.function is not None:
-                extra = self.function(state.obs, action, next_obs, info)
-                terms += [jnp.reshape(extra[t], ()) for t in self.terms[1:]]
-            values = jnp.stack([jnp.asarray(t, dtype=jnp.float32) for t in terms])
-            own = values[0]
-            shaped = params.scale * (own + jnp.dot(params.weights - self.base, values))
-            return next_obs, ShapedState(inner, next_obs), shaped, own, done, info
-
-        def step(self, key: Any, state: Any, action: Any, params: Any) -> Any:
-            """The gymnax step: the transition, then a reset where the episode ended."""
-            step_key, reset_key = jax.random.split(key)
-            next_obs, next_state, shaped, _, done, info = self.transition(
-                step_key, state, action, params
-            )
-            reset_obs, reset_state = self.reset(reset_key, params)
-            state = jax.tree.map(lambda a, b: jax.lax.select(done, a, b), reset_state, next_state)
-            obs = jax.lax.select(done, reset_obs, next_obs)
-            return obs, state, shaped, done, info
-
-    return ShapedEnv
 
 
 def _env_of(env_id: Any, kwargs: Mapping[str, Any] | None, terms_fn: str | None) -> Any:

@@ -3,15 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 from helpers_brax import BRAX_TINY
+from helpers_cli import hpo_rs as _hpo_rs
 
-USER_TERMS_DIR = Path(__file__).resolve().parents[1] / "unit"  # tests/unit/user_terms.py
 TINY_PPO_SWEEP = (
     "algo=ppo",
     "budget=smoke",
@@ -22,26 +18,6 @@ TINY_PPO_SWEEP = (
     "algo.eval_every_steps=1423",  # x0.09: every 128 steps, the smallest rung
     "hydra.sweeper.fidelity.max=1152",  # rungs 128, 384, 1152
 )
-
-
-def _hpo_rs(tmp_path: Path, *args: str, timeout: int = 900) -> subprocess.CompletedProcess[str]:
-    env = {
-        **os.environ,
-        "JAX_PLATFORMS": "cpu",
-        "HYDRA_FULL_ERROR": "1",
-        # the jobs import the user's terms module as a user's own package would be imported
-        "PYTHONPATH": os.pathsep.join(
-            filter(None, [str(USER_TERMS_DIR), os.environ.get("PYTHONPATH")])
-        ),
-    }
-    return subprocess.run(
-        [sys.executable, "-m", "hpo_rs", *args, f"compilation_cache_dir={tmp_path / 'jax'}"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=timeout,
-    )
 
 
 @pytest.mark.slow
