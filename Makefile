@@ -17,7 +17,7 @@ TABLES ?= tables
 FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo demo-lunarlander bench-demo test test-fast test-sweeper-alone published-data lint type format bench bench-dehb bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
+.PHONY: help install demo demo-lunarlander bench-demo test test-fast test-sweeper-alone published-data lint type format bench bench-dehb bench-vector bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
@@ -138,6 +138,9 @@ bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/wipe.py
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/brax_adapter.py
 	$(MAKE) bench-dehb
+
+bench-vector: install  ## Trainings per second: SBX one process a training vs rejax packs of 1/3/8/24 in one program (~6 min)
+	$(PY) tests/benchmarks/vector.py $(BENCH_VECTOR_ARGS)
 
 bench-dehb: install  ## DEHB quality: ours vs dehb 0.1.2 vs random search, 8 problems, 100 seeds (~6 min; exits 1 on a failed criterion)
 	$(PY) tests/benchmarks/dehb_compare.py $(BENCH_DEHB_ARGS)

@@ -29,6 +29,10 @@ from hpo_rs.spec import RunSpec
 RECORD_NAME = "run_record.json"
 SCHEMA_VERSION = 1
 
+ADDED_FIELDS = frozenset({"compile_wall_s"})
+"""Fields added since schema 1 that change no other field's meaning: None where a record
+written before them lacks them."""
+
 
 def to_jsonable(value: Any) -> Any:
     """Plain JSON types from dataclasses, enums, mappings, tuples and numpy values."""
@@ -170,6 +174,9 @@ class RunRecord:
     wall_s: float
     train_wall_s: float
     eval_wall_s: float
+    # the part of train_wall_s spent compiling (rejax: its program, or its load from the
+    # persistent cache); None where a trainer compiles as it goes (SBX, Brax)
+    compile_wall_s: float | None
     selected_checkpoint: SelectedCheckpoint
     final_evaluation: EvaluationSummary  # the fresh re-evaluation of the selected checkpoint
     evaluations: list[EvaluationSummary]  # the periodic ones, in training order
@@ -195,12 +202,12 @@ class RunRecord:
             ValueError: naming the first field the data lacks, or a status other than ok.
         """
         names = [f.name for f in dataclasses.fields(cls)]
-        missing = [name for name in names if name not in data]
+        missing = [name for name in names if name not in data and name not in ADDED_FIELDS]
         if missing:
             raise ValueError(f"not a finished run record: no `{missing[0]}`")
         if data["status"] != "ok":
             raise ValueError(f"not a finished run record: status {data['status']!r}")
-        fields = {name: data[name] for name in names}
+        fields: dict[str, Any] = {name: data.get(name) for name in names}
         try:
             fields["selected_checkpoint"] = SelectedCheckpoint.from_json(
                 data["selected_checkpoint"]
@@ -261,6 +268,7 @@ def build_record(
         wall_s=wall_s,
         train_wall_s=result.wall_s,
         eval_wall_s=result.eval_wall_s,
+        compile_wall_s=result.compile_wall_s,
         selected_checkpoint=selected,
         final_evaluation=final,
         evaluations=[EvaluationSummary.of(p, objective) for p in result.evaluations],

@@ -39,6 +39,8 @@ class TrainResult:
     env_steps: int  # env steps actually trained (may round up to the rollout size)
     wall_s: float
     eval_wall_s: float = 0.0  # part of `wall_s` spent evaluating (periodic and final)
+    # part of `wall_s` spent compiling the training (None: the trainer cannot tell it apart)
+    compile_wall_s: float | None = None
     selected_params: Any = None  # the selected checkpoint's policy parameters
     # writes the selected policy to a path and returns its format (None: the trainer cannot)
     save_policy: Callable[[Path], str] | None = None

@@ -49,6 +49,8 @@ def check_brax(hp: Hyperparameters) -> None:
 def check_rejax(hp: Hyperparameters) -> None:
     """rejax: vectorised in JAX, SB3's minibatching, advantages always normalised.
 
+    (That `algo.batch_size` divides the rollout, the run spec checks for every trainer.)
+
     SAC: its entropy coefficient always tuned, one collection step of every env per round.
     """
     require(hp.vec_env == "dummy", "`algo.vec_env` is an SBX option; rejax vectorises in JAX")
@@ -57,11 +59,6 @@ def check_rejax(hp: Hyperparameters) -> None:
             hp.n_minibatches is None,
             "`algo.n_minibatches` is a Brax option; rejax PPO derives minibatches from "
             "`algo.batch_size`",
-        )
-        require(
-            hp.n_envs * hp.n_steps % hp.batch_size == 0,
-            f"`algo.n_envs * algo.n_steps` ({hp.n_envs} * {hp.n_steps}) must be a multiple of "
-            f"`algo.batch_size` ({hp.batch_size}) for rejax PPO",
         )
         require(
             hp.normalize_advantage,

@@ -141,9 +141,30 @@ def evaluation_count(spec: RunSpec) -> int:
 
 
 @functools.partial(jax.jit, static_argnums=(0,))
-def _train(agent_class: Any, agent: Any, keys: Any) -> Any:
-    """Every seed's training in one program: the checkpoints, (seeds, evaluations, ...)."""
-    return jax.vmap(lambda key: agent_class.train(agent, key)[1], in_axes=0)(keys)
+def _train(agent_class: Any, agents: Any, keys: Any) -> Any:
+    """Trainings in one program, agent i (stacked leaves) on key i: (members, evaluations, ...)."""
+    return jax.vmap(lambda agent, key: agent_class.train(agent, key)[1])(agents, keys)
+
+
+def stack_agents(agents: Sequence[Any]) -> Any:
+    """The agents as one, each leaf stacked (the members of one program).
+
+    Raises:
+        ValueError: for agents of different programs, naming the static fields that differ
+            (a network width, a number of envs: what changes shapes).
+    """
+    first = agents[0]
+    structure: Any = jax.tree_util.tree_structure(first)
+    for other in agents[1:]:
+        if not structure == jax.tree_util.tree_structure(other):
+            differ = [
+                f.name
+                for f in dataclasses.fields(first)
+                if not f.metadata.get("pytree_node", True)
+                and getattr(first, f.name) != getattr(other, f.name)
+            ]
+            raise ValueError(f"trainings of different programs cannot train together: {differ}")
+    return jax.tree.map(lambda *leaves: jnp.stack([jnp.asarray(x) for x in leaves]), *agents)
 
 
 def reset_keys(seeds: Sequence[int]) -> Any:
@@ -219,39 +240,44 @@ class RejaxTrainer:
     """Trains rejax PPO or SAC on the shaped gymnax env; evaluates on the canonical env."""
 
     def train(self, spec: RunSpec, objective: Objective, tracker: ScalarSink) -> TrainResult:
-        """One seed: `train_seeds` of one."""
+        """One training: `train_seeds` of one."""
         return self.train_seeds([spec], objective, [tracker])[0]
 
     def train_seeds(
         self, specs: Sequence[RunSpec], objective: Objective, trackers: Sequence[ScalarSink]
     ) -> list[TrainResult]:
-        """Train the seeds of one configuration in one program; each seed's result.
+        """Train every spec in one program; each one's result.
 
-        The specs differ only in their seeds (the caller's contract: one trial's runs).
+        The specs may differ in their seeds and in anything traced (the shape-free
+        hyperparameters, the reward weights and alpha); what changes shapes must be equal.
+        Each result's `compile_wall_s` is the program's compilation (or its load from the
+        persistent cache), shared by all.
+
+        Raises:
+            ValueError: for specs whose programs differ (`stack_agents`).
         """
         start = time.perf_counter()
-        first = specs[0]
-        shaped: GymnaxTask = make_env(first.env, reward="shaped")
-        canonical: GymnaxTask = make_env(first.env, reward="canonical")
-        agent = make_agent(first, shaped)
+        agents = [make_agent(spec, make_env(spec.env, reward="shaped")) for spec in specs]
+        stacked = stack_agents(agents)
         keys = jnp.stack([jax.random.PRNGKey(spec.seed) for spec in specs])
-        checkpoints = _train(type(agent), agent, keys)
-        rollout = make_rollout(agent, canonical)
-
-        def evaluate(checkpoint: Any, seeds: tuple[int, ...]) -> EpisodeBatch:
-            return episode_batch(rollout(checkpoint, reset_keys(seeds)))
-
-        steps = agent.total_timesteps
-        every = agent.eval_freq
+        compiled = _train.lower(type(agents[0]), stacked, keys).compile()
+        compile_s = time.perf_counter() - start
+        checkpoints = compiled(stacked, keys)
         results = []
-        for i, (spec, tracker) in enumerate(zip(specs, trackers, strict=True)):
+        for i, (spec, agent, tracker) in enumerate(zip(specs, agents, trackers, strict=True)):
+            rollout = make_rollout(agent, make_env(spec.env, reward="canonical"))
+
+            def evaluate(checkpoint: Any, seeds: tuple[int, ...], rollout: Any = rollout) -> Any:
+                return episode_batch(rollout(checkpoint, reset_keys(seeds)))
+
             own = Checkpoints(spec, objective, tracker, evaluate, started=start)
             mine = jax.tree.map(lambda x, i=i: x[i], checkpoints)
+            steps, every = agent.total_timesteps, agent.eval_freq
             for k in range(steps // every):
                 own.record((k + 1) * every, jax.tree.map(lambda x, k=k: x[k], mine))
             result = own.result(steps)
             save = functools.partial(_save_actor, result.selected_params)
-            results.append(dataclasses.replace(result, save_policy=save))
+            results.append(dataclasses.replace(result, save_policy=save, compile_wall_s=compile_s))
         return results
 
 

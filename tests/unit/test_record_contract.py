@@ -107,3 +107,15 @@ def test_a_record_with_an_unreadable_evaluation_is_not_a_finished_one():
         RunRecord.from_json(record)  # the selected checkpoint has no evaluation
     record["selected_checkpoint"] |= summary
     assert RunRecord.from_json(record).final_evaluation.details == {"task_complete": [1.0]}
+
+
+def test_a_record_written_before_an_added_field_reads_back_without_it_and_no_other():
+    summary = {**{name: 0 for name in SUMMARY_FIELDS}}
+    record = {**_record(), "status": "ok", "final_evaluation": summary, "evaluations": [summary]}
+    record["selected_checkpoint"] = {"index": 0, "rule": "best", "fitness": "periodic", **summary}
+    assert RunRecord.from_json(record).compile_wall_s == FIELDS.index("compile_wall_s")
+    del record["compile_wall_s"]  # a record of before the rejax trainer
+    assert RunRecord.from_json(record).compile_wall_s is None
+    del record["eval_wall_s"]  # a field of schema 1 itself stays required
+    with pytest.raises(ValueError, match="not a finished run record: no `eval_wall_s`"):
+        RunRecord.from_json(record)
