@@ -25,7 +25,15 @@ def _options(group: str) -> list[str]:
 
 
 def test_groups_have_the_promised_options():
-    assert _options("env") == ["ant", "brax", "gymnasium", "humanoid", "lunarlander", "wipe"]
+    assert _options("env") == [
+        "ant",
+        "brax",
+        "gymnasium",
+        "gymnax",
+        "humanoid",
+        "lunarlander",
+        "wipe",
+    ]
     assert _options("scaling") == ["explicit", "implicit"]
     assert _options("algo") == ["ppo", "sac"]
     assert _options("objective") == ["multi", "single"]
@@ -48,7 +56,7 @@ COMBINATIONS = [
 def test_every_paper_env_has_a_baseline_and_any_other_pair_takes_the_library_defaults(
     compose_config,
 ):
-    assert {e for e, _ in PAIRS} == set(_options("env")) - {"brax", "gymnasium"}
+    assert {e for e, _ in PAIRS} == set(_options("env")) - {"brax", "gymnasium", "gymnax"}
     assert {a for _, a in PAIRS} <= set(_options("algo"))
     # the study runs Wipe with SAC only; PPO composes with SB3's defaults (conf/algo/ppo.yaml)
     wipe_ppo = compose_config("env=wipe", "algo=ppo")["algo"]
@@ -56,6 +64,11 @@ def test_every_paper_env_has_a_baseline_and_any_other_pair_takes_the_library_def
     brax = compose_config("env=brax", "env.name=hopper", "algo=ppo")
     assert brax["algo"] == {**compose_config("env=ant", "algo=ppo")["algo"]}
     assert (brax["env"]["name"], brax["env"]["id"]) == ("hopper", "hopper")
+    gymnax = compose_config("env=gymnax", "env.id=Pendulum-v1", "algo=sac")
+    assert (
+        gymnax["algo"] == compose_config("env=gymnasium", "env.id=Pendulum-v1", "algo=sac")["algo"]
+    )
+    assert (gymnax["env"]["name"], gymnax["env"]["trainer"]) == ("pendulum_v1", "rejax")
 
 
 @pytest.mark.parametrize(("env", "algo", "objective", "budget", "protocol"), COMBINATIONS)

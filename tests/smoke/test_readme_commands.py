@@ -36,7 +36,9 @@ def _python(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("demo", ["mountaincar", "lunarlander"])  # make demo, demo-lunarlander
+# `make demo-lunarlander` runs this same code on another task (`DEMOS`, composed and checked in
+# tests/unit/test_demo.py); one real run of the main demo covers the path
+@pytest.mark.parametrize("demo", ["mountaincar"])
 def test_the_demo_ends_with_its_verdict_figure_and_both_policies(tmp_path, demo):
     demo_args = ["--env", demo, "--seed", "7", "--out", str(tmp_path)]
     done = _python("-m", "launchers.demo", *demo_args, *TINY_DEMO)

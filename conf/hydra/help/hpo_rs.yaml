@@ -10,14 +10,16 @@ footer: |
     python -m hpo_rs env=wipe algo=sac objective=multi -m             # the paper's combined sweep
     python -m hpo_rs env=ant algo=sac hydra.sweeper.dry_run=true -m   # its cost, nothing launched
     python -m hpo_rs env=gymnasium env.id=Hopper-v5 algo=sac budget=smoke  # your own env
+    python -m hpo_rs env=gymnax env.id=CartPole-v1 algo=ppo budget=smoke 'seed=[1,2,3]'
 
   Every key can be overridden (key=value); `--cfg job` prints the composed config.
   Campaigns (5 runs x 10 trainings per cell): python -m launchers.campaign --help
 template: |
   ${hydra.help.header}
   == Groups (group=option) ==
-  env:            lunarlander, ant, humanoid, wipe, gymnasium, brax (your own env:
-                  env=gymnasium env.id=<id>, env=brax env.name=<name>; docs/your-environment.md)
+  env:            lunarlander, ant, humanoid, wipe, gymnasium, brax, gymnax (your own env:
+                  env=gymnasium env.id=<id>, env=brax env.name=<name>, env=gymnax env.id=<id>
+                  (JAX-native: a job's seeds in one program); docs/your-environment.md)
   algo:           ppo, sac
   search:         combined (hyperparameters and reward weights; the default), hpo, rpo,
                   combined_rs (weights drawn at random), none (a plain training)
