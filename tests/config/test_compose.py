@@ -64,11 +64,10 @@ def test_every_paper_env_has_a_baseline_and_any_other_pair_takes_the_library_def
     brax = compose_config("env=brax", "env.name=hopper", "algo=ppo")
     assert brax["algo"] == {**compose_config("env=ant", "algo=ppo")["algo"]}
     assert (brax["env"]["name"], brax["env"]["id"]) == ("hopper", "hopper")
-    gymnax = compose_config("env=gymnax", "env.id=Pendulum-v1", "algo=sac")
-    assert (
-        gymnax["algo"] == compose_config("env=gymnasium", "env.id=Pendulum-v1", "algo=sac")["algo"]
-    )
-    assert (gymnax["env"]["name"], gymnax["env"]["trainer"]) == ("pendulum_v1", "rejax")
+    named = ("env.id=Pendulum-v1", "env.name=pendulum", "algo=sac")  # no resolver here
+    gymnax = compose_config("env=gymnax", *named)
+    assert gymnax["algo"] == compose_config("env=gymnasium", *named)["algo"]  # SB3's defaults
+    assert (gymnax["env"]["adapter"], gymnax["env"]["trainer"]) == ("gymnax", "rejax")
 
 
 @pytest.mark.parametrize(("env", "algo", "objective", "budget", "protocol"), COMBINATIONS)
