@@ -75,8 +75,8 @@ def test_an_env_without_an_adapter_is_named_with_the_known_ones(generic):
     from hpo_rs.envs.registry import complete_env, env_adapter
 
     known = (
-        "known: lunarlander, wipe, gymnasium, brax (your own environment: env=gymnasium "
-        "env.id=<id> or env=brax env.name=<name>)"
+        "known: lunarlander, wipe, gymnasium, brax, gymnax (your own environment: "
+        "env=gymnasium env.id=<id>, env=brax env.name=<name> or env=gymnax env.id=<id>)"
     )
     with pytest.raises(ConfigError) as err:
         complete_env({"name": "mine", "adapter": "mujoco"})
