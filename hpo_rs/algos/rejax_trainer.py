@@ -100,11 +100,6 @@ def rejax_schedule(budget: int, unit: int, wanted: int) -> tuple[int, int]:
     return units * unit, evaluation_epochs(units, wanted)
 
 
-def _unit(spec: RunSpec) -> int:
-    hp = spec.algo.hyperparameters
-    return hp.n_envs * hp.n_steps if isinstance(hp, PpoHyperparameters) else hp.n_envs
-
-
 def _checkpoint(algo: Any, ts: Any, rng: Any) -> Any:
     """The evaluation callback given to rejax: the actor's parameters and observation statistics."""
     return ts.actor_ts.params, ts.obs_rms_state
@@ -123,7 +118,8 @@ def deterministic_action(module: Any, obs: Any) -> Any:
 
 def make_agent(spec: RunSpec, task: GymnaxTask) -> Any:
     """The rejax agent of `spec` on the shaped `task` (its evaluation: our callback)."""
-    steps, n_evals = rejax_schedule(spec.budget_steps, _unit(spec), evaluation_count(spec))
+    unit = spec.algo.hyperparameters.rollout_steps  # a PPO rollout, a SAC step of every env
+    steps, n_evals = rejax_schedule(spec.budget_steps, unit, evaluation_count(spec))
     agent = ALGORITHMS[spec.algo.name].create(
         env=task.env,
         env_params=task.params,
