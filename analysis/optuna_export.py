@@ -30,6 +30,7 @@ SPACE_FILE = "search_space.json"
 TRIALS_FILE = "trials.jsonl"
 EVENTS_FILE = "sweeper_events.jsonl"
 TRIAL_ID_ATTR = "hpo_rs_trial_id"
+SWEEP_DIR_ATTR = "sweep_dir"  # the study's: the one sweep folder its trials come from
 
 
 class ExportError(ValueError):
@@ -124,7 +125,8 @@ def export(sweep_dir: Path, storage: str, study_name: str | None = None) -> tupl
     """Add the sweep's trials the study lacks; the study and how many were added.
 
     Raises:
-        ExportError: no sweep there, or the study exists with another direction.
+        ExportError: no sweep there, or the study exists with another direction or holds
+            another sweep's trials (trial ids are a sweep's own: two sweeps would mix).
     """
     optuna = _optuna()
     space_path = sweep_dir / SPACE_FILE
@@ -148,10 +150,19 @@ def export(sweep_dir: Path, storage: str, study_name: str | None = None) -> tupl
             f"study {name!r} in {storage} is {study.direction.name.lower()}d, the sweep "
             f"{direction}s: give another --study-name"
         )
-    have = {t.user_attrs.get(TRIAL_ID_ATTR) for t in study.get_trials(deepcopy=False)}
+    here = str(sweep_dir.resolve())
+    owner = study.user_attrs.get(SWEEP_DIR_ATTR)
+    existing = study.get_trials(deepcopy=False)
+    if owner != here and (owner is not None or existing):
+        holds = f"the sweep {owner}" if owner else f"{len(existing)} trial(s) of no sweep"
+        raise ExportError(
+            f"study {name!r} in {storage} holds {holds}, not {here}: its trial ids would "
+            "mix two sweeps; give another --study-name (nothing was exported)"
+        )
+    study.set_user_attr(SWEEP_DIR_ATTR, here)  # before any trial: the study is this sweep's
+    have = {t.user_attrs.get(TRIAL_ID_ATTR) for t in existing}
     new = [r for r in records if r["trial_id"] not in have]
     study.add_trials([_frozen_trial(r, space) for r in new])
-    study.set_user_attr("sweep_dir", str(sweep_dir.resolve()))
     return study, len(new)
 
 

@@ -78,6 +78,27 @@ def test_a_sweep_exports_as_a_study_with_every_trial_its_parameters_and_values(t
     assert nothing.returncode == 2 and "holds no search_space.json" in nothing.stderr
 
 
+def test_a_second_sweep_of_the_same_name_is_refused_and_the_first_study_kept(tmp_path):
+    """A campaign names every cell's sweeps run_1, run_2, ...: two of them must not mix."""
+    first, second = tmp_path / "cellA" / "run_1", tmp_path / "cellB" / "run_1"
+    _sweep(first, *SWEEP)
+    _sweep(second, *SWEEP, "hydra.sweeper.seed=7")
+    storage = f"sqlite:///{tmp_path / 'sweep.db'}"
+    assert run_analysis("optuna", str(first), "--storage", storage).returncode == 0
+    clash = run_analysis("optuna", str(second), "--storage", storage)
+    assert clash.returncode == 2
+    assert f"holds the sweep {first.resolve()}, not {second.resolve()}" in clash.stderr
+    assert "give another --study-name (nothing was exported)" in clash.stderr
+    study = optuna.load_study(study_name="run_1", storage=storage)
+    assert len(study.trials) == 13 and study.user_attrs["sweep_dir"] == str(first.resolve())
+    named = run_analysis("optuna", str(second), "--storage", storage, "--study-name", "cellB")
+    assert named.returncode == 0, named.stderr[-2000:]
+    b = optuna.load_study(study_name="cellB", storage=storage)
+    assert {t.user_attrs["hpo_rs_trial_id"] for t in b.trials} == {
+        r["trial_id"] for r in _trials(second)
+    }
+
+
 def test_follow_keeps_the_export_of_a_live_sweep_current_until_it_stops(tmp_path):
     driver = _sweep(tmp_path / "s", *SWEEP, "sleep_per_budget=0.004", wait=False)
     storage = f"sqlite:///{tmp_path / 'sweep.db'}"
