@@ -115,7 +115,8 @@ def _frozen_trial(record: dict[str, Any], space: dict[str, Any]) -> Any:
         state=optuna.trial.TrialState.COMPLETE if ok else optuna.trial.TrialState.FAIL,
         value=value if ok else None,
         params=params,
-        distributions=space,
+        # a conditional space's inactive parameters are in neither (Optuna wants them equal)
+        distributions={name: space[name] for name in params},
         user_attrs=attrs,
         intermediate_values={int(record["budget"]): value} if ok else None,
     )
@@ -141,6 +142,7 @@ def export(sweep_dir: Path, storage: str, study_name: str | None = None) -> tupl
     if len(directions) > 1:
         raise ExportError(f"{sweep_dir / TRIALS_FILE}: trials of both directions {directions}")
     (direction,) = directions
+    frozen = {r["trial_id"]: _frozen_trial(r, space) for r in records}  # before any study
     name = study_name or sweep_dir.resolve().name
     study = optuna.create_study(
         storage=storage, study_name=name, direction=direction, load_if_exists=True
@@ -161,8 +163,8 @@ def export(sweep_dir: Path, storage: str, study_name: str | None = None) -> tupl
         )
     study.set_user_attr(SWEEP_DIR_ATTR, here)  # before any trial: the study is this sweep's
     have = {t.user_attrs.get(TRIAL_ID_ATTR) for t in existing}
-    new = [r for r in records if r["trial_id"] not in have]
-    study.add_trials([_frozen_trial(r, space) for r in new])
+    new = [trial for trial_id, trial in frozen.items() if trial_id not in have]
+    study.add_trials(new)
     return study, len(new)
 
 

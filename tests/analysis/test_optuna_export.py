@@ -99,6 +99,26 @@ def test_a_second_sweep_of_the_same_name_is_refused_and_the_first_study_kept(tmp
     }
 
 
+def test_a_conditional_sweep_exports_each_trial_with_its_active_parameters(tmp_path):
+    sweep = tmp_path / "s"
+    _sweep(
+        sweep,
+        "hydra/launcher=basic",
+        "hydra.sweeper.limits.brackets=2",
+        "mode=choice(a, b)",
+        "+hydra.sweeper.params.z={type: float, lower: 0.5, upper: 1.0, when: {mode: [b]}}",
+    )
+    storage = f"sqlite:///{tmp_path / 'sweep.db'}"
+    out = run_analysis("optuna", str(sweep), "--storage", storage)
+    assert out.returncode == 0, out.stderr[-2000:]
+    trials = optuna.load_study(study_name="s", storage=storage).trials
+    assert len(trials) == len(_trials(sweep))
+    by_mode = {m: [t for t in trials if t.params["mode"] == m] for m in ("a", "b")}
+    assert by_mode["a"] and by_mode["b"]
+    assert all("z" not in t.params and "z" not in t.distributions for t in by_mode["a"])
+    assert all(t.distributions["z"].low == 0.5 and "z" in t.params for t in by_mode["b"])
+
+
 def test_follow_keeps_the_export_of_a_live_sweep_current_until_it_stops(tmp_path):
     driver = _sweep(tmp_path / "s", *SWEEP, "sleep_per_budget=0.004", wait=False)
     storage = f"sqlite:///{tmp_path / 'sweep.db'}"
