@@ -41,17 +41,11 @@ NORMALIZATIONS = ("none", "l1")
 TASK_OBJECTIVES = ("return",)
 
 
-def _registered() -> list[str]:
-    import gymnax
-
-    return list(gymnax.registered_envs)
-
-
 def _make_inner(env_id: str, kwargs: Mapping[str, Any]) -> tuple[Any, Any]:
     """The gymnax env and default parameters of `env_id`, or a ConfigError with close ids."""
     import gymnax
 
-    known = _registered()
+    known = list(gymnax.registered_envs)
     if env_id not in known:
         close = difflib.get_close_matches(env_id, known, n=5)
         raise ConfigError(
