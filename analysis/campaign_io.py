@@ -155,6 +155,20 @@ def read_campaign_incumbents(folder: Path) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=list(INCUMBENT_COLUMNS))
 
 
+def sweep_full_budget(sweep_dir: Path) -> int | None:
+    """The sweep's full budget, from its journal's header (None: no readable header)."""
+    path = sweep_dir / "sweeper_events.jsonl"
+    if not path.is_file():
+        return None
+    with path.open() as journal:
+        first = journal.readline()
+    try:
+        header = json.loads(first)
+        return int(header["sweep"]["budgets"][-1])
+    except (json.JSONDecodeError, KeyError, IndexError, TypeError, ValueError):
+        return None
+
+
 def read_sweep(sweep_dir: Path) -> pd.DataFrame:
     """A sweep's finished trials (`trials.jsonl`), one row per (trial, seed), in tell order.
 

@@ -41,6 +41,7 @@ from analysis.io import (
     read_incumbents,
     read_landscape,
     read_sweep,
+    sweep_full_budget,
 )
 from analysis.landscapes import landscape_configurations, landscape_copies
 from analysis.render import DIFFERS, render_latex, render_markdown, render_plain
@@ -341,7 +342,10 @@ def _run(args: argparse.Namespace) -> list[Path]:
         )
     if args.command == "sweep":
         args.out = args.out or args.dir / "figures"
-        return sweep_figures(read_sweep(args.dir), args.out, folder=str(args.dir))
+        full_budget = sweep_full_budget(args.dir)
+        return sweep_figures(
+            read_sweep(args.dir), args.out, folder=str(args.dir), full_budget=full_budget
+        )
     if args.command == "collect":
         args.out = args.out or args.input
         return collect(args.input, args.out)

@@ -333,7 +333,11 @@ def _log_norm(means: list[pd.DataFrame]) -> LogNorm:
 
 
 def sweep_figures(
-    trials: pd.DataFrame, out: Path, name: str = "sweep", folder: str = ""
+    trials: pd.DataFrame,
+    out: Path,
+    name: str = "sweep",
+    folder: str = "",
+    full_budget: int | None = None,
 ) -> list[Path]:
     """One sweep at a glance, for a user watching it run (`analysis.plots.sweep_panels`).
 
@@ -341,6 +345,6 @@ def sweep_figures(
     """
     out.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
-    sweep_panels(trials, axes)
+    sweep_panels(trials, axes, full_budget)
     fig.suptitle(sweep_title(trials, folder))
     return _save(fig, out, name)

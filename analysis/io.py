@@ -24,6 +24,7 @@ from analysis.campaign_io import incumbent_curve as incumbent_curve
 from analysis.campaign_io import read_campaign as read_campaign
 from analysis.campaign_io import read_campaign_incumbents as read_campaign_incumbents
 from analysis.campaign_io import read_sweep as read_sweep
+from analysis.campaign_io import sweep_full_budget as sweep_full_budget
 from analysis.schema import InputTableError, Source, validate
 
 log = logging.getLogger(__name__)

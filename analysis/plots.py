@@ -204,21 +204,31 @@ def unique_handles(axes: Any) -> list[Any]:
     return list(handles.values())
 
 
-def sweep_panels(trials: pd.DataFrame, axes: Sequence[Axes]) -> None:
+def sweep_panels(
+    trials: pd.DataFrame, axes: Sequence[Axes], full_budget: int | None = None
+) -> None:
     """One sweep on three axes: the incumbent over env steps, every trial by rung, seed spread.
 
     The incumbent lines hold their value between improvements; a failed or infeasible trial
     is drawn where the optimiser saw it (the imputed value it was told: the worst seen); the
-    value axes are logarithmic where the values are positive and span more than 10x.
+    value axes are logarithmic where the values are positive and span more than 10x. The
+    second line is the best at `full_budget` (the sweep's, from its journal), empty until a
+    trial reaches it; without it, the best at the highest budget run, labelled so.
     """
     per_trial = trials.drop_duplicates("trial_id").reset_index(drop=True)
     maximize = per_trial["direction"].iloc[0] == "maximize"
     spent = per_trial["cost"].cumsum()
     left, middle, right = axes
-    top = per_trial["rung"].max()
+    top = int(per_trial["budget"].max()) if full_budget is None else full_budget
+    reached = per_trial["budget"] == top
+    top_label = (
+        f"highest budget run ({top:,} steps)"
+        if full_budget is None
+        else f"full budget ({top:,} steps)" + ("" if reached.any() else ": none yet")
+    )
     for label, mask in (
         ("any fidelity", per_trial["status"] == "ok"),
-        ("full budget", (per_trial["status"] == "ok") & (per_trial["rung"] == top)),
+        (top_label, (per_trial["status"] == "ok") & reached),
     ):
         values = per_trial["value"].where(mask).astype(float)
         best = (values.cummax() if maximize else values.cummin()).ffill()

@@ -446,6 +446,31 @@ def test_the_sweep_figure_holds_its_incumbent_and_says_where_failures_count():
     plt.close(fig)
 
 
+def test_the_full_budget_line_is_the_sweeps_full_budget_not_the_highest_rung_run(tmp_path):
+    """A sweep whose trials all ran below its full budget draws no full-budget best; the
+    full budget comes from the journal's header."""
+    from analysis.io import read_sweep, sweep_full_budget
+    from analysis.plots import sweep_panels
+
+    lines = [_trial(0, 0, 50.0), _trial(1, 0, 40.0), _trial(2, 1, 45.0)]
+    (tmp_path / "trials.jsonl").write_text("".join(json.dumps(t) + "\n" for t in lines))
+    assert sweep_full_budget(tmp_path) is None  # no journal
+    header = {"type": "header", "sweep": {"budgets": [10, 30, 90]}}
+    (tmp_path / "sweeper_events.jsonl").write_text(json.dumps(header) + "\n{torn")
+    assert sweep_full_budget(tmp_path) == 90
+    trials = read_sweep(tmp_path)
+    for full, label, expected in (
+        (90, "best at full budget (90 steps): none yet", [np.nan] * 3),
+        (None, "best at highest budget run (30 steps)", [np.nan, np.nan, 45.0]),
+    ):
+        fig, axes = plt.subplots(1, 3)
+        sweep_panels(trials, axes, full)
+        line = axes[0].get_lines()[1]
+        assert line.get_label() == label
+        np.testing.assert_array_equal(line.get_ydata(), expected)
+        plt.close(fig)
+
+
 def test_each_figure_says_what_it_draws_and_every_legend_colour_is_its_series(tmp_path):
     """The manifest beside each figure, on a table of the paper's size: in every incumbent
     panel each experiment is drawn in the colour the shared legend gives it, and dehb/dehb in
