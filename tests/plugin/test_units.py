@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import logging
 import math
 import os
 import random
@@ -162,6 +163,32 @@ def test_warm_start_sources_are_checked_against_the_space(tmp_path):
             load_configurations([str(bad)], space)
     with pytest.raises(SearchSpaceError, match="no such sweep dir or YAML file"):
         load_configurations([str(tmp_path / "nowhere")], space)
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("[]\n")
+    with pytest.raises(SearchSpaceError, match=r"`.*empty.yaml`: it holds no configuration"):
+        load_configurations([str(empty)], space)
+    failed = tmp_path / "failed"
+    failed.mkdir()
+    (failed / "trials.jsonl").write_text(json.dumps(rows[3]) + "\n")
+    with pytest.raises(SearchSpaceError, match=r"none of its 1 trial\(s\) finished ok"):
+        load_configurations([str(failed)], space)
+
+
+def test_a_warm_start_from_a_sweep_that_has_not_stopped_says_so(tmp_path, caplog):
+    space = to_configspace(WARM_SPACE, seed=0)
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    row = {"trial_id": 0, "budget": 9, "fitness": 0.1, "status": "ok", "config": WARM[0]}
+    (sweep / "trials.jsonl").write_text(json.dumps(row) + "\n")
+    journal = sweep / "sweeper_events.jsonl"
+    for last, warned in (('{"type": "tell"}', True), ('{"type": "stop"}', False)):
+        journal.write_text('{"type": "header"}\n' + last + "\n")
+        caplog.clear()
+        with caplog.at_level(logging.WARNING):
+            assert load_configurations([str(sweep)], space) == WARM[:1]
+        said = [r.getMessage() for r in caplog.records if "has not stopped" in r.getMessage()]
+        assert len(said) == (1 if warned else 0)
+        assert all(m.endswith("taking the 1 trial(s) it had finished") for m in said)
 
 
 @pytest.mark.parametrize(

@@ -11,15 +11,28 @@ themselves, not the paths, into the journal header, so a resume replays exactly.
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from ConfigSpace import CategoricalHyperparameter, Configuration, ConfigurationSpace
+from hydra_plugins.hpo_rs_sweeper._events import EVENTS
 from hydra_plugins.hpo_rs_sweeper._records import TRIALS
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError
 from omegaconf import OmegaConf
+
+log = logging.getLogger(__name__)
+
+
+def _stopped(journal: Path) -> bool:
+    """Whether the sweep's journal ends with a stop (no driver adds trials until a resume)."""
+    lines = [line for line in journal.read_bytes().splitlines() if line.strip()]
+    try:
+        return bool(lines) and json.loads(lines[-1]).get("type") == "stop"
+    except json.JSONDecodeError:
+        return False  # a line being written: a live driver
 
 
 def _from_sweep(folder: Path) -> list[dict[str, Any]]:
@@ -29,6 +42,18 @@ def _from_sweep(folder: Path) -> list[dict[str, Any]]:
     lines = path.read_text().splitlines()
     records = [json.loads(line) for line in lines if line.strip()]
     done = [r for r in records if r.get("status") == "ok"]
+    if not done:
+        raise SearchSpaceError(
+            f"warm start `{folder}`: none of its {len(records)} trial(s) finished ok: "
+            "nothing to start from"
+        )
+    if (folder / EVENTS).is_file() and not _stopped(folder / EVENTS):
+        log.warning(
+            "warm start `%s`: its sweep has not stopped (its journal ends without a stop: "
+            "still running, or killed); taking the %d trial(s) it had finished",
+            folder,
+            len(done),
+        )
     done.sort(key=lambda r: (-int(r["budget"]), float(r["fitness"]), int(r["trial_id"])))
     configs: list[dict[str, Any]] = []
     for record in done:  # each configuration once, at its best
@@ -58,8 +83,9 @@ def load_configurations(
     sweep's trials record them, and they are left out here (this sweep draws its own).
 
     Raises:
-        SearchSpaceError: for a missing source, or a configuration with a parameter outside
-            the space, a value it does not allow, or an active parameter missing; naming them.
+        SearchSpaceError: for a missing or empty source (a sweep without one finished trial),
+            or a configuration with a parameter outside the space, a value it does not
+            allow, or an active parameter missing; naming them.
     """
     found: list[dict[str, Any]] = []
     for source in sources:
@@ -70,6 +96,8 @@ def load_configurations(
             configs = _from_yaml(path)
         else:
             raise SearchSpaceError(f"warm start `{source}`: no such sweep dir or YAML file")
+        if not configs:
+            raise SearchSpaceError(f"warm start `{source}`: it holds no configuration")
         for found_config in configs:
             config = {k: v for k, v in found_config.items() if k not in drawn}
             _check(config, space, source)
