@@ -103,6 +103,19 @@ def whole_units(budget: int, unit: int) -> int:
     return max(1, budget // unit)
 
 
+def evaluation_count(spec: RunSpec) -> int:
+    """Periodic evaluations of a training: one per `every_steps`, at least one (the end).
+
+    The JAX trainers train in equal epochs of whole units between evaluations, so there are
+    never more evaluations than units: otherwise each epoch would round up to one unit and
+    the training overshoot its budget.
+    """
+    per_unit = spec.algo.hyperparameters.rollout_steps
+    return max(
+        1, min(spec.budget_steps // spec.evaluation.every_steps, spec.budget_steps // per_unit)
+    )
+
+
 def evaluation_epochs(units: int, wanted: int) -> int:
     """Equal evaluation epochs of whole units: the most, up to `wanted`, that divide `units`.
 

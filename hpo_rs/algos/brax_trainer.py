@@ -29,6 +29,7 @@ from hpo_rs.algos.base import (
     Checkpoints,
     ScalarSink,
     TrainResult,
+    evaluation_count,
     evaluation_epochs,
     whole_units,
 )
@@ -98,19 +99,6 @@ def to_brax_kwargs(algo: AlgoSpec) -> dict[str, Any]:
             sac_networks.make_sac_networks, hidden_layer_sizes=hidden
         )
     return kwargs
-
-
-def evaluation_count(spec: RunSpec) -> int:
-    """Periodic evaluations of a training: one per `every_steps`, at least one (the end).
-
-    Brax trains in equal epochs of whole updates between evaluations, so there are never more
-    evaluations than updates: otherwise each epoch would round up to one update and the
-    training overshoot its budget.
-    """
-    per_update = spec.algo.hyperparameters.rollout_steps
-    return max(
-        1, min(spec.budget_steps // spec.evaluation.every_steps, spec.budget_steps // per_update)
-    )
 
 
 def brax_schedule(budget: int, algo: str, kwargs: dict[str, Any], wanted: int) -> tuple[int, int]:

@@ -27,7 +27,14 @@ import rejax
 from flax import serialization
 from rejax import networks
 
-from hpo_rs.algos.base import Checkpoints, ScalarSink, TrainResult, evaluation_epochs, whole_units
+from hpo_rs.algos.base import (
+    Checkpoints,
+    ScalarSink,
+    TrainResult,
+    evaluation_count,
+    evaluation_epochs,
+    whole_units,
+)
 from hpo_rs.envs import make_env
 from hpo_rs.envs.gymnax_env import GymnaxTask
 from hpo_rs.evaluation import EpisodeBatch
@@ -129,11 +136,6 @@ def make_agent(spec: RunSpec, task: GymnaxTask) -> Any:
         **to_rejax_config(spec.algo),
     )
     return agent.replace(eval_callback=_checkpoint)
-
-
-def evaluation_count(spec: RunSpec) -> int:
-    """Evaluations wanted: one per `every_steps` of the budget, at least one (the end)."""
-    return max(1, spec.budget_steps // spec.evaluation.every_steps)
 
 
 @functools.partial(jax.jit, static_argnums=(0,))

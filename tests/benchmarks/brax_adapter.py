@@ -23,7 +23,8 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from hpo_rs.algos.brax_trainer import BraxTrainer, evaluation_count, to_brax_kwargs
+from hpo_rs.algos.base import evaluation_count
+from hpo_rs.algos.brax_trainer import BraxTrainer, to_brax_kwargs
 from hpo_rs.envs import make_env
 from hpo_rs.run import make_objective, use_compilation_cache
 from hpo_rs.spec import RunSpec, build_run_spec

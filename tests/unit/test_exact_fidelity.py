@@ -14,7 +14,8 @@ import re
 import pytest
 from hydra_plugins.hpo_rs_sweeper.api import make_schedule
 
-from hpo_rs.algos.brax_trainer import brax_schedule, evaluation_count, to_brax_kwargs
+from hpo_rs.algos.base import evaluation_count
+from hpo_rs.algos.brax_trainer import brax_schedule, to_brax_kwargs
 from hpo_rs.algos.sbx_trainer import sbx_total_timesteps
 from hpo_rs.spec import build_run_spec
 
