@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from ConfigSpace import CategoricalHyperparameter, Configuration, ConfigurationSpace
-from hydra_plugins.hpo_rs_sweeper._events import EVENTS
+from hydra_plugins.hpo_rs_sweeper._events import EVENTS, Stop
 from hydra_plugins.hpo_rs_sweeper._records import TRIALS
 from hydra_plugins.hpo_rs_sweeper._search_space import SearchSpaceError
 from omegaconf import OmegaConf
@@ -30,7 +30,7 @@ def _stopped(journal: Path) -> bool:
     """Whether the sweep's journal ends with a stop (no driver adds trials until a resume)."""
     lines = [line for line in journal.read_bytes().splitlines() if line.strip()]
     try:
-        return bool(lines) and json.loads(lines[-1]).get("type") == "stop"
+        return bool(lines) and json.loads(lines[-1]).get("type") == Stop.kind
     except json.JSONDecodeError:
         return False  # a line being written: a live driver
 
