@@ -19,6 +19,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,13 +62,29 @@ class ClockBackend:
         self.busy_s = 0.0  # job-seconds: what the sweep costs its pool
         self.queue: list[tuple[float, int, str]] = []
 
+    def _duration(self, overrides: list[str]) -> float:
+        budget = next(int(o.split("=")[1]) for o in overrides if o.startswith(self.budget_key))
+        return budget / self.rate * self.rng.lognormvariate(0.0, NOISE_SIGMA)
+
     def submit(self, overrides: list[str], job_num: int) -> str:
         """Start a job now; it ends at its simulated duration."""
-        budget = next(int(o.split("=")[1]) for o in overrides if o.startswith(self.budget_key))
-        duration = budget / self.rate * self.rng.lognormvariate(0.0, NOISE_SIGMA)
+        duration = self._duration(overrides)
         self.busy_s += duration
         heapq.heappush(self.queue, (self.now + duration, job_num, f"j{job_num}"))
         return f"j{job_num}"
+
+    def submit_pack(self, members: Sequence[tuple[list[str], int]]) -> tuple[str, list[str]]:
+        """Start a packed job now: its members end together, as if trained one by one.
+
+        An upper bound: a pack that trains in one program is faster, by a factor that no
+        rate in `job_resources` gives yet.
+        """
+        end = self.now + sum(self._duration(overrides) for overrides, _ in members)
+        self.busy_s += end - self.now
+        ids = [f"j{job_num}" for _, job_num in members]
+        for (_, job_num), job_id in zip(members, ids, strict=True):
+            heapq.heappush(self.queue, (end, job_num, job_id))
+        return ids[0], ids
 
     def poll(self) -> list[tuple[str, Outcome]]:
         """The next job to end, the clock moved to its end."""

@@ -60,6 +60,7 @@ class FunctionBackend:
         self.order_by_content = order_by_content
         self.crash_after_polls = crash_after_polls
         self.polls = 0
+        self.packs: list[list[int]] = []
 
     def submit(self, overrides: list[str], job_num: int) -> str:
         job_id = f"j{job_num}"
@@ -67,6 +68,13 @@ class FunctionBackend:
         self.submitted.append((overrides, job_num))
         self.max_in_flight = max(self.max_in_flight, len(self.running))
         return job_id
+
+    def submit_pack(self, members: list[tuple[list[str], int]]) -> tuple[str, list[str]]:
+        """Each member as a job of its own (they finish in this backend's order); the pack
+        is kept in `packs`: its job numbers."""
+        ids = [self.submit(overrides, job_num) for overrides, job_num in members]
+        self.packs.append([job_num for _, job_num in members])
+        return f"p{members[0][1]}", ids
 
     def poll(self) -> list[tuple[str, Outcome]]:
         if not self.running:
@@ -128,6 +136,9 @@ _KEYS = {
     "max_batch_size": "max_batch_size",
     "incumbent": "incumbent",
     "accept_changed_config": "accept_changed_config",
+    "pack_size": "pack.size",
+    "pack_function": "pack.function",
+    "pack_static": "pack.static",
 }
 
 

@@ -19,10 +19,15 @@ APP = Path(__file__).resolve().parent / "app" / "app.py"
 
 
 def _sweep(
-    sweep_dir: Path, *overrides: str, wait: bool = True, timeout: float = 300, pipe: bool = False
+    sweep_dir: Path,
+    *overrides: str,
+    wait: bool = True,
+    timeout: float = 300,
+    pipe: bool = False,
+    env: dict[str, str] | None = None,
 ):
     """Run the app's sweep; `wait=False`: the running process (its output piped if `pipe`)."""
-    env = {**os.environ, "SWEEP_DIR": str(sweep_dir), "HYDRA_FULL_ERROR": "1"}
+    env = {**os.environ, "SWEEP_DIR": str(sweep_dir), "HYDRA_FULL_ERROR": "1", **(env or {})}
     cmd = [sys.executable, str(APP), "-m", *overrides]
     if not wait:
         out = subprocess.PIPE if pipe else subprocess.DEVNULL

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from hydra.core.singleton import Singleton
-from hydra.core.utils import JobReturn
 from hydra.plugins.launcher import Launcher
+from hydra_plugins.hpo_rs_sweeper._pack import Launch, PackJob, member_id, pack_of
 from hydra_plugins.hpo_rs_sweeper._processes import stop_local_job, stop_orphan, stop_tasks_of
 from omegaconf import OmegaConf
 
@@ -107,8 +107,15 @@ class Backend(Protocol):
         """Start (or queue) one job; returns its id."""
         ...
 
+    def submit_pack(self, members: Sequence[Launch]) -> tuple[str, list[str]]:
+        """Start (or queue) one packed job of `members`; returns its id and its members' ids."""
+        ...
+
     def poll(self) -> list[tuple[str, Outcome]]:
-        """The jobs finished since the last poll, with their outcomes (failures included)."""
+        """The jobs finished since the last poll, with their outcomes (failures included).
+
+        A packed job reports each member under its own id.
+        """
         ...
 
     def cancel(self, job_id: str) -> None:
@@ -164,7 +171,13 @@ def _uncompleted_error(err: Exception) -> str:
 class SubmititBackend:
     """Keeps jobs in flight through submitit and reports each as it finishes."""
 
-    def __init__(self, launcher: Any, n_values: int, fixed: Sequence[str] = ()) -> None:
+    def __init__(
+        self,
+        launcher: Any,
+        n_values: int,
+        fixed: Sequence[str] = (),
+        pack_function: str | None = None,
+    ) -> None:
         import submitit
         from hydra_plugins.hydra_submitit_launcher.config import (  # type: ignore[import-untyped]
             BaseQueueConf,
@@ -192,6 +205,8 @@ class SubmititBackend:
             }
         )
         self.jobs: dict[str, Any] = {}
+        self.pack_function = pack_function
+        self.members: dict[str, list[str]] = {}  # a packed job in flight -> its members' ids
 
     def submit(self, overrides: list[str], job_num: int) -> str:
         """Submit one Hydra job; returns its scheduler job id."""
@@ -209,6 +224,20 @@ class SubmititBackend:
         log.info("\t#%d (%s job %s): %s", job_num, self.kind, job.job_id, " ".join(own))
         return str(job.job_id)
 
+    def submit_pack(self, members: Sequence[Launch]) -> tuple[str, list[str]]:
+        """Submit one packed job (`_pack.PackJob`); returns its id and its members' ids."""
+        assert self.pack_function is not None, "a pack needs the task's pack function"
+        with _outside_the_drivers_job():
+            job = self.executor.submit(
+                PackJob(self.launcher, self.pack_function), list(members), Singleton.get_state()
+            )
+        pack = str(job.job_id)
+        self.jobs[pack] = job
+        self.members[pack] = [member_id(pack, m) for m in range(len(members))]
+        numbers = ", ".join(f"#{num}" for _, num in members)
+        log.info("\t%s (%s job %s): %d runs packed", numbers, self.kind, pack, len(members))
+        return pack, list(self.members[pack])
+
     def poll(self) -> list[tuple[str, Outcome]]:
         """Jobs finished since the last poll, with their outcomes (failures included)."""
         from submitit.core.utils import UncompletedJobError
@@ -218,19 +247,29 @@ class SubmititBackend:
             if not job.done():
                 continue
             del self.jobs[job_id]
+            members = self.members.pop(job_id, None)
             try:
-                job_return: JobReturn = job.result()
+                job_return: Any = job.result()
             except UncompletedJobError as err:  # killed, timed out, cancelled, crashed
                 if self.kind == "local":  # a controller killed alone leaves its tasks running
                     stop_tasks_of(job_id)
-                finished.append((job_id, Outcome(False, error=_uncompleted_error(err))))
+                failed = Outcome(False, error=_uncompleted_error(err))
+                finished += [(m, failed) for m in members or [job_id]]
                 continue
-            finished.append((job_id, outcome_from_return(job_return, self.n_values)))
+            if members is None:
+                finished.append((job_id, outcome_from_return(job_return, self.n_values)))
+                continue
+            finished += [
+                (m, outcome_from_return(job_return[pack_of(m)[1]], self.n_values)) for m in members
+            ]
         return finished
 
     def cancel(self, job_id: str) -> None:
-        """Cancel a job in flight."""
+        """Cancel a job in flight (a packed job with its first member cancelled)."""
+        if job_id not in self.jobs and "+" in job_id:
+            job_id = pack_of(job_id)[0]
         job = self.jobs.pop(job_id, None)
+        self.members.pop(job_id, None)
         if job is None:
             return
         if self.kind == "local":
@@ -238,18 +277,26 @@ class SubmititBackend:
         job.cancel(check=False)  # no-op when stopped; SLURM: scancel
 
     def attach(self, job_id: str) -> bool:
-        """Re-attach a job of an earlier driver (resume); False when it must be resubmitted."""
+        """Re-attach a job of an earlier driver (resume); False when it must be resubmitted.
+
+        A packed job's member re-attaches its job (once, for all its members).
+        """
         import submitit
 
-        if self.kind == "slurm":
-            self.jobs[job_id] = submitit.SlurmJob(folder=self.folder, job_id=job_id)
-            return True
-        job: Any = submitit.LocalJob(folder=self.folder, job_id=job_id)
-        if job.paths.result_pickle.exists():  # it finished while no driver was watching
-            self.jobs[job_id] = job
-            return True
-        stop_orphan(job_id)  # still running since its driver was killed: never run it twice
-        return False
+        pack = pack_of(job_id)[0] if "+" in job_id else None
+        scheduler_id = pack or job_id
+        if scheduler_id not in self.jobs:
+            if self.kind == "slurm":
+                job: Any = submitit.SlurmJob(folder=self.folder, job_id=scheduler_id)
+            else:
+                job = submitit.LocalJob(folder=self.folder, job_id=scheduler_id)
+                if not job.paths.result_pickle.exists():  # still running: never run it twice
+                    stop_orphan(scheduler_id)  # (it finished while no driver watched: kept)
+                    return False
+            self.jobs[scheduler_id] = job
+        if pack is not None:
+            self.members.setdefault(pack, []).append(job_id)
+        return True
 
 
 class LauncherBackend:
@@ -261,10 +308,18 @@ class LauncherBackend:
 
     jobs_outlive_driver = False  # in-process or the launcher's own batch: they end with us
 
-    def __init__(self, launcher: Launcher, n_values: int) -> None:
+    def __init__(self, launcher: Launcher, n_values: int, pack_function: str | None = None) -> None:
         self.launcher = launcher
         self.n_values = n_values
         self.queue: dict[str, tuple[list[str], int]] = {}
+        self.pack_function = pack_function
+        self.packs: dict[str, list[Launch]] = {}  # queued packed jobs, run in-process
+
+    def submit_pack(self, members: Sequence[Launch]) -> tuple[str, list[str]]:
+        """Queue one packed job for the next batch: it runs in this process (`PackJob`)."""
+        pack = f"batch_pack_{members[0][1]}"
+        self.packs[pack] = list(members)
+        return pack, [member_id(pack, m) for m in range(len(members))]
 
     def submit(self, overrides: list[str], job_num: int) -> str:
         """Queue one job for the next batch."""
@@ -291,11 +346,21 @@ class LauncherBackend:
                 for (job_id, _), r in zip(jobs[start:end], returns, strict=True)
             ]
             start = end
+        packs = sorted(self.packs.items(), key=lambda item: item[1][0][1])
+        self.packs.clear()
+        for pack, members in packs:
+            assert self.pack_function is not None, "a pack needs the task's pack function"
+            returns = PackJob(self.launcher, self.pack_function)(members)
+            finished += [
+                (member_id(pack, m), outcome_from_return(r, self.n_values))
+                for m, r in enumerate(returns)
+            ]
         return finished
 
     def cancel(self, job_id: str) -> None:
         """Drop a queued job (a launched batch finishes before control returns)."""
         self.queue.pop(job_id, None)
+        self.packs.pop(pack_of(job_id)[0] if "+" in job_id else job_id, None)
 
     def attach(self, job_id: str) -> bool:
         """Batch jobs never outlive their driver: always resubmit."""

@@ -93,15 +93,23 @@ class Intent(_Event):
 
 @dataclass(frozen=True)
 class Submit(_Event):
-    """A (trial, seed) run's attempt launched as a job."""
+    """A (trial, seed) run's attempt launched as a job (or as a member of a packed one)."""
 
     kind: ClassVar[str] = "submit"
     trial_id: int
     run: int
-    job_id: str
+    job_id: str  # a packed job's member: its own id, `<pack>+<member index>`
     job_num: int
     attempt: int
     time: float
+    pack: str | None = None  # the packed job it runs in (hydra.sweeper.pack); None: its own
+
+    def to_json(self) -> dict[str, Any]:
+        """The line's object (`pack` only where the run is a member of a packed job)."""
+        data = super().to_json()
+        if self.pack is None:
+            del data["pack"]
+        return data
 
 
 @dataclass(frozen=True)

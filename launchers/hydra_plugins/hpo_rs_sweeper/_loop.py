@@ -194,7 +194,9 @@ class SweepLoop:
         )
 
     def _n_in_flight(self) -> int:
-        return sum(r.running_job is not None for st in self.state.pending.values() for r in st.runs)
+        """Workers busy: jobs in flight, a packed job once however many runs it holds."""
+        runs = (r for st in self.state.pending.values() for r in st.runs)
+        return len({worker for r in runs if (worker := r.worker) is not None})
 
     def _wall_exceeded(self) -> bool:
         limit = self.conf.limits.wall_time_s
@@ -213,33 +215,78 @@ class SweepLoop:
         )
 
     def _fill(self) -> None:
-        """Start work up to the worker limit: unsubmitted seeds first, then new trials."""
+        """Start work up to the worker limit: unsubmitted runs first, then new trials.
+
+        Packed (`pack.size` > 1): trials of the next pack's budget are asked until it holds
+        `size` trials, then its waiting runs go out as one job.
+        """
+        size = self.conf.pack.size
         while self._n_in_flight() < self.capacity:
-            waiting = [
-                (st, i)
-                for _, st in sorted(self.state.pending.items())
-                for i, r in enumerate(st.runs)
-                if r.outcome is None and r.job_id is None
-            ]
-            if waiting:
+            if size > 1:
+                while len({st.trial.trial_id for st, _ in self._next_pack()}) < size:
+                    waiting = self._next_pack()
+                    if not self._ask(waiting[0][0].trial.budget if waiting else None):
+                        break
+            waiting = self._next_pack() if size > 1 else self._waiting()[:1]
+            if not waiting:
+                if not self._ask(None):
+                    return
+            elif size > 1:
+                self._submit_pack(waiting)
+            else:
                 self._submit(*waiting[0])
-                continue
-            budget = None if self.exhausted else self.opt.next_budget()
-            if budget is None:  # finished, or everything left waits for results in flight
-                return
-            if not self._can_start(budget):
-                self.exhausted = True
-                cancel = self.conf.limits.on_exhaustion == "cancel"
-                log.info("limit reached: no new trials; %s", "cancelling" if cancel else "draining")
-                if cancel:
-                    self._cancel_all()
-                return
-            trial = self.opt.ask()
-            assert trial is not None  # next_budget said one is ready
-            seeds = trial_seeds(self.conf)
-            reserved = trial.budget * len(self.conf.seeds.values)
-            overrides = tuple(trial_overrides(trial, self.conf))
-            self._log(Ask(trial, overrides, tuple(seeds), reserved, self.clock()))
+
+    def _waiting(self) -> list[tuple[TrialState, int]]:
+        """Runs to submit (new, or to retry), in trial order."""
+        return [
+            (st, i)
+            for _, st in sorted(self.state.pending.items())
+            for i, r in enumerate(st.runs)
+            if r.outcome is None and r.job_id is None
+        ]
+
+    def _next_pack(self) -> list[tuple[TrialState, int]]:
+        """The waiting runs of the next packed job, up to `pack.size` trials.
+
+        Those of the first waiting trial's budget and `pack.static` values.
+        """
+        waiting = self._waiting()
+        if not waiting:
+            return []
+        static = self.conf.pack.static
+
+        def group(state: TrialState) -> tuple[object, ...]:
+            trial = state.trial
+            return (trial.budget, *(repr(trial.config.get(key)) for key in static))
+
+        first = group(waiting[0][0])
+        members = [(st, i) for st, i in waiting if group(st) == first]
+        trials = sorted({st.trial.trial_id for st, _ in members})[: self.conf.pack.size]
+        return [(st, i) for st, i in members if st.trial.trial_id in trials]
+
+    def _ask(self, budget: int | None) -> bool:
+        """Ask a new trial (of `budget`, when given); False when none is asked.
+
+        None is asked when the optimizer is finished, waits for results in flight, would give
+        another budget, or a limit is reached (then no trial is asked again this session).
+        """
+        next_budget = None if self.exhausted else self.opt.next_budget()
+        if next_budget is None or (budget is not None and next_budget != budget):
+            return False
+        if not self._can_start(next_budget):
+            self.exhausted = True
+            cancel = self.conf.limits.on_exhaustion == "cancel"
+            log.info("limit reached: no new trials; %s", "cancelling" if cancel else "draining")
+            if cancel:
+                self._cancel_all()
+            return False
+        trial = self.opt.ask()
+        assert trial is not None  # next_budget said one is ready
+        seeds = trial_seeds(self.conf)
+        reserved = trial.budget * len(self.conf.seeds.values)
+        overrides = tuple(trial_overrides(trial, self.conf))
+        self._log(Ask(trial, overrides, tuple(seeds), reserved, self.clock()))
+        return True
 
     def _submit(self, state: TrialState, index: int) -> None:
         run = state.runs[index]
@@ -250,6 +297,24 @@ class SweepLoop:
         self._log(Intent(job_num, tuple(overrides), self.clock()))
         job_id = self.backend.submit(overrides, job_num)
         self._log(Submit(state.trial.trial_id, index, job_id, job_num, run.attempt, self.clock()))
+
+    def _submit_pack(self, members: Sequence[tuple[TrialState, int]]) -> None:
+        """Runs as one packed job, each with its own job number (its folder) and Submit."""
+        launches = []
+        for state, index in members:
+            run = state.runs[index]
+            job_num = self.state.next_job_num
+            overrides = [
+                *self.fixed_overrides,
+                *state.overrides,
+                seed_override(self.conf, run.seed),
+            ]
+            self._log(Intent(job_num, tuple(overrides), self.clock()))
+            launches.append((overrides, job_num))
+        pack, member_ids = self.backend.submit_pack(launches)
+        for (state, index), (_, job_num), job_id in zip(members, launches, member_ids, strict=True):
+            attempt, now = state.runs[index].attempt, self.clock()
+            self._log(Submit(state.trial.trial_id, index, job_id, job_num, attempt, now, pack))
 
     def _collect(self) -> None:
         finished = self.backend.poll()
@@ -319,6 +384,7 @@ class SweepLoop:
             if (job_id := r.running_job) is not None
         ]
         ordered = sorted(in_flight, key=lambda item: item[0])  # pragma: no mutate
+        rerun: dict[str, list[tuple[TrialState, int]]] = {}  # by the job they ran in
         for _, job_id, state, index in ordered:
             run = state.runs[index]
             job = f"job {job_id} (trial {state.trial.trial_id}, seed {run.seed})"
@@ -326,7 +392,13 @@ class SweepLoop:
                 log.info("%s, in flight when the last driver ended: re-attached", job)
             else:
                 log.info("%s, in flight when the last driver ended: run again", job)
-                self._submit(state, index)
+                rerun.setdefault(run.pack or job_id, []).append((state, index))
+        for job_id, members in rerun.items():  # a pack as it was: one program, the same values
+            packed = any(state.runs[index].pack == job_id for state, index in members)
+            if packed:
+                self._submit_pack(members)
+            else:
+                self._submit(*members[0])
         for state in [s for s in self.state.pending.values() if s.done]:
             self._tell(state)
 

@@ -132,6 +132,35 @@ def schedule_record(schedule: Schedule, algorithm: str, conf: SweeperConf) -> di
     }
 
 
+def pack_record(schedule: Schedule, conf: SweeperConf, space: Any) -> dict[str, Any]:
+    """The packs a sweep will run (the dry run shows them): jobs per rung, programs per budget.
+
+    A rung of n trials is at least ceil(n / size) jobs; trials whose `static` parameters differ
+    never share one, so a budget has at most as many programs as those parameters have
+    combinations of values.
+
+    Raises:
+        SearchSpaceError: for a static key that is not a parameter of the space.
+    """
+    unknown = sorted(set(conf.pack.static) - set(space))
+    if unknown:
+        raise SearchSpaceError(
+            f"`hydra.sweeper.pack.static` names {unknown}, not parameters of the search space; "
+            f"its parameters: {', '.join(sorted(space))}"
+        )
+    sizes = [space[name].size for name in conf.pack.static]
+    size = conf.pack.size
+    return {
+        "size": size,
+        "static": list(conf.pack.static),
+        "min_jobs_per_rung": {
+            f"s={s}": [-(-n // size) for n in schedule.bracket_sizes(s)]
+            for s in range(schedule.s_max, -1, -1)
+        },
+        "max_programs_per_budget": int(np.prod(sizes)) if all(np.isfinite(sizes)) else None,
+    }
+
+
 @dataclass(frozen=True)
 class SweepPlan:
     """Everything a sweep will do, decided before it starts."""
@@ -254,6 +283,8 @@ def plan(
     record = schedule_record(schedule, algorithm, conf) | entry.cost(
         schedule, conf, n_trials, n_seeds
     )
+    if conf.pack.size > 1:
+        record["pack"] = pack_record(schedule, conf, space)
     if conf.warm_start and entry.warm_start is None:
         raise SearchSpaceError(
             f"`hydra.sweeper.warm_start`: the {algorithm} optimiser takes no warm start (its "

@@ -28,6 +28,7 @@ from hydra_plugins.hpo_rs_sweeper._backends import (
 from hydra_plugins.hpo_rs_sweeper._events import EVENTS, Journal
 from hydra_plugins.hpo_rs_sweeper._files import HeldLock, sweep_lock, write_atomic
 from hydra_plugins.hpo_rs_sweeper._loop import DriverStopped, StopNow, SweepLoop
+from hydra_plugins.hpo_rs_sweeper._pack import load_function
 from hydra_plugins.hpo_rs_sweeper._plan import (
     SweepPlan,
     plan,
@@ -83,9 +84,19 @@ def _signals_stop(loop: SweepLoop) -> Iterator[None]:
 def validate_task(sweep: SweepPlan, compose: Callable[[list[str]], DictConfig]) -> None:
     """Call the task's own check (`hydra.sweeper.validate_task`) on the first trial's config.
 
+    The pack function (`hydra.sweeper.pack.function`) is imported first, so a wrong name is
+    one error here instead of a sweep of failed jobs.
+
     The sweeper imports nothing of the task: the task names the callable in its config. Its
     exception ends the sweep before any job starts, with a note saying where it came from.
     """
+    if sweep.conf.pack.function is not None:  # imported in every packed job: here first
+        try:
+            load_function(sweep.conf.pack.function)
+        except (ImportError, AttributeError, ValueError) as err:
+            raise ValueError(
+                f"`hydra.sweeper.pack.function`: cannot import {sweep.conf.pack.function!r}: {err}"
+            ) from err
     target = sweep.conf.validate_task
     if target is None:
         return
@@ -194,6 +205,16 @@ def run_sweep(
                 "drawn per configuration:%s",
                 "".join(f"\n  {k}: uniform{tuple(v)}" for k, v in conf.random_weights.items()),
             )
+        if "pack" in sweep.record:
+            packs = sweep.record["pack"]
+            log.info(
+                "packed: up to %d trials a job, equal in %s; jobs per rung at least %s; "
+                "programs per budget at most %s",
+                packs["size"],
+                packs["static"] or "nothing (every trial of a budget may share a job)",
+                packs["min_jobs_per_rung"],
+                packs["max_programs_per_budget"] or "one per trial",
+            )
         log.info(
             "dry run: nothing launched; the schedule is in %s/fidelity_schedule.yaml", sweep_dir
         )
@@ -226,8 +247,10 @@ def _backend(sweep: SweepPlan, launcher: Any) -> tuple[Backend, int]:
             f"(got {type(launcher).__name__}); use mode=batch for other launchers"
         )
     if conf.mode != "batch" and is_submitit_launcher(launcher):
-        return SubmititBackend(launcher, conf.seeds.n_values, sweep.fixed), workers
-    return LauncherBackend(launcher, conf.seeds.n_values), conf.max_batch_size or workers
+        backend = SubmititBackend(launcher, conf.seeds.n_values, sweep.fixed, conf.pack.function)
+        return backend, workers
+    batch = LauncherBackend(launcher, conf.seeds.n_values, conf.pack.function)
+    return batch, conf.max_batch_size or workers
 
 
 def _run_locked(

@@ -50,6 +50,7 @@ class SeedRun:
     attempt: int = 0
     job_id: str | None = None
     job_num: int | None = None
+    pack: str | None = None  # the packed job its attempt runs in, if packed
     outcome: Outcome | None = None
     started: float | None = None
     finished: float | None = None
@@ -64,6 +65,11 @@ class SeedRun:
     def running_job(self) -> str | None:
         """The job id while the run is in flight (submitted, not finished), else None."""
         return self.job_id if self.outcome is None else None
+
+    @property
+    def worker(self) -> str | None:
+        """What occupies a worker while the run is in flight: its packed job, or its own."""
+        return (self.pack or self.job_id) if self.outcome is None else None
 
 
 @dataclass
@@ -205,6 +211,7 @@ class SweepState:
     def _submit(self, event: Submit) -> None:
         run = self.pending[event.trial_id].runs[event.run]
         run.job_id, run.job_num, run.attempt = event.job_id, event.job_num, event.attempt
+        run.pack = event.pack
         run.started = event.time
         self.job_to_run[event.job_id] = (event.trial_id, event.run)
         self.next_job_num = max(self.next_job_num, event.job_num + 1)
@@ -221,7 +228,7 @@ class SweepState:
             run.errors.append(event.error or "unknown error")
             run.attempt += 1
             self._forget_job(run)
-            run.job_id = None
+            run.job_id = run.pack = None
 
     def _result(self, event: Result) -> None:
         run = self.pending[event.trial_id].runs[event.run]

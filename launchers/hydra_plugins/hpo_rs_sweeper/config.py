@@ -141,6 +141,31 @@ class DEConf:
 
 
 @dataclass
+class PackConf:
+    """Trials packed into one job: the task's `function` trains their runs in one process.
+
+    A job then holds the waiting runs of up to `size` trials of one budget whose `static`
+    parameters are equal (what the task cannot train together in one program, say a network
+    width); each member keeps its own job number, folder and outcome.
+    """
+
+    size: int = 1  # trials a job; 1: one job a run, as without packing
+    # "module:function" the task declares: called in the job with every member's (task config,
+    # Hydra config) and returns one task return (or exception) per member, in order
+    function: str | None = None
+    static: list[str] = field(default_factory=list)  # search-space keys equal within a pack
+
+    def __post_init__(self) -> None:
+        _at_least("pack.size", self.size, 1)
+        if self.size > 1 and (self.function is None or ":" not in self.function):
+            raise ValueError(
+                f"`hydra.sweeper.pack.size` is {self.size} but `hydra.sweeper.pack.function` "
+                f"is {self.function!r}; a packed job needs the task's 'module:function' that "
+                "trains several configurations in one process"
+            )
+
+
+@dataclass
 class SweeperConf:
     """Shared by both sweepers."""
 
@@ -173,6 +198,7 @@ class SweeperConf:
     # earlier sweep dirs or YAML files of configurations that seed the first trials, best
     # first (`_warm_start.py`); the configurations themselves go into the journal header
     warm_start: list[str] = field(default_factory=list)
+    pack: PackConf = field(default_factory=PackConf)
 
     def __post_init__(self) -> None:
         _choice("direction", self.direction, ("minimize", "maximize"))

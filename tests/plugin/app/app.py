@@ -28,9 +28,26 @@ def check(cfg: DictConfig) -> None:
         raise ValueError(f"`reject` is {cfg.reject!r}; this task accepts only null")
 
 
+def train_pack(members: list[tuple[DictConfig, DictConfig]]) -> list[float | Exception]:
+    """The pack function (`hydra.sweeper.pack.function=app:train_pack`): each member as `main`
+    would run it, one after the other in this job; a failing member fails alone."""
+    values: list[float | Exception] = []
+    for cfg, hydra_cfg in members:
+        Path(hydra_cfg.runtime.output_dir, "packed.txt").write_text(str(os.getpid()))
+        try:
+            values.append(objective(cfg, hydra_cfg.job.num))
+        except Exception as err:  # noqa: BLE001 - the member's own failure, as a job's
+            values.append(err)
+    return values
+
+
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> float:
-    job = HydraConfig.get().job.num
+    return objective(cfg, HydraConfig.get().job.num)
+
+
+def objective(cfg: DictConfig, job: int) -> float:
+    """The task's value for job number `job` (its failure knobs included)."""
     if cfg.mode != "b" and cfg.z != 0.0:
         raise ValueError(f"z={cfg.z} reached a job with mode {cfg.mode}: it is inactive there")
     if job in cfg.fail_jobs:
