@@ -38,6 +38,23 @@ def one_minus_from_gamma(gamma: float) -> float:
     return 1.0 - gamma
 
 
+SHAPE_HYPERPARAMETERS = frozenset(
+    {
+        "n_envs",
+        "n_steps",
+        "n_epochs",
+        "batch_size",
+        "net_arch",
+        "buffer_size",
+        "gradient_steps",
+        "learning_starts",
+        "normalize_observations",
+    }
+)
+"""The hyperparameters that change a compiled training's shapes or loop lengths: trainings
+that differ in them cannot share one vmapped program (a packed sweep's `pack.static`)."""
+
+
 @dataclass(frozen=True)
 class PpoHyperparameters:
     """PPO as searched by the study (protocol.md section 3); names are SB3's."""

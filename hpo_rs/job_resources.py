@@ -19,7 +19,9 @@ def job_minutes(*, _root_: DictConfig) -> int:
     """A cluster job's time limit: start-up plus the expected training time, with a margin.
 
     The job's longest training is the sweep's full budget, times the seeds it trains in one
-    job when `hydra.sweeper.seeds.mode` is `all`.
+    job when `hydra.sweeper.seeds.mode` is `all`, times the trials of a packed job
+    (`hydra.sweeper.pack.size`): as if trained one after the other, an upper bound for a
+    pack that trains in one vmapped program.
     """
     resources = _root_.job_resources
     env, algo = str(_root_.env.name), str(_root_.algo.name)
@@ -27,6 +29,7 @@ def job_minutes(*, _root_: DictConfig) -> int:
     trainings = 1
     if OmegaConf.select(_root_, "hydra.sweeper.seeds.mode", default="per_seed") == "all":
         trainings = len(OmegaConf.select(_root_, "hydra.sweeper.seeds.values", default=[0]))
+    trainings *= int(OmegaConf.select(_root_, "hydra.sweeper.pack.size", default=1))
     seconds = float(resources.safety_factor) * trainings * max_steps(_root_=_root_)
     seconds /= float(steps_per_s)
     return math.ceil(float(resources.startup_min) + seconds / 60)

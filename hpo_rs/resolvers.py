@@ -36,6 +36,7 @@ def register() -> None:
         ("hpo_rs.sweep_brackets", sweep_inputs.sweep_brackets),
         ("hpo_rs.search_params", sweep_inputs.search_params),
         ("hpo_rs.random_weights", sweep_inputs.random_weights),
+        ("hpo_rs.pack_static", sweep_inputs.pack_static),
         ("hpo_rs.job_minutes", job_resources.job_minutes),
         ("hpo_rs.job_cpus", job_resources.job_cpus),
         ("hpo_rs.landscape_axis", landscape_grid.landscape_axis),

@@ -93,16 +93,18 @@ def run(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> RunRe
         ConfigError: before anything is trained or written, for invalid configuration.
         InfeasibleConfig: before anything is trained, after writing an `infeasible` record.
     """
-    return run_seeds([config], [output_dir], overrides)[0]
+    return run_seeds([config], [output_dir], [overrides])[0]
 
 
 def run_seeds(
-    configs: list[dict[str, Any]], output_dirs: list[Path], overrides: list[str]
+    configs: list[dict[str, Any]], output_dirs: list[Path], overrides: list[list[str]]
 ) -> list[RunRecord]:
-    """`run` for configs that differ only in their seed, each into its own folder.
+    """`run` for several configs of one env, algorithm and objective, each into its folder.
 
-    A trainer that trains seeds together (`train_seeds`: one vmapped program) gets them all
-    at once; any other trains them one after the other. Either way each seed gets its own
+    They may differ in their seeds (one job's seeds) and in their hyperparameters and reward
+    weights (a packed job's trials); `overrides`: each one's command line, for its record. A
+    trainer that trains several together (`train_seeds`: rejax's vmapped programs) gets them
+    all at once; any other trains them one after the other. Either way each gets its own
     record, policy and tracking run, alike.
 
     Raises:
@@ -130,7 +132,7 @@ def run_seeds(
         try:
             specs.append(_task_spec(configs[i]))
         except InfeasibleConfig as err:
-            infeasible = build_infeasible_record(configs[i], str(err), overrides)
+            infeasible = build_infeasible_record(configs[i], str(err), overrides[i])
             write_record(output_dirs[i] / RECORD_NAME, infeasible.to_json())
             raise
     objective = make_objective(specs[0])
@@ -153,7 +155,7 @@ def run_seeds(
             policy = save_policy(result, output_dirs[i]) if execution.save_policy else None
             wall_s = time.perf_counter() - start
             record = build_record(
-                configs[i], spec, objective, result, overrides, wall_s, facts, policy
+                configs[i], spec, objective, result, overrides[i], wall_s, facts, policy
             )
             write_record(output_dirs[i] / RECORD_NAME, record.to_json())  # before tracking
             tracker.summary(record.env_steps, _final_scalars(record), _trial(spec))
@@ -252,6 +254,75 @@ def check_config(cfg: DictConfig) -> None:
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
+def _job_seeds(config: dict[str, Any], output_dir: Path) -> list[tuple[dict[str, Any], Path]]:
+    """A job's trainings: its config, or one per seed of `seed=[a,b,...]` in `seed_<n>/`.
+
+    A seed list is the sweeper's one-job-for-all-seeds mode.
+    """
+    seeds = config["seed"]
+    if not isinstance(seeds, list):
+        return [(config, output_dir)]
+    return [({**config, "seed": seed}, output_dir / f"seed_{seed}") for seed in seeds]
+
+
+def _job_return(records: list[RunRecord], seeds: Any) -> dict[str, Any]:
+    """What a job returns the sweeper: its value (one per seed for a seed list), its steps."""
+    values = [float(record.objective_value) for record in records]
+    steps = sum(record.env_steps for record in records)
+    return {"values": values if isinstance(seeds, list) else values[0], "env_steps": steps}
+
+
+def run_pack(members: list[tuple[DictConfig, DictConfig]]) -> list[dict[str, Any] | Exception]:
+    """The sweeper's pack function (`hydra.sweeper.pack.function`): several jobs in this one.
+
+    Each member is a job as `main` gets it (its config; its Hydra config: folder and
+    command line). Every training of every member goes to one `run_seeds`, so rejax trains
+    each group of same-shaped trainings in one vmapped program. Returns per member `main`'s
+    return, or the exception that failed that member alone: a config that fails its checks
+    (an infeasible one with its record, as `main` writes it), or a training that raised.
+    """
+    failed: dict[int, Exception] = {}
+    jobs: list[tuple[int, Any, list[tuple[dict[str, Any], Path]], list[str]]] = []
+    for m, (cfg, hydra_cfg) in enumerate(members):
+        config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
+        overrides = list(hydra_cfg.overrides.task)
+        trainings = _job_seeds(config, Path(hydra_cfg.runtime.output_dir))
+        try:
+            for seed_config, folder in trainings:
+                _checked(seed_config, folder, overrides)
+        except Exception as err:  # noqa: BLE001 - that member's failure, told to the sweeper
+            failed[m] = err
+            continue
+        jobs.append((m, config["seed"], trainings, overrides))
+    flat = [(training, overrides) for *_, trainings, overrides in jobs for training in trainings]
+    try:
+        records = iter(
+            run_seeds([c for (c, _), _ in flat], [d for (_, d), _ in flat], [o for _, o in flat])
+            if flat
+            else []
+        )
+    except Exception as err:  # noqa: BLE001 - one program: its failure is every member's
+        return [failed.get(m, err) for m in range(len(members))]
+    returns: dict[int, dict[str, Any] | Exception] = dict(failed)
+    for m, seeds, trainings, _ in jobs:
+        mine = [next(records) for _ in trainings]
+        for record, (_, folder) in zip(mine, trainings, strict=True):
+            log.info(summary(record, folder / RECORD_NAME))
+        returns[m] = _job_return(mine, seeds)
+    return [returns[m] for m in range(len(members))]
+
+
+def _checked(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> None:
+    """`prepare`, with an infeasible config's record written as `run` writes it."""
+    try:
+        prepare(config)
+    except InfeasibleConfig as err:
+        output_dir.mkdir(parents=True, exist_ok=True)
+        infeasible = build_infeasible_record(config, str(err), overrides)
+        write_record(output_dir / RECORD_NAME, infeasible.to_json())
+        raise
+
+
 @hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="config")
 def main(cfg: DictConfig) -> dict[str, Any]:
     """Hydra entry point; returns `{"values": <objective value>, "env_steps": <trained>}`.
@@ -267,16 +338,14 @@ def main(cfg: DictConfig) -> dict[str, Any]:
     hydra_cfg = HydraConfig.get()
     output_dir = Path(hydra_cfg.runtime.output_dir)
     overrides = list(hydra_cfg.overrides.task)
-    seeds = config["seed"]
-    if not isinstance(seeds, list):
-        record = run(config, output_dir, overrides)
-        log.info(summary(record, output_dir / RECORD_NAME))
-        return {"values": float(record.objective_value), "env_steps": record.env_steps}
-    for seed in seeds[1:]:  # validate every seed's spec before training any (the first: in run)
-        prepare({**config, "seed": seed})
-    seed_dirs = [output_dir / f"seed_{seed}" for seed in seeds]
-    records = run_seeds([{**config, "seed": seed} for seed in seeds], seed_dirs, overrides)
-    for record, seed_dir in zip(records, seed_dirs, strict=True):
-        log.info(summary(record, seed_dir / RECORD_NAME))
-    values = [float(record.objective_value) for record in records]
-    return {"values": values, "env_steps": sum(record.env_steps for record in records)}
+    trainings = _job_seeds(config, output_dir)
+    for seed_config, _ in trainings[
+        1:
+    ]:  # every seed's spec before training any (the first: in run)
+        prepare(seed_config)
+    records = run_seeds(
+        [c for c, _ in trainings], [d for _, d in trainings], [overrides] * len(trainings)
+    )
+    for record, (_, folder) in zip(records, trainings, strict=True):
+        log.info(summary(record, folder / RECORD_NAME))
+    return _job_return(records, config["seed"])

@@ -15,8 +15,8 @@ from typing import Any, cast
 from omegaconf import DictConfig, OmegaConf
 
 from hpo_rs.budget import resolve_step_scale
+from hpo_rs.hyperparameters import SHAPE_HYPERPARAMETERS, scaled_steps
 from hpo_rs.hyperparameters import rollout_quantum as spec_rollout_quantum
-from hpo_rs.hyperparameters import scaled_steps
 
 KEYS = frozenset({"search", "search_space", "sweep_budget"})  # top-level keys of this layer
 
@@ -92,6 +92,15 @@ def search_params(*, _root_: DictConfig) -> dict[str, Any]:
     for key, (low, high) in _reward_split(_root_)[0].items():
         params[key] = {"type": "float", "lower": float(low), "upper": float(high)}
     return params
+
+
+def pack_static(*, _root_: DictConfig) -> list[str]:
+    """`hydra.sweeper.pack.static`: the searched hyperparameters that change a program's shapes.
+
+    A packed job then holds trials that one vmapped program can train together.
+    """
+    searched = search_params(_root_=_root_)
+    return sorted(k for k in searched if k.partition(".")[2] in SHAPE_HYPERPARAMETERS)
 
 
 SCALE_KEY = "env.reward.scale"  # alpha, where it has a range (Brax SAC, explicit scaling)

@@ -12,6 +12,10 @@ hydra:
     direction: ${env.task_objective.direction}
     incumbent: ${protocol.incumbent}  # full_budget | any_fidelity (the study's rule)
     validate_task: hpo_rs.run:check_config  # the first trial's config must build, before any job
+    pack:  # hydra.sweeper.pack.size=<k>: k trials a job (rejax: one vmapped program); 1: off
+      size: 1
+      function: hpo_rs.run:run_pack
+      static: ${hpo_rs.pack_static:}  # searched hyperparameters that change a program's shapes
     fidelity:
       key: budget_steps
       max: ${hpo_rs.max_steps:}

@@ -244,20 +244,42 @@ class RejaxTrainer:
     def train_seeds(
         self, specs: Sequence[RunSpec], objective: Objective, trackers: Sequence[ScalarSink]
     ) -> list[TrainResult]:
-        """Train every spec in one program; each one's result.
+        """Train every spec, those of one program together; each one's result, in order.
 
-        The specs may differ in their seeds and in anything traced (the shape-free
-        hyperparameters, the reward weights and alpha); what changes shapes must be equal.
-        Each result's `compile_wall_s` is the program's compilation (or its load from the
-        persistent cache), shared by all.
+        Specs that differ only in their seeds and in anything traced (the shape-free
+        hyperparameters, the reward weights and alpha) are one program; what changes shapes
+        (`programs`) makes another, trained after it. Each result's `compile_wall_s` is its
+        program's compilation (or its load from the persistent cache).
+        """
+        agents = [make_agent(spec, make_env(spec.env, reward="shaped")) for spec in specs]
+        results: dict[int, TrainResult] = {}
+        for members in programs(agents):
+            trained = self._train_program(
+                [specs[i] for i in members],
+                [agents[i] for i in members],
+                objective,
+                [trackers[i] for i in members],
+            )
+            results.update(zip(members, trained, strict=True))
+        return [results[i] for i in range(len(specs))]
 
-        Raises:
-            ValueError: for specs whose programs differ (`stack_agents`).
+    def _train_program(
+        self,
+        specs: Sequence[RunSpec],
+        agents: Sequence[Any],
+        objective: Objective,
+        trackers: Sequence[ScalarSink],
+    ) -> list[TrainResult]:
+        """Trainings of one program, padded to `padded_size`; the padding's results dropped.
+
+        A sweep then compiles a handful of programs, not one per pack size.
         """
         start = time.perf_counter()
-        agents = [make_agent(spec, make_env(spec.env, reward="shaped")) for spec in specs]
-        stacked = stack_agents(agents)
-        keys = jnp.stack([jax.random.PRNGKey(spec.seed) for spec in specs])
+        size = padded_size(len(agents))
+        padding = [len(agents) - 1] * (size - len(agents))
+        rows = [*range(len(agents)), *padding]
+        stacked = stack_agents([agents[i] for i in rows])
+        keys = jnp.stack([jax.random.PRNGKey(specs[i].seed) for i in rows])
         compiled = _train.lower(type(agents[0]), stacked, keys).compile()
         compile_s = time.perf_counter() - start
         checkpoints = compiled(stacked, keys)
@@ -277,6 +299,28 @@ class RejaxTrainer:
             save = functools.partial(_save_actor, result.selected_params)
             results.append(dataclasses.replace(result, save_policy=save, compile_wall_s=compile_s))
         return results
+
+
+def programs(agents: Sequence[Any]) -> list[list[int]]:
+    """The agents' indices grouped by program, in order of first appearance.
+
+    One program: an equal pytree structure, static fields (shapes, loop lengths) included.
+    """
+    groups: list[tuple[Any, list[int]]] = []
+    for i, agent in enumerate(agents):
+        structure = jax.tree_util.tree_structure(agent)
+        for known, members in groups:
+            if known == structure:
+                members.append(i)
+                break
+        else:
+            groups.append((structure, [i]))
+    return [members for _, members in groups]
+
+
+def padded_size(n: int) -> int:
+    """The program size for `n` trainings: the next power of two (1, 2, 4, 8, ...)."""
+    return 1 << (n - 1).bit_length()
 
 
 def checkpoint_template(agent: Any) -> Any:

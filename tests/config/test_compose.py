@@ -221,6 +221,12 @@ def test_a_landscape_grid_is_sized_by_its_config(compose_sweeper, compose_config
             math.ceil(10 + 3 * 2 * 5242880 / 8000 / 60),
             8,
         ),
+        # a packed job: 4 trials of one seed each
+        (
+            ("env=lunarlander", "algo=ppo", "hydra.sweeper.pack.size=4"),
+            10 + math.ceil(4 * 2 * 1e6 / 1100 / 60),
+            1,
+        ),
     ],
 )
 def test_slurm_profiles_size_jobs_from_the_budget(compose_launcher, overrides, minutes, cpus):

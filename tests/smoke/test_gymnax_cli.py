@@ -112,7 +112,9 @@ def test_a_broken_terms_function_stops_a_sweep_before_any_job(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_sweep_of_cartpole_shapes_with_a_test_modules_terms_every_job_two_seeds(tmp_path):
+def test_a_packed_sweep_of_cartpole_shapes_trains_each_program_in_one_job(tmp_path):
+    """A test module's terms drive a packed sweep: its 4 trials go out in one job per batch
+    size (a shape: its own program), each trial's two seeds beside the others'."""
     sweep = tmp_path / "sweep"
     out = hpo_rs(
         tmp_path,
@@ -124,6 +126,8 @@ def test_a_sweep_of_cartpole_shapes_with_a_test_modules_terms_every_job_two_seed
         "hydra.sweeper.limits.n_trials=4",
         "sweep_budget.seeds=[1,2]",
         "hydra.sweeper.seeds.mode=all",
+        "hydra.sweeper.pack.size=4",
+        "hydra.sweeper.n_workers=1",  # every trial asked before the first job goes out
         f"hydra.sweep.dir={sweep}",
         "-m",
     )
@@ -133,6 +137,13 @@ def test_a_sweep_of_cartpole_shapes_with_a_test_modules_terms_every_job_two_seed
     assert {"++env.reward.weights.centre", "algo.learning_rate"} <= {
         k for t in trials for k in t["config"]
     }
+    packs: dict[str, set[int]] = {}
+    for t in trials:
+        (job,) = t["job_ids"]
+        packs.setdefault(job.rpartition("+")[0], set()).add(t["config"]["algo.batch_size"])
+    sizes = {t["config"]["algo.batch_size"] for t in trials}
+    assert len(packs) == len(sizes) and all(len(s) == 1 for s in packs.values())
     records = sorted(sweep.rglob("run_record.json"))
     assert len(records) == 8  # every trial's two seeds, each its own record
     assert sum(t["cost"] for t in trials) == sum(_record(r.parent)["env_steps"] for r in records)
+    assert all(_record(r.parent)["compile_wall_s"] > 0 for r in records)

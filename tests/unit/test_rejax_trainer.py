@@ -6,7 +6,16 @@ import math
 
 import pytest
 
-from hpo_rs.algos.rejax_trainer import make_agent, rejax_schedule, stack_agents, to_rejax_config
+from hpo_rs.algos.rejax_trainer import (
+    REJAX_NAMES,
+    make_agent,
+    padded_size,
+    programs,
+    rejax_schedule,
+    stack_agents,
+    to_rejax_config,
+)
+from hpo_rs.hyperparameters import SHAPE_HYPERPARAMETERS
 from hpo_rs.envs import make_env
 from hpo_rs.run import prepare
 from hpo_rs.typed import ConfigError
@@ -60,6 +69,45 @@ def test_configurations_that_differ_only_in_traced_values_share_one_program(comp
         ValueError, match=r"different programs cannot train together: \['actor', 'critic'\]$"
     ):
         stack_agents([a, wide])
+
+
+def test_a_pack_is_grouped_into_programs_in_order_and_padded_to_powers_of_two(compose_config):
+    _, a = _agent(compose_config, "algo=ppo", "algo.learning_rate=0.001")
+    _, b = _agent(compose_config, "algo=ppo", "algo.vf_coef=0.3")
+    _, wide = _agent(compose_config, "algo=ppo", "algo.net_arch=[32,32]")
+    _, batch = _agent(compose_config, "algo=ppo", "algo.batch_size=128")
+    assert programs([wide, a, batch, b, wide]) == [[0, 4], [1, 3], [2]]
+    assert [padded_size(n) for n in (1, 2, 3, 4, 5, 8, 9, 24)] == [1, 2, 4, 4, 8, 8, 16, 32]
+
+
+# a value other than the default of every hyperparameter rejax takes (SB3's names)
+CHANGED = {
+    "learning_rate": 0.01,
+    "gae_lambda": 0.9,
+    "clip_range": 0.3,
+    "ent_coef": 0.05,
+    "vf_coef": 0.3,
+    "n_envs": 2,
+    "n_steps": 1024,
+    "n_epochs": 3,
+    "normalize_observations": True,
+    "batch_size": 32,
+    "gradient_steps": 2,
+    "learning_starts": 500,
+    "buffer_size": 5000,
+}
+
+
+@pytest.mark.parametrize(
+    ("algo", "name"),
+    [(algo, name) for algo, names in sorted(REJAX_NAMES.items()) for name in sorted(names)],
+)
+def test_exactly_the_shape_hyperparameters_change_a_program(compose_config, algo, name):
+    """What a packed sweep keeps apart (`pack.static`) is what rejax compiles apart."""
+    env = ["env.id=Pendulum-v1"] if algo == "sac" else []
+    _, base = _agent(compose_config, f"algo={algo}", *env)
+    _, other = _agent(compose_config, f"algo={algo}", *env, f"++algo.{name}={CHANGED[name]}")
+    assert (len(programs([base, other])) == 2) == (name in SHAPE_HYPERPARAMETERS)
 
 
 @pytest.mark.parametrize(
