@@ -15,8 +15,8 @@ from hpo_rs.algos.rejax_trainer import (
     stack_agents,
     to_rejax_config,
 )
-from hpo_rs.hyperparameters import SHAPE_HYPERPARAMETERS
 from hpo_rs.envs import make_env
+from hpo_rs.hyperparameters import SHAPE_HYPERPARAMETERS
 from hpo_rs.run import prepare
 from hpo_rs.typed import ConfigError
 
