@@ -17,7 +17,7 @@ TABLES ?= tables
 FIGURES ?= figures
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo demo-lunarlander bench-demo test test-fast test-sweeper-alone published-data lint type format bench bench-dehb bench-vector bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
+.PHONY: help install demo demo-sbx demo-lunarlander bench-demo test test-fast test-sweeper-alone published-data lint type format bench bench-dehb bench-vector bench-paper-best mutation-check check-upstream tables figures report clean results campaign campaign-smoke
 
 help:  ## List targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "%-12s %s\n",$$1,$$2}'
@@ -36,13 +36,16 @@ $(STAMP): pyproject.toml requirements.lock
 install: $(STAMP)  ## Create .venv with the pinned dependency set (idempotent)
 
 DEMO_SEED ?= 5
-demo: install  ## The main job: DEHB shapes MountainCar-v0 (PPO, energy term) against its baseline; verdict, figure, policy (~6 min)
+demo: install  ## The main job: DEHB shapes MountainCar-v0 (rejax PPO, energy term) against its baseline; verdict, figure, policy (~2 min)
 	$(PY) -m launchers.demo --seed $(DEMO_SEED)
+
+demo-sbx: install  ## The main job's sweep through SBX, one process a training (~6 min)
+	$(PY) -m launchers.demo --env mountaincar-sbx --seed $(DEMO_SEED)
 
 demo-lunarlander: install  ## The previous demo: a DEHB sweep of LunarLander PPO (smoke budget) against its baseline
 	$(PY) -m launchers.demo --env lunarlander
 
-bench-demo: install  ## The main demo on seeds 1-5: better beyond 2 standard errors on >= 3, worse on none (~30 min)
+bench-demo: install  ## The main demo on seeds 1-5: better beyond 2 standard errors on >= 3, worse on none (~10 min)
 	$(PY) tests/benchmarks/demo.py $(BENCH_DEMO_ARGS)
 
 CAMPAIGN ?= smoke
@@ -139,8 +142,9 @@ bench: install  ## Benchmarks: ratios measured side by side in one run
 	JAX_PLATFORMS=cpu $(PY) tests/benchmarks/brax_adapter.py
 	$(MAKE) bench-dehb
 
-bench-vector: install  ## Trainings per second: SBX one process a training vs rejax packs of 1/3/8/24 in one program (~6 min)
+bench-vector: install  ## SBX vs rejax: trainings per second (packs of 1/3/8/24), then the demo's whole sweep on seeds 1-5 (~45 min)
 	$(PY) tests/benchmarks/vector.py $(BENCH_VECTOR_ARGS)
+	MPLBACKEND=Agg JAX_PLATFORMS=cpu $(PY) tests/benchmarks/vector_sweep.py $(BENCH_VECTOR_SWEEP_ARGS)
 
 bench-dehb: install  ## DEHB quality: ours vs dehb 0.1.2 vs random search, 8 problems, 100 seeds (~6 min; exits 1 on a failed criterion)
 	$(PY) tests/benchmarks/dehb_compare.py $(BENCH_DEHB_ARGS)

@@ -4,14 +4,16 @@ The main demo shapes MountainCar-v0 (PPO): its own reward (-1 per step until the
 hard to learn from in 50,000 steps, and a potential-based energy term
 (`hpo_rs/examples/mountain_car.py`, a terms function as a user writes one) can be weighted
 in. DEHB searches PPO's hyperparameters and both weights together (`search=combined`,
-`budget=demo`: two brackets, 50k steps at the full rung) through `python -m hpo_rs -m`; then
-the baseline (the environment's own reward, SB3's PPO defaults) trains at the same full
-budget on the same seed; both are judged by the environment's own, unshaped return. Then one
-line, `incumbent <value> vs baseline <value> (<direction>)`, the per-seed values, their
-standard errors over the final evaluation episodes, a verdict that calls a difference within
-two standard errors what it is, the sweep's figure (`python -m analysis sweep`) and the
-incumbent's saved policy with the command that renders it. `--env lunarlander` runs the
-previous demo (LunarLander PPO, smoke budget). It composes command lines and reads the files
+`budget=demo`: three brackets, 50k steps at the full rung) through `python -m hpo_rs -m`;
+then the baseline (the environment's own reward, SB3's PPO defaults) trains at the same full
+budget on the same seed; both are judged by the environment's own, unshaped return. It runs
+on the vectorised path (rejax's PPO on gymnax, `env=gymnax`, trials packed into jobs of one
+program); `--env mountaincar-sbx` runs the same sweep through SBX, one process a training.
+Then one line, `incumbent <value> vs baseline <value> (<direction>)`, the per-seed values,
+their standard errors over the final evaluation episodes, a verdict that calls a difference
+within two standard errors what it is, the sweep's figure (`python -m analysis sweep`) and
+the incumbent's saved policy with the command that renders it. `--env lunarlander` runs an
+earlier demo (LunarLander PPO, smoke budget). It composes command lines and reads the files
 the sweeper and the task write; it imports neither.
 """
 
@@ -34,6 +36,15 @@ from launchers.campaign_plan import RECORD
 ROOT = Path(__file__).resolve().parent.parent
 DEMOS = {
     "mountaincar": [
+        "env=gymnax",
+        "env.id=MountainCar-v0",
+        "env.reward.terms_fn=hpo_rs.examples.mountain_car:energy_jax",
+        "algo=ppo",
+        "budget=demo",
+        "~search_space.hpo.batch_size",
+        "hydra.sweeper.pack.size=9",
+    ],
+    "mountaincar-sbx": [
         "env=gymnasium",
         "env.id=MountainCar-v0",
         "env.reward.terms_fn=hpo_rs.examples.mountain_car:energy",
@@ -43,6 +54,14 @@ DEMOS = {
     "lunarlander": ["env=lunarlander", "algo=ppo", "budget=smoke"],
 }
 """The sweep's task of each demo; the baseline is the same task with no weight overridden."""
+
+NOTES = {
+    "mountaincar": "vectorised path: rejax's PPO on gymnax's MountainCar-v0, up to 9 trials a "
+    "job trained in one program; PPO's batch size is fixed at SB3's 64 (not searched), so "
+    "each budget is one program to compile (`make demo-sbx`: the same sweep through SBX)",
+    "mountaincar-sbx": "SBX path: one process a training (`make demo`: the vectorised path)",
+}
+"""What the demo says it does differently from the paper's setting, before it starts."""
 
 
 def _run(args: list[str], quiet: bool = False) -> None:
@@ -122,7 +141,8 @@ class DemoResult:
     sweep: Path
     incumbent_dirs: tuple[Path, ...]
     baseline_dirs: tuple[Path, ...]
-    seconds: float
+    seconds: float  # the whole demo: sweep and baseline
+    sweep_seconds: float
 
 
 def run_demo(
@@ -138,6 +158,7 @@ def run_demo(
     sweep = out / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_seed{seed}"
     seeding = [f"sweep_budget.seeds=[{seed}]", f"hydra.sweeper.seed={seed}"]
     _run([*task, *seeding, f"hydra.sweep.dir={sweep}", "-m"], quiet)
+    sweep_seconds = time.perf_counter() - start
     records, direction = _incumbent(sweep)  # before the baseline: no incumbent, no baseline
     # the sweep's resolved seeds (multirun.yaml holds `${hpo_rs.sweep_seeds:}`, unresolved)
     seeds = OmegaConf.load(sweep / "fidelity_schedule.yaml").seeds
@@ -158,6 +179,7 @@ def run_demo(
         incumbent_dirs=tuple(Path(r["_dir"]) for r in records),
         baseline_dirs=tuple(baseline_dirs),
         seconds=time.perf_counter() - start,
+        sweep_seconds=sweep_seconds,
     )
 
 
@@ -178,6 +200,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     out = (ROOT / args.out).resolve() if not args.out.is_absolute() else args.out
+    if args.env in NOTES:
+        sys.stdout.write(f"demo {args.env}: {NOTES[args.env]}\n")
+        sys.stdout.flush()
     result = run_demo(args.env, args.seed, out, overrides=tuple(args.overrides))
     sweep, ours, base, direction = result.sweep, result.incumbent, result.baseline, result.direction
     seeds = list(result.seeds)

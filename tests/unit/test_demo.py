@@ -39,15 +39,30 @@ def test_verdict_needs_more_than_two_standard_errors(
     assert verdict(ours, base, direction).startswith(word)
 
 
-def test_the_main_demo_shapes_mountaincar_and_its_baseline_is_the_own_reward(compose_config):
+@pytest.mark.parametrize(
+    ("demo", "trainer"), [("mountaincar", "rejax"), ("mountaincar-sbx", "sbx")]
+)
+def test_the_main_demo_shapes_mountaincar_and_its_baseline_is_the_own_reward(
+    compose_config, demo, trainer
+):
     from hpo_rs.run import prepare
     from launchers.demo import DEMOS
 
-    spec = prepare(compose_config(*DEMOS["mountaincar"]))
+    spec = prepare(compose_config(*DEMOS[demo]))
     assert spec.env.id == "MountainCar-v0" and spec.algo.name == "ppo"
+    assert spec.env.trainer == trainer  # the vectorised path and the SBX one: one task
     # the baseline: SB3's PPO defaults on the environment's own reward, judged by it
     assert dict(spec.env.reward.weights) == {"reward": 1.0, "energy": 0.0}
     assert spec.env.task_objective.name == "return"
     hp = spec.algo.hyperparameters
     assert (hp.learning_rate, hp.n_steps, hp.batch_size, hp.n_epochs) == (3e-4, 2048, 64, 10)
     assert spec.max_budget_steps == 50_000
+
+
+def test_the_vectorised_demo_packs_its_trials_and_searches_no_shape(compose_sweeper):
+    from launchers.demo import DEMOS
+
+    sweeper = compose_sweeper(*DEMOS["mountaincar"])
+    assert sweeper["pack"]["size"] == 9 and sweeper["pack"]["static"] == []
+    assert "algo.batch_size" not in sweeper["params"]  # fixed: one program a budget
+    assert {"algo.learning_rate", "++env.reward.weights.energy"} <= set(sweeper["params"])
