@@ -166,6 +166,24 @@ def test_a_packed_sweep_runs_members_in_one_process_each_in_its_folder_and_repea
     assert "packed" in runs[0].stdout + runs[0].stderr
 
 
+def test_a_batch_launcher_runs_a_pack_in_the_drivers_process(tmp_path):
+    env = {"PYTHONPATH": str(APP.parent) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    out = _sweep(
+        tmp_path / "s",
+        "hydra/launcher=basic",
+        "hydra.sweeper.limits.n_trials=4",
+        *PACKED,
+        env=env,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    trials = _trials(tmp_path / "s")
+    assert len(trials) == 4 and all(t["status"] == "ok" for t in trials)
+    packs = _packs(_events(tmp_path / "s"))
+    assert [len(m) for m in packs.values()] == [6, 2]  # 3 trials x 2 seeds, then 1 x 2
+    pids = {p.read_text() for p in (tmp_path / "s").glob("*/packed.txt")}
+    assert len(pids) == 1  # all in the driver's process
+
+
 def test_a_pack_function_that_cannot_be_imported_is_refused_before_any_job(tmp_path):
     out = _sweep(
         tmp_path / "s",

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from hydra.core.singleton import Singleton
+from hydra.core.utils import configure_log
 from hydra.plugins.launcher import Launcher
 from hydra_plugins.hpo_rs_sweeper._pack import Launch, PackJob, member_id, pack_of
 from hydra_plugins.hpo_rs_sweeper._processes import stop_local_job, stop_orphan, stop_tasks_of
@@ -351,6 +352,10 @@ class LauncherBackend:
         for pack, members in packs:
             assert self.pack_function is not None, "a pack needs the task's pack function"
             returns = PackJob(self.launcher, self.pack_function)(members)
+            # the members' job logging was set up in this process: the driver's again, as
+            # Hydra's basic launcher does after each job
+            config: Any = getattr(self.launcher, "config")  # noqa: B009 - set by `setup`
+            configure_log(config.hydra.hydra_logging, config.hydra.verbose)
             finished += [
                 (member_id(pack, m), outcome_from_return(r, self.n_values))
                 for m, r in enumerate(returns)
