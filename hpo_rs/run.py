@@ -127,14 +127,7 @@ def run_seeds(
     # before anything starts JAX: a generic Brax env's probe (in `prepare`) compiles already
     cap_cpu_isa(execution.xla_cpu_max_isa)
     use_compilation_cache(execution.compilation_cache_dir)
-    specs = []
-    for i in todo:
-        try:
-            specs.append(_task_spec(configs[i]))
-        except InfeasibleConfig as err:
-            infeasible = build_infeasible_record(configs[i], str(err), overrides[i])
-            write_record(output_dirs[i] / RECORD_NAME, infeasible.to_json())
-            raise
+    specs = [_spec_or_infeasible_record(configs[i], output_dirs[i], overrides[i]) for i in todo]
     objective = make_objective(specs[0])
     trainer = make_trainer(specs[0].env.trainer)
     together = getattr(trainer, "train_seeds", None)
@@ -289,7 +282,8 @@ def run_pack(members: list[tuple[DictConfig, DictConfig]]) -> list[dict[str, Any
         trainings = _job_seeds(config, Path(hydra_cfg.runtime.output_dir))
         try:
             for seed_config, folder in trainings:
-                _checked(seed_config, folder, overrides)
+                build_execution_spec(seed_config)
+                _spec_or_infeasible_record(seed_config, folder, overrides)
         except Exception as err:  # noqa: BLE001 - that member's failure, told to the sweeper
             failed[m] = err
             continue
@@ -312,10 +306,17 @@ def run_pack(members: list[tuple[DictConfig, DictConfig]]) -> list[dict[str, Any
     return [returns[m] for m in range(len(members))]
 
 
-def _checked(config: dict[str, Any], output_dir: Path, overrides: list[str]) -> None:
-    """`prepare`, with an infeasible config's record written as `run` writes it."""
+def _spec_or_infeasible_record(
+    config: dict[str, Any], output_dir: Path, overrides: list[str]
+) -> RunSpec:
+    """The task's spec (`_task_spec`); for a config the env cannot run, its record first.
+
+    Raises:
+        ConfigError: for invalid configuration.
+        InfeasibleConfig: after writing the `infeasible` record into `output_dir`.
+    """
     try:
-        prepare(config)
+        return _task_spec(config)
     except InfeasibleConfig as err:
         output_dir.mkdir(parents=True, exist_ok=True)
         infeasible = build_infeasible_record(config, str(err), overrides)
@@ -334,18 +335,8 @@ def main(cfg: DictConfig) -> dict[str, Any]:
     vmapped program); each writes its record under `seed_<n>/`, and the job returns their
     values in seed order and their steps summed.
     """
-    config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
-    hydra_cfg = HydraConfig.get()
-    output_dir = Path(hydra_cfg.runtime.output_dir)
-    overrides = list(hydra_cfg.overrides.task)
-    trainings = _job_seeds(config, output_dir)
-    for seed_config, _ in trainings[
-        1:
-    ]:  # every seed's spec before training any (the first: in run)
-        prepare(seed_config)
-    records = run_seeds(
-        [c for c, _ in trainings], [d for _, d in trainings], [overrides] * len(trainings)
-    )
-    for record, (_, folder) in zip(records, trainings, strict=True):
-        log.info(summary(record, folder / RECORD_NAME))
-    return _job_return(records, config["seed"])
+    hydra_cfg: Any = HydraConfig.get()  # a DictConfig of HydraConf's schema
+    (result,) = run_pack([(cfg, hydra_cfg)])  # a job is a pack of one
+    if isinstance(result, Exception):
+        raise result  # as the training raised it: the sweeper reads its `retryable`
+    return result

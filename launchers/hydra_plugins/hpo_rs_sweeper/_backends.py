@@ -261,14 +261,13 @@ class SubmititBackend:
                 finished.append((job_id, outcome_from_return(job_return, self.n_values)))
                 continue
             finished += [
-                (m, outcome_from_return(job_return[pack_of(m)[1]], self.n_values)) for m in members
+                (m, outcome_from_return(job_return[_index(m)], self.n_values)) for m in members
             ]
         return finished
 
     def cancel(self, job_id: str) -> None:
         """Cancel a job in flight (a packed job with its first member cancelled)."""
-        if job_id not in self.jobs and "+" in job_id:
-            job_id = pack_of(job_id)[0]
+        job_id = pack_of(job_id)[0]
         job = self.jobs.pop(job_id, None)
         self.members.pop(job_id, None)
         if job is None:
@@ -284,8 +283,7 @@ class SubmititBackend:
         """
         import submitit
 
-        pack = pack_of(job_id)[0] if "+" in job_id else None
-        scheduler_id = pack or job_id
+        scheduler_id, index = pack_of(job_id)
         if scheduler_id not in self.jobs:
             if self.kind == "slurm":
                 job: Any = submitit.SlurmJob(folder=self.folder, job_id=scheduler_id)
@@ -295,9 +293,16 @@ class SubmititBackend:
                     stop_orphan(scheduler_id)  # (it finished while no driver watched: kept)
                     return False
             self.jobs[scheduler_id] = job
-        if pack is not None:
-            self.members.setdefault(pack, []).append(job_id)
+        if index is not None:
+            self.members.setdefault(scheduler_id, []).append(job_id)
         return True
+
+
+def _index(member: str) -> int:
+    """A packed job's member's index in the job's returns."""
+    index = pack_of(member)[1]
+    assert index is not None, f"{member} is no member of a packed job"
+    return index
 
 
 class LauncherBackend:
@@ -365,7 +370,7 @@ class LauncherBackend:
     def cancel(self, job_id: str) -> None:
         """Drop a queued job (a launched batch finishes before control returns)."""
         self.queue.pop(job_id, None)
-        self.packs.pop(pack_of(job_id)[0] if "+" in job_id else job_id, None)
+        self.packs.pop(pack_of(job_id)[0], None)
 
     def attach(self, job_id: str) -> bool:
         """Batch jobs never outlive their driver: always resubmit."""

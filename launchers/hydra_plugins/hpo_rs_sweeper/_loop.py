@@ -222,12 +222,13 @@ class SweepLoop:
         """
         size = self.conf.pack.size
         while self._n_in_flight() < self.capacity:
-            if size > 1:
-                while len({st.trial.trial_id for st, _ in self._next_pack()}) < size:
-                    waiting = self._next_pack()
-                    if not self._ask(waiting[0][0].trial.budget if waiting else None):
-                        break
             waiting = self._next_pack() if size > 1 else self._waiting()[:1]
+            while (
+                size > 1
+                and len({st.trial.trial_id for st, _ in waiting}) < size
+                and self._ask(waiting[0][0].trial.budget if waiting else None)
+            ):
+                waiting = self._next_pack()
             if not waiting:
                 if not self._ask(None):
                     return
@@ -288,29 +289,27 @@ class SweepLoop:
         self._log(Ask(trial, overrides, tuple(seeds), reserved, self.clock()))
         return True
 
-    def _submit(self, state: TrialState, index: int) -> None:
+    def _intent(self, state: TrialState, index: int) -> tuple[list[str], int]:
+        """A run's command line and the job number spent for it, journaled before its job.
+
+        The number is spent before the job exists: a crash between launch and the submit
+        event can never give one job number (and its dir) to two jobs.
+        """
         run = state.runs[index]
         job_num = self.state.next_job_num
         overrides = [*self.fixed_overrides, *state.overrides, seed_override(self.conf, run.seed)]
-        # the number is spent before the job exists: a crash between launch and the submit
-        # event can never give one job number (and its dir) to two jobs
         self._log(Intent(job_num, tuple(overrides), self.clock()))
+        return overrides, job_num
+
+    def _submit(self, state: TrialState, index: int) -> None:
+        overrides, job_num = self._intent(state, index)
         job_id = self.backend.submit(overrides, job_num)
-        self._log(Submit(state.trial.trial_id, index, job_id, job_num, run.attempt, self.clock()))
+        attempt = state.runs[index].attempt
+        self._log(Submit(state.trial.trial_id, index, job_id, job_num, attempt, self.clock()))
 
     def _submit_pack(self, members: Sequence[tuple[TrialState, int]]) -> None:
         """Runs as one packed job, each with its own job number (its folder) and Submit."""
-        launches = []
-        for state, index in members:
-            run = state.runs[index]
-            job_num = self.state.next_job_num
-            overrides = [
-                *self.fixed_overrides,
-                *state.overrides,
-                seed_override(self.conf, run.seed),
-            ]
-            self._log(Intent(job_num, tuple(overrides), self.clock()))
-            launches.append((overrides, job_num))
+        launches = [self._intent(state, index) for state, index in members]
         pack, member_ids = self.backend.submit_pack(launches)
         for (state, index), (_, job_num), job_id in zip(members, launches, member_ids, strict=True):
             attempt, now = state.runs[index].attempt, self.clock()
@@ -384,7 +383,7 @@ class SweepLoop:
             if (job_id := r.running_job) is not None
         ]
         ordered = sorted(in_flight, key=lambda item: item[0])  # pragma: no mutate
-        rerun: dict[str, list[tuple[TrialState, int]]] = {}  # by the job they ran in
+        rerun: dict[str, list[tuple[TrialState, int]]] = {}  # by the job (or pack) they ran in
         for _, job_id, state, index in ordered:
             run = state.runs[index]
             job = f"job {job_id} (trial {state.trial.trial_id}, seed {run.seed})"
@@ -393,9 +392,9 @@ class SweepLoop:
             else:
                 log.info("%s, in flight when the last driver ended: run again", job)
                 rerun.setdefault(run.pack or job_id, []).append((state, index))
-        for job_id, members in rerun.items():  # a pack as it was: one program, the same values
-            packed = any(state.runs[index].pack == job_id for state, index in members)
-            if packed:
+        for members in rerun.values():  # a pack as it was: one program, the same values
+            first, index = members[0]
+            if first.runs[index].pack is not None:
                 self._submit_pack(members)
             else:
                 self._submit(*members[0])

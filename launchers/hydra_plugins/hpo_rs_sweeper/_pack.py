@@ -29,10 +29,13 @@ def member_id(pack: str, index: int) -> str:
     return f"{pack}+{index}"
 
 
-def pack_of(job_id: str) -> tuple[str, int]:
-    """A member's packed job and its index in it (`member_id` read back)."""
-    pack, _, index = job_id.rpartition("+")
-    return pack, int(index)
+def pack_of(job_id: str) -> tuple[str, int | None]:
+    """The scheduler's job of `job_id` and the member's index in it (`member_id` read back).
+
+    A job id of its own (not a member's) is its own job, with no index.
+    """
+    pack, plus, index = job_id.rpartition("+")
+    return (pack, int(index)) if plus else (job_id, None)
 
 
 def load_function(name: str) -> PackFunction:

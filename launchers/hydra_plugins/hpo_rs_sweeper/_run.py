@@ -81,22 +81,25 @@ def _signals_stop(loop: SweepLoop) -> Iterator[None]:
             signal.signal(sig, handler)
 
 
+def check_pack_function(name: str | None) -> None:
+    """Import the task's pack function (`hydra.sweeper.pack.function`), as every packed job will.
+
+    A wrong name is then one error before any job, not a sweep of failed jobs.
+    """
+    if name is None:
+        return
+    try:
+        load_function(name)
+    except (ImportError, AttributeError, ValueError) as err:
+        raise ValueError(f"`hydra.sweeper.pack.function`: cannot import {name!r}: {err}") from err
+
+
 def validate_task(sweep: SweepPlan, compose: Callable[[list[str]], DictConfig]) -> None:
     """Call the task's own check (`hydra.sweeper.validate_task`) on the first trial's config.
-
-    The pack function (`hydra.sweeper.pack.function`) is imported first, so a wrong name is
-    one error here instead of a sweep of failed jobs.
 
     The sweeper imports nothing of the task: the task names the callable in its config. Its
     exception ends the sweep before any job starts, with a note saying where it came from.
     """
-    if sweep.conf.pack.function is not None:  # imported in every packed job: here first
-        try:
-            load_function(sweep.conf.pack.function)
-        except (ImportError, AttributeError, ValueError) as err:
-            raise ValueError(
-                f"`hydra.sweeper.pack.function`: cannot import {sweep.conf.pack.function!r}: {err}"
-            ) from err
     target = sweep.conf.validate_task
     if target is None:
         return
@@ -168,6 +171,7 @@ def run_sweep(
         len(conf.seeds.values),
         sweep_dir,
     )
+    check_pack_function(conf.pack.function)
     validate_task(sweep, compose)
 
     def write_final_config(overrides: list[str]) -> None:
