@@ -43,6 +43,7 @@ DEMOS = {
         "budget=demo",
         "~search_space.hpo.batch_size",
         "hydra.sweeper.pack.size=9",
+        "hydra.sweeper.warm_workers=true",
     ],
     "mountaincar-sbx": [
         "env=gymnasium",
@@ -57,8 +58,9 @@ DEMOS = {
 
 NOTES = {
     "mountaincar": "vectorised path: rejax's PPO on gymnax's MountainCar-v0, up to 9 trials a "
-    "job trained in one program; PPO's batch size is fixed at SB3's 64 (not searched), so "
-    "each budget is one program to compile (`make demo-sbx`: the same sweep through SBX)",
+    "job trained in one program, jobs in warm workers that keep their compiled programs; "
+    "PPO's batch size is fixed at SB3's 64 (not searched), so every budget is one program "
+    "(`make demo-sbx`: the same sweep through SBX, one process a training)",
     "mountaincar-sbx": "SBX path: one process a training (`make demo`: the vectorised path)",
 }
 """What the demo says it does differently from the paper's setting, before it starts."""

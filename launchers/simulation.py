@@ -100,6 +100,9 @@ class ClockBackend:
         """A simulation is never resumed."""
         return False
 
+    def close(self) -> None:
+        """Nothing to release: a simulated job is a finishing time."""
+
 
 @dataclass(frozen=True)
 class Plan:

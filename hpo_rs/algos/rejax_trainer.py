@@ -1,13 +1,15 @@
 """rejax's PPO and SAC (pure JAX, upstream, unmodified) on a shaped gymnax env, seeds vmapped.
 
-A training is one jitted program: rejax's own loop, with its evaluation callback replaced by
-one that hands out the actor's parameters at every evaluation step. Our evaluation protocol
-(`Checkpoints`: deterministic episodes on fixed reset seeds, selection, re-evaluation on
-fresh ones) then runs on those parameters in a jitted rollout of the canonical env. Every
-hyperparameter that changes no shape (learning rate, gamma, GAE lambda, clip, entropy and
-value coefficients, tau) is a leaf of rejax's agent and so a traced input, like the reward
-weights and alpha (leaves of the env's parameters): the seeds of a configuration train in
-one program (`train_seeds`), and configurations that differ only in those share it.
+A training is rejax's own loop, `train_iteration` on its `init_state`, run one evaluation
+epoch a call: the epoch's length in units is a traced input, so one compiled program trains
+every budget (every rung of a sweep) and hands out the actor's parameters at the end of each
+epoch. Our evaluation protocol (`Checkpoints`: deterministic episodes on fixed reset seeds,
+selection, re-evaluation on fresh ones) then runs on those parameters in a jitted rollout of
+the canonical env. Every hyperparameter that changes no shape (learning rate, gamma, GAE
+lambda, clip, entropy and value coefficients, tau) is a leaf of rejax's agent and so a traced
+input, like the reward weights and alpha (leaves of the env's parameters): the seeds of a
+configuration train in one program (`train_seeds`), and configurations that differ only in
+those share it.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import functools
 import math
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -123,15 +126,40 @@ def deterministic_action(module: Any, obs: Any) -> Any:
     return action
 
 
+@dataclass(frozen=True)
+class Schedule:
+    """A training's evaluation epochs: `epochs` of `units` rejax iterations each."""
+
+    epochs: int
+    units: int
+    unit_steps: int  # env steps of one iteration (a PPO rollout, a SAC step of every env)
+
+    @property
+    def steps(self) -> int:
+        """Env steps trained."""
+        return self.epochs * self.units * self.unit_steps
+
+
+def schedule(spec: RunSpec) -> Schedule:
+    """The evaluation epochs of `spec`'s training, whole units within its budget."""
+    unit = spec.algo.hyperparameters.rollout_steps
+    steps, epochs = rejax_schedule(spec.budget_steps, unit, evaluation_count(spec))
+    return Schedule(epochs=epochs, units=steps // unit // epochs, unit_steps=unit)
+
+
 def make_agent(spec: RunSpec, task: GymnaxTask) -> Any:
-    """The rejax agent of `spec` on the shaped `task` (its evaluation: our callback)."""
-    unit = spec.algo.hyperparameters.rollout_steps  # a PPO rollout, a SAC step of every env
-    steps, n_evals = rejax_schedule(spec.budget_steps, unit, evaluation_count(spec))
+    """The rejax agent of `spec` on the shaped `task`.
+
+    Its loop lengths (`total_timesteps`, `eval_freq`) are rejax's for one iteration: this
+    trainer runs the iterations itself (`schedule`), so the agent, and the program that
+    trains it, are the same at every budget.
+    """
+    unit = spec.algo.hyperparameters.rollout_steps
     agent = ALGORITHMS[spec.algo.name].create(
         env=task.env,
         env_params=task.params,
-        total_timesteps=steps,
-        eval_freq=steps // n_evals,
+        total_timesteps=unit,
+        eval_freq=unit,
         skip_initial_evaluation=True,
         **to_rejax_config(spec.algo),
     )
@@ -139,9 +167,29 @@ def make_agent(spec: RunSpec, task: GymnaxTask) -> Any:
 
 
 @functools.partial(jax.jit, static_argnums=(0,))
-def _train(agent_class: Any, agents: Any, keys: Any) -> Any:
-    """Trainings in one program, agent i (stacked leaves) on key i: (members, evaluations, ...)."""
-    return jax.vmap(lambda agent, key: agent_class.train(agent, key)[1])(agents, keys)
+def _start(agent_class: Any, agents: Any, keys: Any) -> Any:
+    """Rejax's initial training states of the members (agent i on key i), as their leaves."""
+    return jax.vmap(lambda agent, key: jax.tree.leaves(agent_class.init_state(agent, key)))(
+        agents, keys
+    )
+
+
+@functools.partial(jax.jit, static_argnums=(0,))
+def _train_epoch(agent_class: Any, agents: Any, states: Any, units: Any) -> Any:
+    """`units` of rejax's iterations of every member: their states' leaves and checkpoints.
+
+    A state crosses calls as its leaves only: its optimizers are closures over the agent's
+    traced hyperparameters, so its structure is rebuilt here from a fresh `init_state` (whose
+    values the compiler drops).
+    """
+
+    def epoch(agent: Any, leaves: Any) -> Any:
+        structure = jax.tree.structure(agent_class.init_state(agent, jax.random.PRNGKey(0)))
+        state = jax.tree.unflatten(structure, leaves)
+        state = jax.lax.fori_loop(0, units, lambda _, ts: agent.train_iteration(ts), state)
+        return jax.tree.leaves(state), _checkpoint(agent, state, None)
+
+    return jax.vmap(epoch)(agents, states)
 
 
 def stack_agents(agents: Sequence[Any]) -> Any:
@@ -246,27 +294,33 @@ class RejaxTrainer:
     ) -> list[TrainResult]:
         """Train every spec, those of one program together; each one's result, in order.
 
-        Specs that differ only in their seeds and in anything traced (the shape-free
-        hyperparameters, the reward weights and alpha) are one program; what changes shapes
-        (`programs`) makes another, trained after it. Each result's `compile_wall_s` is its
+        Specs that differ only in their seeds, their budgets and in anything traced (the
+        shape-free hyperparameters, the reward weights and alpha) are one program; what
+        changes shapes (`programs`) makes another, trained after it. Members of one call
+        share a schedule. Each result's `compile_wall_s` is its
         program's compilation (or its load from the persistent cache).
         """
         agents = [make_agent(spec, make_env(spec.env, reward="shaped")) for spec in specs]
+        plans = [schedule(spec) for spec in specs]
         results: dict[int, TrainResult] = {}
-        for members in programs(agents):
-            trained = self._train_program(
-                [specs[i] for i in members],
-                [agents[i] for i in members],
-                objective,
-                [trackers[i] for i in members],
-            )
-            results.update(zip(members, trained, strict=True))
+        for program in programs(agents):
+            for plan in dict.fromkeys(plans[i] for i in program):  # members run in lockstep
+                members = [i for i in program if plans[i] == plan]
+                trained = self._train_program(
+                    [specs[i] for i in members],
+                    [agents[i] for i in members],
+                    plan,
+                    objective,
+                    [trackers[i] for i in members],
+                )
+                results.update(zip(members, trained, strict=True))
         return [results[i] for i in range(len(specs))]
 
     def _train_program(
         self,
         specs: Sequence[RunSpec],
         agents: Sequence[Any],
+        plan: Schedule,
         objective: Objective,
         trackers: Sequence[ScalarSink],
     ) -> list[TrainResult]:
@@ -280,9 +334,17 @@ class RejaxTrainer:
         rows = [*range(len(agents)), *padding]
         stacked = stack_agents([agents[i] for i in rows])
         keys = jnp.stack([jax.random.PRNGKey(specs[i].seed) for i in rows])
-        compiled = _train.lower(type(agents[0]), stacked, keys).compile()
+        agent_class = type(agents[0])
+        begin = _start.lower(agent_class, stacked, keys).compile()
+        states = begin(stacked, keys)
+        units = jnp.int32(plan.units)
+        train_epoch = _train_epoch.lower(agent_class, stacked, states, units).compile()
         compile_s = time.perf_counter() - start
-        checkpoints = compiled(stacked, keys)
+        checkpoints = []
+        for _ in range(plan.epochs):
+            states, checkpoint = train_epoch(stacked, states, units)
+            checkpoints.append(checkpoint)
+        every = plan.units * plan.unit_steps
         results = []
         for i, (spec, agent, tracker) in enumerate(zip(specs, agents, trackers, strict=True)):
             rollout = make_rollout(agent, make_env(spec.env, reward="canonical"))
@@ -291,11 +353,9 @@ class RejaxTrainer:
                 return episode_batch(rollout(checkpoint, reset_keys(seeds)))
 
             own = Checkpoints(spec, objective, tracker, evaluate, started=start)
-            mine = jax.tree.map(lambda x, i=i: x[i], checkpoints)
-            steps, every = agent.total_timesteps, agent.eval_freq
-            for k in range(steps // every):
-                own.record((k + 1) * every, jax.tree.map(lambda x, k=k: x[k], mine))
-            result = own.result(steps)
+            for k, checkpoint in enumerate(checkpoints):
+                own.record((k + 1) * every, jax.tree.map(lambda x, i=i: x[i], checkpoint))
+            result = own.result(plan.steps)
             save = functools.partial(_save_actor, result.selected_params)
             results.append(dataclasses.replace(result, save_policy=save, compile_wall_s=compile_s))
         return results

@@ -100,6 +100,9 @@ class FunctionBackend:
     def attach(self, job_id: str) -> bool:
         return False
 
+    def close(self) -> None:
+        self.closed = True
+
 
 class StepClock:
     """A clock for the loop's `clock`: 1000 s at the start, one second more at each reading."""

@@ -64,5 +64,7 @@ def test_the_vectorised_demo_packs_its_trials_and_searches_no_shape(compose_swee
 
     sweeper = compose_sweeper(*DEMOS["mountaincar"])
     assert sweeper["pack"]["size"] == 9 and sweeper["pack"]["static"] == []
-    assert "algo.batch_size" not in sweeper["params"]  # fixed: one program a budget
+    assert sweeper["warm_workers"] is True  # workers keep their programs from job to job
+    assert not compose_sweeper(*DEMOS["mountaincar-sbx"])["warm_workers"]  # a process a job
+    assert "algo.batch_size" not in sweeper["params"]  # fixed: one program at every budget
     assert {"algo.learning_rate", "++env.reward.weights.energy"} <= set(sweeper["params"])

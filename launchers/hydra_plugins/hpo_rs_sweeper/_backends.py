@@ -127,6 +127,10 @@ class Backend(Protocol):
         """Re-attach a job of an earlier driver (resume); False when it must be resubmitted."""
         ...
 
+    def close(self) -> None:
+        """Release what the backend holds once the sweep is done (a warm pool's processes)."""
+        ...
+
 
 def is_submitit_launcher(launcher: Launcher) -> bool:
     """Whether `launcher` is hydra-submitit-launcher's (local or SLURM)."""
@@ -297,6 +301,9 @@ class SubmititBackend:
             self.members.setdefault(scheduler_id, []).append(job_id)
         return True
 
+    def close(self) -> None:
+        """Nothing to release: each job is its own process (or the scheduler's)."""
+
 
 def _index(member: str) -> int:
     """A packed job's member's index in the job's returns."""
@@ -375,3 +382,6 @@ class LauncherBackend:
     def attach(self, job_id: str) -> bool:
         """Batch jobs never outlive their driver: always resubmit."""
         return False
+
+    def close(self) -> None:
+        """Nothing to release: the launcher's jobs ended within each `poll`."""

@@ -45,8 +45,46 @@ def load_function(name: str) -> PackFunction:
     return function
 
 
+def member_config(launcher: Any, overrides: Sequence[str], job_num: int) -> DictConfig:
+    """A job's config as the submitit launcher composes it in its job: its id and number set."""
+    config: DictConfig = launcher.hydra_context.config_loader.load_sweep_config(
+        launcher.config, list(overrides)
+    )
+    with open_dict(config):
+        config.hydra.job.id, config.hydra.job.num = _job_id(job_num), job_num
+    return config
+
+
+class OneJob:
+    """One job, run as the submitit launcher's own job callable runs it, in any process.
+
+    (That callable reads its job id from submitit's environment, which a warm worker lacks.)
+    """
+
+    def __init__(self, launcher: Any) -> None:
+        self.launcher = launcher
+
+    def __call__(
+        self,
+        overrides: Sequence[str],
+        job_num: int,
+        singleton_state: dict[type, Singleton] | None = None,
+    ) -> JobReturn:
+        """Hydra's `run_job` of the task on the job's config."""
+        if singleton_state is not None:
+            Singleton.set_state(singleton_state)
+        setup_globals()
+        return run_job(
+            hydra_context=self.launcher.hydra_context,
+            task_function=self.launcher.task_function,
+            config=member_config(self.launcher, overrides, job_num),
+            job_dir_key="hydra.sweep.dir",
+            job_subdir_key="hydra.sweep.subdir",
+        )
+
+
 class PackJob:
-    """What runs a packed job: in a submitit job, or in-process for a batch launcher.
+    """What runs a packed job: in a submitit job, a warm worker, or in-process (batch).
 
     Holds the launcher (set up by Hydra: its config, context and task function), as the
     submitit launcher's own job callable does.
@@ -63,7 +101,7 @@ class PackJob:
         Returns one `JobReturn` per member, in order: failed alone where the pack function
         returned an exception for it, all failed where the function itself raised.
         """
-        if singleton_state is not None:  # a fresh process (submitit): Hydra's state as sent
+        if singleton_state is not None:  # another process: Hydra's state as sent
             Singleton.set_state(singleton_state)
         setup_globals()
         kept: list[tuple[DictConfig, DictConfig]] = []
@@ -74,16 +112,11 @@ class PackJob:
 
         returns = []
         for overrides, job_num in members:
-            config = self.launcher.hydra_context.config_loader.load_sweep_config(
-                self.launcher.config, list(overrides)
-            )
-            with open_dict(config):
-                config.hydra.job.id, config.hydra.job.num = _job_id(job_num), job_num
             returns.append(
                 run_job(
                     hydra_context=self.launcher.hydra_context,
                     task_function=keep,
-                    config=config,
+                    config=member_config(self.launcher, overrides, job_num),
                     job_dir_key="hydra.sweep.dir",
                     job_subdir_key="hydra.sweep.subdir",
                 )

@@ -36,6 +36,7 @@ from hydra_plugins.hpo_rs_sweeper._plan import (
     trial_overrides,
     trial_seeds,
 )
+from hydra_plugins.hpo_rs_sweeper._pool import WARM_FOLDER, WarmBackend
 from hydra_plugins.hpo_rs_sweeper._records import TRIALS
 from hydra_plugins.hpo_rs_sweeper._search_space import to_configspace
 from hydra_plugins.hpo_rs_sweeper.config import typed_conf
@@ -241,10 +242,12 @@ def _holds_results(sweep_dir: Path) -> bool:
     return sweep_dir.is_dir() and any(p.is_dir() and p.name.isdigit() for p in sweep_dir.iterdir())
 
 
-def _backend(sweep: SweepPlan, launcher: Any) -> tuple[Backend, int]:
+def _backend(sweep: SweepPlan, launcher: Any, sweep_dir: Path) -> tuple[Backend, int]:
     """The backend for the launcher and the mode, and how many jobs it may hold at once."""
     conf = sweep.conf
     workers = conf.workers
+    if conf.warm_workers:
+        return _warm_backend(sweep, launcher, sweep_dir), workers
     if conf.mode == "async" and not is_submitit_launcher(launcher):
         raise ValueError(
             "`hydra.sweeper.mode=async` needs hydra/launcher=submitit_local or submitit_slurm "
@@ -255,6 +258,32 @@ def _backend(sweep: SweepPlan, launcher: Any) -> tuple[Backend, int]:
         return backend, workers
     batch = LauncherBackend(launcher, conf.seeds.n_values, conf.pack.function)
     return batch, conf.max_batch_size or workers
+
+
+def _warm_backend(sweep: SweepPlan, launcher: Any, sweep_dir: Path) -> Backend:
+    """`hydra.sweeper.warm_workers=true`: local long-lived processes (`_pool`), checked."""
+    from hydra._internal.core_plugins.basic_launcher import BasicLauncher
+
+    conf = sweep.conf
+    local = is_submitit_launcher(launcher) and launcher._EXECUTOR == "local"
+    basic = isinstance(launcher, BasicLauncher)
+    if conf.mode == "batch" or not (local or basic):
+        raise ValueError(
+            "`hydra.sweeper.warm_workers=true` runs the jobs in the driver's own local "
+            f"processes, asynchronously; it needs hydra/launcher=local (or basic) and mode auto "
+            f"or async (got {type(launcher).__name__}, mode {conf.mode}); set "
+            "hydra.sweeper.warm_workers=false for this launcher"
+        )
+    minutes = launcher.params.get("timeout_min") if local else None
+    return WarmBackend(
+        launcher,
+        conf.seeds.n_values,
+        conf.workers,
+        sweep_dir / WARM_FOLDER,
+        timeout_s=None if minutes is None else 60.0 * minutes,
+        fixed=sweep.fixed,
+        pack_function=conf.pack.function,
+    )
 
 
 def _run_locked(
@@ -288,7 +317,7 @@ def _run_locked(
             "empty one): name the sweep to continue with hydra.sweep.dir=<its folder> (the "
             "default folder has a timestamp, so a new command gets a new one)"
         )
-    backend, capacity = _backend(sweep, make_launcher())
+    backend, capacity = _backend(sweep, make_launcher(), sweep_dir)
     loop = SweepLoop(
         sweep.new_optimizer(),
         backend,
@@ -311,6 +340,8 @@ def _run_locked(
     except (DriverStopped, StopNow):
         log.error("to continue this sweep: %s", resume_command(sweep_dir))
         raise
+    finally:
+        backend.close()
     best = loop.state.best()
     if best is None:
         log.info("sweep finished without a result under its incumbent rule; files in %s", sweep_dir)

@@ -178,6 +178,9 @@ class SweeperConf:
     limits: LimitsConf = field(default_factory=LimitsConf)
     failure: FailureConf = field(default_factory=FailureConf)
     n_workers: int | None = None  # trials in flight; default: all of the machine's cores
+    # true: jobs run in n_workers long-lived local processes that keep the task's imports and
+    # compiled programs from job to job (`_pool`); with a local launcher only
+    warm_workers: bool = False
     mode: str = "auto"  # auto: async with a submitit launcher, else batch; async; batch
     max_batch_size: int | None = None  # batch mode: jobs per launcher call
     poll_interval_s: float = 0.2

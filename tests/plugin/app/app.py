@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import random
+import signal
 import time
 from pathlib import Path
 
@@ -43,6 +44,7 @@ def train_pack(members: list[tuple[DictConfig, DictConfig]]) -> list[float | Exc
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> float:
+    Path(HydraConfig.get().runtime.output_dir, "pid.txt").write_text(str(os.getpid()))
     return objective(cfg, HydraConfig.get().job.num)
 
 
@@ -58,6 +60,8 @@ def objective(cfg: DictConfig, job: int) -> float:
         marker = Path(cfg.hang_marker_dir) / f"hang_{job}.id"
         marker.write_text(os.environ.get("SLURM_JOB_ID", str(os.getpid())))
         time.sleep(3600)
+    if job in cfg.die_jobs:
+        os.kill(os.getpid(), signal.SIGKILL)
     if job in cfg.nan_jobs:
         return float("nan")
     # budget-proportional duration with seeded lognormal noise (a straggler workload)

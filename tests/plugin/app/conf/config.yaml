@@ -11,6 +11,7 @@ fail_jobs: []
 fail_above: null
 nan_jobs: []
 hang_jobs: []
+die_jobs: []  # the job's process kills itself (SIGKILL): a crash, the OOM killer
 hang_marker_dir: ${hydra:sweep.dir}
 sleep_per_budget: 0.0
 sleep_noise: 0.0
