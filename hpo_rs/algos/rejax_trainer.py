@@ -167,11 +167,21 @@ def make_agent(spec: RunSpec, task: GymnaxTask) -> Any:
 
 
 @functools.partial(jax.jit, static_argnums=(0,))
-def _start(agent_class: Any, agents: Any, keys: Any) -> Any:
-    """Rejax's initial training states of the members (agent i on key i), as their leaves."""
-    return jax.vmap(lambda agent, key: jax.tree.leaves(agent_class.init_state(agent, key)))(
-        agents, keys
-    )
+def _start(agent_class: Any, agent: Any, key: Any) -> Any:
+    """The initial training state of one member (rejax's `init_state`), as its leaves.
+
+    One member a call: one program for every pack size (a member's start is tiny).
+    """
+    return jax.tree.leaves(agent_class.init_state(agent, key))
+
+
+def start_states(agents: Sequence[Any], seeds: Sequence[int]) -> Any:
+    """The members' initial states (agent i from seed i), their leaves stacked."""
+    starts = [
+        _start(type(agent), agent, jax.random.PRNGKey(seed))
+        for agent, seed in zip(agents, seeds, strict=True)
+    ]
+    return jax.tree.map(lambda *leaves: jnp.stack(leaves), *starts)
 
 
 @functools.partial(jax.jit, static_argnums=(0,))
@@ -333,12 +343,9 @@ class RejaxTrainer:
         padding = [len(agents) - 1] * (size - len(agents))
         rows = [*range(len(agents)), *padding]
         stacked = stack_agents([agents[i] for i in rows])
-        keys = jnp.stack([jax.random.PRNGKey(specs[i].seed) for i in rows])
-        agent_class = type(agents[0])
-        begin = _start.lower(agent_class, stacked, keys).compile()
-        states = begin(stacked, keys)
+        states = start_states([agents[i] for i in rows], [specs[i].seed for i in rows])
         units = jnp.int32(plan.units)
-        train_epoch = _train_epoch.lower(agent_class, stacked, states, units).compile()
+        train_epoch = _train_epoch.lower(type(agents[0]), stacked, states, units).compile()
         compile_s = time.perf_counter() - start
         checkpoints = []
         for _ in range(plan.epochs):

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from hpo_rs.algos.rejax_trainer import (
-    _start,
     _train_epoch,
     make_agent,
     programs,
     schedule,
     stack_agents,
+    start_states,
 )
 from hpo_rs.envs import make_env
 from hpo_rs.run import prepare
@@ -52,8 +52,7 @@ def test_the_epochs_give_rejaxs_own_training_at_the_same_key(compose_config, bud
     plan = schedule(spec)
     assert plan.epochs > 1 and plan.units > 1  # several calls of several iterations
     stacked = stack_agents([agent])
-    keys = jnp.stack([jax.random.PRNGKey(7)])
-    states = _start(type(agent), stacked, keys)
+    states = start_states([agent], [7])
     ours = []
     for _ in range(plan.epochs):
         states, checkpoint = _train_epoch(type(agent), stacked, states, jnp.int32(plan.units))
