@@ -36,7 +36,7 @@ $(STAMP): pyproject.toml requirements.lock
 install: $(STAMP)  ## Create .venv with the pinned dependency set (idempotent)
 
 DEMO_SEED ?= 5
-demo: install  ## The main job: DEHB shapes MountainCar-v0 (rejax PPO, energy term) against its baseline; verdict, figure, policy (~2 min)
+demo: install  ## The main job: DEHB shapes MountainCar-v0 (rejax PPO, energy term) against its baseline; verdict, figure, policy (~1 min)
 	$(PY) -m launchers.demo --seed $(DEMO_SEED)
 
 demo-sbx: install  ## The main job's sweep through SBX, one process a training (~6 min)

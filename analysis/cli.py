@@ -240,7 +240,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     optuna_parser.add_argument("--study-name", default=None, help="default: the folder's name")
     optuna_parser.add_argument(
-        "--follow", action="store_true", help="keep exporting until the sweep stops"
+        "--follow",
+        action="store_true",
+        help="keep exporting until the sweep ends (finished, stopped, aborted, or its driver "
+        "killed), then say which",
     )
     optuna_parser.add_argument(
         "--poll-s", type=float, default=5.0, help="--follow: seconds between looks"

@@ -1,9 +1,10 @@
 """A sweep as an Optuna study, for optuna-dashboard's history, parallel coordinates and importance.
 
 `python -m analysis optuna <sweep dir> --storage sqlite:///sweep.db` (`--follow` keeps a live
-sweep's export current). Read from the sweep's own files, never from the sweeper's code:
+sweep's export current until it ends, and says how). Read from the sweep's own files:
 `search_space.json` (the space in ConfigSpace's serialisation) for the distributions,
-`trials.jsonl` for the trials, `sweeper_events.jsonl` for whether the sweep still runs.
+`trials.jsonl` for the trials, `sweeper_events.jsonl` for whether the sweep stopped, and its
+lock file, through the sweeper's public `driver_gone`, for whether its driver still runs.
 
 Each hpo-rs trial (one configuration at one budget) is one Optuna trial: its value in the
 task's own units and direction, the budget as its one intermediate value's step (so the
@@ -79,16 +80,27 @@ def _read_trials(sweep_dir: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in lines if line.endswith("\n") and line.strip()]
 
 
-def _finished(sweep_dir: Path) -> bool:
-    """The journal's last event is a stop: no driver adds trials until the next resume."""
+def _ended(sweep_dir: Path) -> str | None:
+    """How the sweep ended, or None while a driver may still add trials.
+
+    Its journal's last event is a stop (finished, stopped on a signal, aborted), or no driver
+    holds its lock any more (killed with -9: no stop was written).
+    """
+    from hydra_plugins.hpo_rs_sweeper.api import driver_gone
+
     path = sweep_dir / EVENTS_FILE
     if not path.is_file():
-        return False
+        return None
     lines = path.read_bytes().splitlines()
     try:
-        return bool(lines) and json.loads(lines[-1]).get("type") == "stop"
+        last = json.loads(lines[-1]) if lines else {}
     except json.JSONDecodeError:
-        return False  # a line being written
+        last = {}  # a line being written, or one torn by a killed driver
+    if last.get("type") == "stop":
+        reason = last.get("reason")
+        return "the sweep finished" if reason is None else f"the sweep stopped ({reason})"
+    gone = driver_gone(sweep_dir)
+    return None if gone is None else f"the sweep ended without a stop: {gone}"
 
 
 def _frozen_trial(record: dict[str, Any], space: dict[str, Any]) -> Any:
@@ -169,14 +181,15 @@ def export(sweep_dir: Path, storage: str, study_name: str | None = None) -> tupl
 
 
 def follow(sweep_dir: Path, storage: str, study_name: str | None, poll_s: float = 5.0) -> int:
-    """Export until the sweep stops (its journal ends with a stop); trials exported."""
+    """Export until the sweep ends (`_ended`), then say how it ended; trials exported."""
     total = 0
     while True:
-        finished = _finished(sweep_dir)  # read first: no trial told before it is missed
+        ended = _ended(sweep_dir)  # read first: no trial told before it is missed
         _, added = export(sweep_dir, storage, study_name)
         total += added
         if added:
             log.info("exported %d more trial(s), %d since the start", added, total)
-        if finished:
+        if ended:
+            log.info("%s: following ends", ended)
             return total
         time.sleep(poll_s)

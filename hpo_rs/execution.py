@@ -95,6 +95,35 @@ def cap_cpu_isa(isa: str | None) -> None:
         os.environ["XLA_FLAGS"] = f"{flags} --xla_cpu_max_isa={isa}".strip()
 
 
+JAX_PROBE_LOGGER = "jax._src.xla_bridge"
+"""Logs `Unable to initialize backend 'tpu'` at INFO in every process without a TPU."""
+
+
+def quiet_libraries() -> None:
+    """Keep the libraries' known noise out of a training's log, before JAX starts.
+
+    JAX's backend probe: its logger at WARNING (what a missing GPU backend says stays).
+    XLA's C++ warnings: `TF_CPP_MIN_LOG_LEVEL=2` (errors only) where it is unset or JAX's own
+    default (`import jax` sets 1, which a process inherits from its parent); on AMD EPYC each
+    program loaded from the persistent cache printed `Assume version compatibility. PjRt-IFRT
+    does not track XLA executable versions.` (44 lines in a 25-s MountainCar training). One
+    line of ours says how to see them again.
+    """
+    logging.getLogger(JAX_PROBE_LOGGER).setLevel(logging.WARNING)
+    if os.environ.get("TF_CPP_MIN_LOG_LEVEL", "1") == "1":
+        os.environ["TF_CPP_MIN_LOG_LEVEL"] = "2"
+        log.info("XLA's C++ warnings are off here (TF_CPP_MIN_LOG_LEVEL=2; 0 shows them)")
+
+
+def before_jax_starts(execution: ExecutionSpec) -> None:
+    """Set what must be set before anything starts JAX's backend: log level, ISA cap.
+
+    An env's probe in the checks starts it already. Idempotent.
+    """
+    quiet_libraries()
+    cap_cpu_isa(execution.xla_cpu_max_isa)
+
+
 def use_compilation_cache(directory: str | None) -> None:
     """Share JAX's persistent compilation cache between jobs on the same kind of CPU.
 
@@ -103,7 +132,7 @@ def use_compilation_cache(directory: str | None) -> None:
     (`host_key`). Uncapped (`cap_cpu_isa`), XLA logs `Loading XLA:CPU AOT result. Target
     machine feature +prefer-no-gather is not supported on the host machine ...` for every
     cached program an AVX-512 Intel CPU loads, also the one that compiled it (jax-ml/jax#38445):
-    harmless there, hence the per-CPU folders; one line of ours says so.
+    harmless there, hence the per-CPU folders; one line of ours says so where no cap is set.
     """
     if not directory:
         return
@@ -115,7 +144,8 @@ def use_compilation_cache(directory: str | None) -> None:
     config.update("jax_compilation_cache_dir", str(path))
     config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    if jax.default_backend() == "cpu":
+    capped = "--xla_cpu_max_isa" in os.environ.get("XLA_FLAGS", "")
+    if not capped and jax.default_backend() == "cpu":
         log.info(
             "compilation cache %s: without xla_cpu_max_isa, XLA:CPU may print 'Target machine "
             "feature +prefer-no-gather is not supported on the host machine' for each cached "

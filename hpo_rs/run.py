@@ -20,8 +20,8 @@ from hpo_rs.algos.registry import make_trainer, trainer_entry
 from hpo_rs.envs import complete_env, env_adapter
 from hpo_rs.execution import (
     EXECUTION_KEYS,
+    before_jax_starts,
     build_execution_spec,
-    cap_cpu_isa,
     use_compilation_cache,
 )
 from hpo_rs.objectives import Objective
@@ -124,8 +124,7 @@ def run_seeds(
     todo = [i for i in range(len(configs)) if i not in records]
     if not todo:
         return [records[i] for i in range(len(configs))]
-    # before anything starts JAX: a generic Brax env's probe (in `prepare`) compiles already
-    cap_cpu_isa(execution.xla_cpu_max_isa)
+    before_jax_starts(execution)  # a generic Brax env's probe (in `prepare`) compiles already
     use_compilation_cache(execution.compilation_cache_dir)
     specs = [_spec_or_infeasible_record(configs[i], output_dirs[i], overrides[i]) for i in todo]
     objective = make_objective(specs[0])
@@ -236,6 +235,7 @@ def check_config(cfg: DictConfig) -> None:
         ConfigError: naming the key and the allowed values.
     """
     config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
+    before_jax_starts(build_execution_spec(config))  # the driver's probes start JAX
     seeds = config["seed"] if isinstance(config["seed"], list) else [config["seed"]]
     for seed in seeds:
         try:
@@ -282,7 +282,7 @@ def run_pack(members: list[tuple[DictConfig, DictConfig]]) -> list[dict[str, Any
         trainings = _job_seeds(config, Path(hydra_cfg.runtime.output_dir))
         try:
             for seed_config, folder in trainings:
-                build_execution_spec(seed_config)
+                before_jax_starts(build_execution_spec(seed_config))  # the checks probe envs
                 _spec_or_infeasible_record(seed_config, folder, overrides)
         except Exception as err:  # noqa: BLE001 - that member's failure, told to the sweeper
             failed[m] = err

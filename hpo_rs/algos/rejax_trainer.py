@@ -103,8 +103,8 @@ def to_rejax_config(algo: AlgoSpec) -> dict[str, Any]:
 def rejax_schedule(budget: int, unit: int, wanted: int) -> tuple[int, int]:
     """Env steps to train and evaluation epochs: whole units within the budget, equal epochs.
 
-    rejax trains `ceil(total / eval_freq)` epochs of `ceil(eval_freq / unit)` units; both are
-    exact here (see `evaluation_epochs`).
+    Each epoch is one call of the training program, the same number of units each (see
+    `evaluation_epochs`), so no epoch rounds past the budget.
     """
     units = whole_units(budget, unit)
     return units * unit, evaluation_epochs(units, wanted)
@@ -371,7 +371,8 @@ class RejaxTrainer:
 def programs(agents: Sequence[Any]) -> list[list[int]]:
     """The agents' indices grouped by program, in order of first appearance.
 
-    One program: an equal pytree structure, static fields (shapes, loop lengths) included.
+    One program: an equal pytree structure, static fields (shapes) included; never the
+    budget (`make_agent`).
     """
     groups: list[tuple[Any, list[int]]] = []
     for i, agent in enumerate(agents):

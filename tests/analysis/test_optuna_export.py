@@ -136,7 +136,48 @@ def test_follow_keeps_the_export_of_a_live_sweep_current_until_it_stops(tmp_path
     output, _ = follower.communicate(timeout=60)  # it ends by itself once the sweep stopped
     assert follower.returncode == 0, output[-2000:]
     assert output.count("more trial(s)") >= 2  # it exported while the sweep ran, more than once
+    assert "the sweep finished: following ends" in output
     assert len(optuna.load_study(study_name="s", storage=storage).trials) == 13
+
+
+def _follow(sweep_dir: Path, storage: str) -> subprocess.CompletedProcess[str]:
+    export = ["optuna", str(sweep_dir), "--storage", storage, "--follow", "--poll-s", "0.2"]
+    return subprocess.run(
+        [sys.executable, "-m", "analysis", *export],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,  # it must end by itself
+    )
+
+
+def test_follow_ends_when_the_driver_was_killed_and_says_so(tmp_path):
+    driver = _sweep(tmp_path / "s", *SWEEP, "sleep_per_budget=0.01", wait=False)
+    trials = tmp_path / "s" / "trials.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (trials.exists() and trials.read_text().count("\n") >= 2):
+        time.sleep(0.05)
+    driver.kill()  # SIGKILL: no stop in the journal, the lock file still names the driver
+    driver.wait()
+    storage = f"sqlite:///{tmp_path / 'sweep.db'}"
+    done = _follow(tmp_path / "s", storage)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert f"its driver (pid {driver.pid} on" in done.stderr and "is gone: killed" in done.stderr
+    exported = optuna.load_study(study_name="s", storage=storage).trials
+    assert len(exported) == len(_trials(tmp_path / "s")) >= 2  # what was told, nothing more
+
+
+def test_follow_ends_when_the_sweep_aborted_on_its_failures_and_says_why(tmp_path):
+    env = {**os.environ, "SWEEP_DIR": str(tmp_path / "s")}
+    aborting = ["hydra/launcher=basic", "fail_above=-100", "hydra.sweeper.failure.max_retries=0"]
+    done = subprocess.run(
+        [sys.executable, str(APP), "-m", *aborting], env=env, capture_output=True, text=True
+    )
+    assert done.returncode != 0 and "SweepAborted" in done.stderr + done.stdout
+    storage = f"sqlite:///{tmp_path / 'sweep.db'}"
+    follow = _follow(tmp_path / "s", storage)
+    assert follow.returncode == 0, follow.stderr[-2000:]
+    assert "the sweep stopped (aborted: " in follow.stderr
 
 
 def _free_port() -> int:

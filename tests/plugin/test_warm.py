@@ -7,12 +7,13 @@ with -9 mid-sweep, then resumed.
 from __future__ import annotations
 
 import os
+import signal
 import time
 from pathlib import Path
 
 import pytest
 from test_packs import PACKED
-from test_sweeps import APP, _kill_when, _sweep, _trials
+from test_sweeps import APP, _sweep, _trials, _wait_until
 
 WARM = ("hydra/launcher=submitit_local", "hydra.sweeper.warm_workers=true")
 ENV = {"PYTHONPATH": str(APP.parent) + os.pathsep + os.environ.get("PYTHONPATH", "")}
@@ -66,8 +67,9 @@ def test_a_worker_that_dies_fails_its_job_with_a_word_and_a_fresh_worker_runs_th
 
 
 @pytest.mark.slow
-def test_a_driver_killed_minus_nine_leaves_no_worker_and_resume_ends_as_an_unbroken_sweep(
-    tmp_path,
+@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGINT], ids=["kill_9", "ctrl_c"])
+def test_a_driver_killed_or_stopped_leaves_no_worker_and_resume_ends_as_an_unbroken_sweep(
+    tmp_path, signum
 ):
     slow = (
         *WARM,
@@ -80,10 +82,10 @@ def test_a_driver_killed_minus_nine_leaves_no_worker_and_resume_ends_as_an_unbro
     reference = _sweep(tmp_path / "ref", *slow, env=ENV)
     assert reference.returncode == 0, reference.stderr[-2000:]
     events = tmp_path / "s" / "sweeper_events.jsonl"
-    _kill_when(
-        _sweep(tmp_path / "s", *slow, wait=False, env=ENV),
-        lambda: events.exists() and events.read_text().count('"pack"') >= 12,
-    )
+    driver = _sweep(tmp_path / "s", *slow, wait=False, env=ENV)
+    _wait_until(lambda: events.exists() and events.read_text().count('"pack"') >= 12)
+    driver.send_signal(signum)  # the driver alone: Ctrl-C in a terminal reaches workers too
+    assert driver.wait(timeout=60) != 0
     time.sleep(0.3)  # the killed pack's members write their folders first
     workers = _pids(tmp_path / "s", "packed.txt")
     assert workers

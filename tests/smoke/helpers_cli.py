@@ -12,13 +12,14 @@ USER_TERMS_DIR = Path(__file__).resolve().parents[1] / "unit"
 
 
 def hpo_rs(
-    tmp_path: Path, *args: str, timeout: int = 900, cache: bool = True
+    tmp_path: Path, *args: str, timeout: int = 900, cache: bool = True, probe: bool = False
 ) -> subprocess.CompletedProcess[str]:
     """`python -m hpo_rs <args>` in `tmp_path`, its compilation cache there too (`cache`:
-    a training or sweep, whose config takes it; `play` takes no config)."""
+    a training or sweep, whose config takes it; `play` takes no config). `probe`: JAX looks
+    for its backends as on a user's machine (else it is told `JAX_PLATFORMS=cpu`)."""
     env = {
-        **os.environ,
-        "JAX_PLATFORMS": "cpu",
+        **{k: v for k, v in os.environ.items() if not (probe and k == "JAX_PLATFORMS")},
+        **({} if probe else {"JAX_PLATFORMS": "cpu"}),
         "HYDRA_FULL_ERROR": "1",
         # the jobs import the user's terms module as a user's own package would be imported
         "PYTHONPATH": os.pathsep.join(

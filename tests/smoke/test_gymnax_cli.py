@@ -59,9 +59,17 @@ def test_a_jobs_seeds_train_in_one_program_each_its_own_run_the_same_twice(tmp_p
     job is reproducible. (Beside another seed, XLA compiles the vmapped program for a batch
     of two, which may round floats otherwise than a training alone: like another CPU.)"""
     runs = []
-    for name in ("first", "again"):
-        out = hpo_rs(tmp_path, *CARTPOLE, "seed=[3,4]", f"hydra.run.dir={tmp_path / name}")
+    for name in ("first", "again"):  # again: its programs from the persistent cache
+        run_dir = f"hydra.run.dir={tmp_path / name}"
+        out = hpo_rs(tmp_path, *CARTPOLE, "seed=[3,4]", run_dir, probe=True)
         assert out.returncode == 0, out.stderr[-3000:]
+        # no library noise: JAX's backend probe, XLA's C++ warnings (glog's `W1225 ...`)
+        said = out.stdout + out.stderr
+        assert "Unable to initialize backend" not in said
+        noise = re.findall(r"^[WI]\d{4} \d.*$", said, re.MULTILINE)
+        assert not noise, noise
+        assert "XLA's C++ warnings are off here (TF_CPP_MIN_LOG_LEVEL=2" in said
+        assert "without xla_cpu_max_isa" not in said  # capped (the default): no hint due
         runs.append([_record(tmp_path / name / f"seed_{seed}") for seed in (3, 4)])
         for seed in (3, 4):
             assert (tmp_path / name / f"seed_{seed}" / "policy.zip").is_file()

@@ -412,6 +412,7 @@ class SweepLoop:
         reason = too_many_failures(self.state.trials, self.conf.failure)
         if reason is not None:
             self._cancel_all()
+            self._log(Stop(self.state.elapsed(self.clock()), self.clock(), f"aborted: {reason}"))
             self._rewrite()
             raise SweepAborted(reason)
 

@@ -18,6 +18,7 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from collections import deque
@@ -41,9 +42,12 @@ def serve(conn: Connection, log_path: str, parent: int) -> None:
     """A worker's life: run each job it receives, send back its return, until told to stop.
 
     Its output (the jobs' console logs, the libraries' own lines) goes to `log_path`; each
-    job's own log is in its folder as with any launcher.
+    job's own log is in its folder as with any launcher. Ctrl-C reaches the driver's whole
+    process group: a worker ignores it, as the driver stops its jobs itself.
     """
     import cloudpickle  # type: ignore[import-untyped]  # submitit's own dependency
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     with Path(log_path).open("ab", buffering=0) as out:
         os.dup2(out.fileno(), 1)
