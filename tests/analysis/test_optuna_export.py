@@ -173,7 +173,7 @@ def test_follow_ends_when_the_sweep_aborted_on_its_failures_and_says_why(tmp_pat
     done = subprocess.run(
         [sys.executable, str(APP), "-m", *aborting], env=env, capture_output=True, text=True
     )
-    assert done.returncode != 0 and "SweepAborted" in done.stderr + done.stdout
+    assert done.returncode != 0 and "sweep aborted: " in done.stderr + done.stdout
     storage = f"sqlite:///{tmp_path / 'sweep.db'}"
     follow = _follow(tmp_path / "s", storage)
     assert follow.returncode == 0, follow.stderr[-2000:]
