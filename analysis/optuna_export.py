@@ -4,7 +4,7 @@
 sweep's export current until it ends, and says how). Read from the sweep's own files:
 `search_space.json` (the space in ConfigSpace's serialisation) for the distributions,
 `trials.jsonl` for the trials, `sweeper_events.jsonl` for whether the sweep stopped, and its
-lock file, through the sweeper's public `driver_gone`, for whether its driver still runs.
+`.lock` (the line naming its driver) for whether that driver still runs.
 
 Each hpo-rs trial (one configuration at one budget) is one Optuna trial: its value in the
 task's own units and direction, the budget as its one intermediate value's step (so the
@@ -21,6 +21,8 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
+import socket
 import time
 from pathlib import Path
 from typing import Any
@@ -30,6 +32,7 @@ log = logging.getLogger(__name__)
 SPACE_FILE = "search_space.json"
 TRIALS_FILE = "trials.jsonl"
 EVENTS_FILE = "sweeper_events.jsonl"
+LOCK_FILE = ".lock"  # the driver's: one line naming it while it runs
 TRIAL_ID_ATTR = "hpo_rs_trial_id"
 SWEEP_DIR_ATTR = "sweep_dir"  # the study's: the one sweep folder its trials come from
 
@@ -86,8 +89,6 @@ def _ended(sweep_dir: Path) -> str | None:
     Its journal's last event is a stop (finished, stopped on a signal, aborted), or no driver
     holds its lock any more (killed with -9: no stop was written).
     """
-    from hydra_plugins.hpo_rs_sweeper.api import driver_gone
-
     path = sweep_dir / EVENTS_FILE
     if not path.is_file():
         return None
@@ -99,8 +100,34 @@ def _ended(sweep_dir: Path) -> str | None:
     if last.get("type") == "stop":
         reason = last.get("reason")
         return "the sweep finished" if reason is None else f"the sweep stopped ({reason})"
-    gone = driver_gone(sweep_dir)
+    gone = _driver_gone(sweep_dir / LOCK_FILE)
     return None if gone is None else f"the sweep ended without a stop: {gone}"
+
+
+def _driver_gone(lock: Path) -> str | None:
+    """Why no driver holds the sweep's lock any more, or None while one may.
+
+    Read only, never locked (so a driver starting now is never refused): empty, no driver
+    holds it; naming (`pid <pid> on <host> since ...`) a process of this host that no longer
+    exists, its driver was killed. A holder on another host cannot be seen from here.
+    """
+    if not lock.is_file():
+        return None  # no driver has started yet
+    holder = lock.read_text().strip()
+    if not holder:
+        return "no driver holds the sweep's lock"
+    words = holder.split()
+    if len(words) < 4 or words[0] != "pid" or not words[1].isdigit() or words[2] != "on":
+        return None
+    if words[3] != socket.gethostname():
+        return None
+    try:
+        os.kill(int(words[1]), 0)
+    except ProcessLookupError:
+        return f"its driver ({holder}) is gone: killed, without a stop in its journal"
+    except PermissionError:
+        return None  # alive, another user's
+    return None
 
 
 def _frozen_trial(record: dict[str, Any], space: dict[str, Any]) -> Any:

@@ -228,7 +228,7 @@ def test_tracker_and_trainer_checks_refuse_before_training(compose_config, overr
 
 
 def test_the_cpu_isa_cap_joins_xla_flags_unless_the_user_set_one(monkeypatch):
-    from hpo_rs.run import cap_cpu_isa
+    from hpo_rs.execution import cap_cpu_isa
 
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_use_xnnpack=false")
     cap_cpu_isa("AVX2")

@@ -144,39 +144,13 @@ def _refused(folder: Path, path: Path) -> SweepLockedError:
     )
 
 
-def driver_gone(folder: Path, name: str = ".lock") -> str | None:
-    """Why no driver runs the sweep in `folder` any more, or None while one may.
-
-    Read from the lock file only (never locking it, so a driver starting now is never
-    refused): empty, no driver holds it (it ended, however, without crashing); naming a
-    process of this host that no longer exists, its driver was killed. A holder on another
-    host cannot be seen from here: None.
-    """
-    path = folder / name
-    if not path.is_file():
-        return None  # no driver has started yet
-    holder = path.read_text().strip()
-    if not holder:
-        return "no driver holds the sweep's lock"
-    words = holder.split()
-    if len(words) < 4 or words[0] != "pid" or words[2] != "on" or not words[1].isdigit():
-        return None
-    if words[3] != socket.gethostname():
-        return None
-    try:
-        os.kill(int(words[1]), 0)
-    except ProcessLookupError:
-        return f"its driver ({holder}) is gone: killed, without a stop in its journal"
-    except PermissionError:
-        return None  # alive, another user's
-    return None
-
-
 @contextlib.contextmanager
 def sweep_lock(folder: Path, name: str = ".lock", lock_folder: bool = True) -> Iterator[HeldLock]:
     """One driver per folder: an exclusive `flock` on the folder and on `<folder>/<name>`.
 
-    The file names the holder (pid, host, start). The kernel releases the locks when their
+    The file names the holder in one line, `pid <pid> on <host> since <date> <time>`
+    (readers of a sweep's files, say `python -m analysis optuna --follow`, read it; emptied
+    when the driver ends). The kernel releases the locks when their
     process dies however it dies, so a lock left by a killed or requeued driver is simply
     taken over; only a live holder refuses the newcomer. The folder's own lock keeps a
     second driver out even when someone deletes the file; where a folder cannot be locked,
