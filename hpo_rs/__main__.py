@@ -5,6 +5,9 @@ import sys
 
 def main() -> None:
     """The command line: `play` renders a saved policy; anything else goes to Hydra."""
+    from hpo_rs.execution import quiet_jax_probe
+
+    quiet_jax_probe()  # a sweep's config resolvers may probe an env, starting JAX, first
     if sys.argv[1:2] == ["play"]:
         from hpo_rs.policies import main as play
 

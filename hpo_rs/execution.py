@@ -99,6 +99,11 @@ JAX_PROBE_LOGGER = "jax._src.xla_bridge"
 """Logs `Unable to initialize backend 'tpu'` at INFO in every process without a TPU."""
 
 
+def quiet_jax_probe() -> None:
+    """JAX's backend probe logger at WARNING: a missing TPU is no news; a missing GPU is."""
+    logging.getLogger(JAX_PROBE_LOGGER).setLevel(logging.WARNING)
+
+
 def quiet_libraries() -> None:
     """Keep the libraries' known noise out of a training's log, before JAX starts.
 
@@ -109,7 +114,7 @@ def quiet_libraries() -> None:
     does not track XLA executable versions.` (44 lines in a 25-s MountainCar training). One
     line of ours says how to see them again.
     """
-    logging.getLogger(JAX_PROBE_LOGGER).setLevel(logging.WARNING)
+    quiet_jax_probe()
     if os.environ.get("TF_CPP_MIN_LOG_LEVEL", "1") == "1":
         os.environ["TF_CPP_MIN_LOG_LEVEL"] = "2"
         log.info("XLA's C++ warnings are off here (TF_CPP_MIN_LOG_LEVEL=2; 0 shows them)")

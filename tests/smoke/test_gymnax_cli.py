@@ -138,8 +138,11 @@ def test_a_packed_sweep_of_cartpole_shapes_trains_each_program_in_one_job(tmp_pa
         "hydra.sweeper.n_workers=1",  # every trial asked before the first job goes out
         f"hydra.sweep.dir={sweep}",
         "-m",
+        probe=True,
     )
     assert out.returncode == 0, out.stderr[-3000:]
+    # the driver's resolvers and checks start JAX too: no probe line there either
+    assert "Unable to initialize backend" not in out.stdout + out.stderr
     trials = [json.loads(line) for line in (sweep / "trials.jsonl").read_text().splitlines()]
     assert len(trials) == 4 and all(t["status"] == "ok" for t in trials)
     assert {"++env.reward.weights.centre", "algo.learning_rate"} <= {
