@@ -104,28 +104,20 @@ def quiet_jax_probe() -> None:
     logging.getLogger(JAX_PROBE_LOGGER).setLevel(logging.WARNING)
 
 
-def quiet_libraries() -> None:
-    """Keep the libraries' known noise out of a training's log, before JAX starts.
+def before_jax_starts(execution: ExecutionSpec) -> None:
+    """Set what must be set before anything starts JAX's backend. Idempotent.
 
-    JAX's backend probe: its logger at WARNING (what a missing GPU backend says stays).
-    XLA's C++ warnings: `TF_CPP_MIN_LOG_LEVEL=2` (errors only) where it is unset or JAX's own
-    default (`import jax` sets 1, which a process inherits from its parent); on AMD EPYC each
-    program loaded from the persistent cache printed `Assume version compatibility. PjRt-IFRT
-    does not track XLA executable versions.` (44 lines in a 25-s MountainCar training). One
-    line of ours says how to see them again.
+    The instruction-set cap (`cap_cpu_isa`), and the libraries' known noise kept out of the
+    log: JAX's backend probe (`quiet_jax_probe`); XLA's C++ warnings, `TF_CPP_MIN_LOG_LEVEL=2`
+    (errors only) where it is unset or JAX's own default (`import jax` sets 1, which a process
+    inherits from its parent): on AMD EPYC each program loaded from the persistent cache
+    printed `Assume version compatibility. PjRt-IFRT does not track XLA executable versions.`
+    (44 lines in a 25-s MountainCar training). One line of ours says how to see them again.
     """
     quiet_jax_probe()
     if os.environ.get("TF_CPP_MIN_LOG_LEVEL", "1") == "1":
         os.environ["TF_CPP_MIN_LOG_LEVEL"] = "2"
         log.info("XLA's C++ warnings are off here (TF_CPP_MIN_LOG_LEVEL=2; 0 shows them)")
-
-
-def before_jax_starts(execution: ExecutionSpec) -> None:
-    """Set what must be set before anything starts JAX's backend: log level, ISA cap.
-
-    An env's probe in the checks starts it already. Idempotent.
-    """
-    quiet_libraries()
     cap_cpu_isa(execution.xla_cpu_max_isa)
 
 

@@ -66,18 +66,14 @@ def prepare(config: dict[str, Any]) -> RunSpec:
     """The validated run spec, the env's and the trainer's own checks included; nothing is built.
 
     The execution settings are checked too (`build_execution_spec`), so one call refuses any
-    bad value of the config.
+    bad value of the config, and applied where they must be before JAX starts (an env's probe
+    here may start it: `before_jax_starts`).
 
     Raises:
         ConfigError: for invalid configuration, naming the key and the allowed values.
         InfeasibleConfig: for valid values the environment cannot run together.
     """
-    build_execution_spec(config)
-    return _task_spec(config)
-
-
-def _task_spec(config: dict[str, Any]) -> RunSpec:
-    """`prepare` less the execution settings (`run` has built those already)."""
+    before_jax_starts(build_execution_spec(config))
     check_top_level_keys(config)
     # a generic env's terms are discovered by its adapter before the spec can be validated
     spec = build_run_spec({**config, "env": complete_env(config["env"])})
@@ -235,7 +231,6 @@ def check_config(cfg: DictConfig) -> None:
         ConfigError: naming the key and the allowed values.
     """
     config = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
-    before_jax_starts(build_execution_spec(config))  # the driver's probes start JAX
     seeds = config["seed"] if isinstance(config["seed"], list) else [config["seed"]]
     for seed in seeds:
         try:
@@ -282,7 +277,6 @@ def run_pack(members: list[tuple[DictConfig, DictConfig]]) -> list[dict[str, Any
         trainings = _job_seeds(config, Path(hydra_cfg.runtime.output_dir))
         try:
             for seed_config, folder in trainings:
-                before_jax_starts(build_execution_spec(seed_config))  # the checks probe envs
                 _spec_or_infeasible_record(seed_config, folder, overrides)
         except Exception as err:  # noqa: BLE001 - that member's failure, told to the sweeper
             failed[m] = err
@@ -309,14 +303,14 @@ def run_pack(members: list[tuple[DictConfig, DictConfig]]) -> list[dict[str, Any
 def _spec_or_infeasible_record(
     config: dict[str, Any], output_dir: Path, overrides: list[str]
 ) -> RunSpec:
-    """The task's spec (`_task_spec`); for a config the env cannot run, its record first.
+    """The task's spec (`prepare`); for a config the env cannot run, its record first.
 
     Raises:
         ConfigError: for invalid configuration.
         InfeasibleConfig: after writing the `infeasible` record into `output_dir`.
     """
     try:
-        return _task_spec(config)
+        return prepare(config)
     except InfeasibleConfig as err:
         output_dir.mkdir(parents=True, exist_ok=True)
         infeasible = build_infeasible_record(config, str(err), overrides)

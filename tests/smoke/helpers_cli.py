@@ -16,9 +16,12 @@ def hpo_rs(
 ) -> subprocess.CompletedProcess[str]:
     """`python -m hpo_rs <args>` in `tmp_path`, its compilation cache there too (`cache`:
     a training or sweep, whose config takes it; `play` takes no config). `probe`: JAX looks
-    for its backends as on a user's machine (else it is told `JAX_PLATFORMS=cpu`)."""
+    for its backends and logs as in a user's fresh shell (else it is told `JAX_PLATFORMS=cpu`);
+    this test process's own JAX settings (`TF_CPP_MIN_LOG_LEVEL`, set by in-process
+    checks) are not passed on."""
+    fresh = ("JAX_PLATFORMS", "TF_CPP_MIN_LOG_LEVEL")
     env = {
-        **{k: v for k, v in os.environ.items() if not (probe and k == "JAX_PLATFORMS")},
+        **{k: v for k, v in os.environ.items() if not (probe and k in fresh)},
         **({} if probe else {"JAX_PLATFORMS": "cpu"}),
         "HYDRA_FULL_ERROR": "1",
         # the jobs import the user's terms module as a user's own package would be imported

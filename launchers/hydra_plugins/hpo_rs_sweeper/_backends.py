@@ -95,6 +95,21 @@ def outcome_from_return(job_return: Any, n_values: int) -> Outcome:
     return Outcome(True, values=floats, job_dir=job_dir, env_steps=env_steps)
 
 
+def job_outcomes(
+    job_id: str, members: Sequence[str] | None, job_return: Any, n_values: int
+) -> list[tuple[str, Outcome]]:
+    """A finished job's outcome, or each member's of a packed one (its returns, in order)."""
+    if members is None:
+        return [(job_id, outcome_from_return(job_return, n_values))]
+    return [(m, outcome_from_return(job_return[_index(m)], n_values)) for m in members]
+
+
+def failed_job(job_id: str, members: Sequence[str] | None, error: str) -> list[tuple[str, Outcome]]:
+    """A job that left no return (killed, timed out, its worker dead): each run failed."""
+    failed = Outcome(False, error=error)
+    return [(m, failed) for m in members or [job_id]]
+
+
 class Backend(Protocol):
     """Runs jobs: submit returns at once, `poll` reports what finished since the last call.
 
@@ -258,15 +273,9 @@ class SubmititBackend:
             except UncompletedJobError as err:  # killed, timed out, cancelled, crashed
                 if self.kind == "local":  # a controller killed alone leaves its tasks running
                     stop_tasks_of(job_id)
-                failed = Outcome(False, error=_uncompleted_error(err))
-                finished += [(m, failed) for m in members or [job_id]]
+                finished += failed_job(job_id, members, _uncompleted_error(err))
                 continue
-            if members is None:
-                finished.append((job_id, outcome_from_return(job_return, self.n_values)))
-                continue
-            finished += [
-                (m, outcome_from_return(job_return[_index(m)], self.n_values)) for m in members
-            ]
+            finished += job_outcomes(job_id, members, job_return, self.n_values)
         return finished
 
     def cancel(self, job_id: str) -> None:
@@ -368,10 +377,8 @@ class LauncherBackend:
             # Hydra's basic launcher does after each job
             config: Any = getattr(self.launcher, "config")  # noqa: B009 - set by `setup`
             configure_log(config.hydra.hydra_logging, config.hydra.verbose)
-            finished += [
-                (member_id(pack, m), outcome_from_return(r, self.n_values))
-                for m, r in enumerate(returns)
-            ]
+            ids = [member_id(pack, m) for m in range(len(members))]
+            finished += job_outcomes(pack, ids, returns, self.n_values)
         return finished
 
     def cancel(self, job_id: str) -> None:

@@ -155,8 +155,12 @@ class SweepLoop:
         with naming_a_full_disk(self.state.sweep_dir, "its files or a job's"):
             self._resume_pending()
             self._loop()
-        self._log(Stop(self.state.elapsed(self.clock()), self.clock()))
+        self._log_stop(None)
         self._rewrite()
+
+    def _log_stop(self, reason: str | None) -> None:
+        """Journal that this driver stops: at the end (None), on a signal, on an abort."""
+        self._log(Stop(self.state.elapsed(self.clock()), self.clock(), reason))
 
     def _loop(self) -> None:
         while True:
@@ -181,7 +185,7 @@ class SweepLoop:
         in_flight = [job for job in jobs if job is not None]
         for job in [] if kept else in_flight:
             self.backend.cancel(job)
-        self._log(Stop(self.state.elapsed(self.clock()), self.clock(), self.stop_requested))
+        self._log_stop(self.stop_requested)
         self._rewrite()
         raise DriverStopped(
             f"stopped by {self.stop_requested} with {len(self.state.trials)} trials finished: "
@@ -412,7 +416,7 @@ class SweepLoop:
         reason = too_many_failures(self.state.trials, self.conf.failure)
         if reason is not None:
             self._cancel_all()
-            self._log(Stop(self.state.elapsed(self.clock()), self.clock(), f"aborted: {reason}"))
+            self._log_stop(f"aborted: {reason}")
             self._rewrite()
             raise SweepAborted(reason)
 

@@ -23,13 +23,14 @@ import threading
 import time
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+import cloudpickle  # type: ignore[import-untyped]  # submitit's own dependency
 from hydra.core.singleton import Singleton
-from hydra_plugins.hpo_rs_sweeper._backends import Outcome, outcome_from_return
+from hydra_plugins.hpo_rs_sweeper._backends import Outcome, failed_job, job_outcomes
 from hydra_plugins.hpo_rs_sweeper._pack import Launch, OneJob, PackJob, member_id, pack_of
 
 log = logging.getLogger(__name__)
@@ -45,8 +46,6 @@ def serve(conn: Connection, log_path: str, parent: int) -> None:
     job's own log is in its folder as with any launcher. Ctrl-C reaches the driver's whole
     process group: a worker ignores it, as the driver stops its jobs itself.
     """
-    import cloudpickle  # type: ignore[import-untyped]  # submitit's own dependency
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     with Path(log_path).open("ab", buffering=0) as out:
@@ -85,7 +84,6 @@ class _Worker:
     conn: Connection
     job: str | None = None
     deadline: float | None = None
-    jobs_run: int = 0
 
 
 @dataclass
@@ -96,7 +94,6 @@ class _Job:
     payload: bytes
     members: list[str] | None = None  # a packed job's members' ids
     words: str = ""  # what the driver's log says of it
-    started: float = field(default=0.0)
 
 
 class WarmBackend:
@@ -143,8 +140,6 @@ class WarmBackend:
         return f"warm{os.getpid()}-{self.count}"
 
     def _payload(self, job: Any, *args: Any) -> bytes:
-        import cloudpickle
-
         data: bytes = cloudpickle.dumps((job, (*args, Singleton.get_state())))
         return data
 
@@ -189,8 +184,7 @@ class WarmBackend:
             job = self.waiting.popleft()
             worker.conn.send_bytes(job.payload)
             worker.job = job.job_id
-            job.started = time.monotonic()
-            worker.deadline = None if self.timeout_s is None else job.started + self.timeout_s
+            worker.deadline = None if self.timeout_s is None else time.monotonic() + self.timeout_s
             self.running[job.job_id] = (job, worker)
             log.info("\t%s", job.words)
 
@@ -200,8 +194,6 @@ class WarmBackend:
         for job_id, (job, worker) in list(self.running.items()):
             if worker.conn.poll():
                 try:
-                    import cloudpickle
-
                     kind, value = cloudpickle.loads(worker.conn.recv_bytes())
                 except (EOFError, OSError) as err:  # died while sending
                     kind, value = "error", self._death(worker, err)
@@ -222,7 +214,6 @@ class WarmBackend:
     def _release(self, job_id: str, worker: _Worker) -> None:
         self.running.pop(job_id, None)
         worker.job, worker.deadline = None, None
-        worker.jobs_run += 1
 
     def _death(self, worker: _Worker, err: BaseException | None) -> str:
         worker.process.join(timeout=5)
@@ -236,14 +227,8 @@ class WarmBackend:
 
     def _outcomes(self, job: _Job, kind: str, value: Any) -> list[tuple[str, Outcome]]:
         if kind == "error":
-            failed = Outcome(False, error=str(value))
-            return [(m, failed) for m in job.members or [job.job_id]]
-        if job.members is None:
-            return [(job.job_id, outcome_from_return(value, self.n_values))]
-        return [
-            (m, outcome_from_return(ret, self.n_values))
-            for m, ret in zip(job.members, value, strict=True)
-        ]
+            return failed_job(job.job_id, job.members, str(value))
+        return job_outcomes(job.job_id, job.members, value, self.n_values)
 
     def _stop(self, worker: _Worker, grace_s: float = 10.0) -> None:
         """End a worker's process (its job with it): SIGTERM, then SIGKILL after `grace_s`."""
@@ -258,11 +243,10 @@ class WarmBackend:
         """Cancel a job: dropped while it waits, its worker stopped (and replaced) if running."""
         job_id = pack_of(job_id)[0]
         self.waiting = deque(j for j in self.waiting if j.job_id != job_id)
-        held = self.running.pop(job_id, None)
+        held = self.running.get(job_id)
         if held is not None:
-            worker = held[1]
-            self._stop(worker)
-            worker.job, worker.deadline = None, None
+            self._stop(held[1])
+            self._release(job_id, held[1])
 
     def attach(self, job_id: str) -> bool:
         """A warm job dies with its driver: always run it again."""
